@@ -1,0 +1,281 @@
+//! One body of fluid: its parameters, particle mass and particle state.
+
+use super::kernel::Kernels;
+use super::params::{FluidParams, ParamError};
+use super::particles::ParticleSet;
+use glam::Vec3;
+use std::fmt;
+
+/// The most particles one fluid may hold (≈ 6 GB of state and neighbour lists): more is
+/// refused with an error instead of exhausting memory.
+pub const MAX_PARTICLES: usize = 20_000_000;
+
+/// A fluid: parameters, the particle mass they imply, and the particle state.
+#[derive(Clone, Debug)]
+pub struct Fluid {
+    params: FluidParams,
+    kernels: Kernels,
+    mass: f32,
+    /// The particle state (one array per field, in cell order after each step).
+    pub particles: ParticleSet,
+    pub(crate) time: f64,
+    pub(crate) steps: u64,
+    /// Whether the leap-frog half-step velocity has been started (first step kicks by dt/2).
+    pub(crate) primed: bool,
+    /// Whether `normal`/`surface` hold the colour field of the last step.
+    pub(crate) colour_field_valid: bool,
+}
+
+/// Why a fluid could not be made.
+#[derive(Clone, Debug, PartialEq)]
+pub enum FluidError {
+    /// A parameter was invalid.
+    Param(ParamError),
+    /// A block region was empty, inverted or not finite.
+    Region(String),
+    /// A particle position or the initial velocity was not finite.
+    NonFinite(String),
+    /// More than [`MAX_PARTICLES`] particles were asked for.
+    TooManyParticles(u128),
+}
+
+impl fmt::Display for FluidError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            FluidError::Param(e) => e.fmt(f),
+            FluidError::Region(s) => write!(f, "invalid fluid region: {s}"),
+            FluidError::NonFinite(s) => write!(f, "non-finite value: {s}"),
+            FluidError::TooManyParticles(n) => write!(
+                f,
+                "{n} particles requested, at most {MAX_PARTICLES} are allowed per fluid (increase the spacing)"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for FluidError {}
+
+impl From<ParamError> for FluidError {
+    fn from(e: ParamError) -> Self {
+        FluidError::Param(e)
+    }
+}
+
+impl Fluid {
+    /// A fluid with particles at `positions`, all moving at `velocity`.
+    pub fn new(
+        params: FluidParams,
+        positions: Vec<Vec3>,
+        velocity: Vec3,
+    ) -> Result<Self, FluidError> {
+        params.validate()?;
+        if positions.len() > MAX_PARTICLES {
+            return Err(FluidError::TooManyParticles(positions.len() as u128));
+        }
+        if let Some((i, p)) = positions.iter().enumerate().find(|(_, p)| !p.is_finite()) {
+            return Err(FluidError::NonFinite(format!("particle {i} at {p}")));
+        }
+        if !velocity.is_finite() {
+            return Err(FluidError::NonFinite(format!(
+                "initial velocity {velocity}"
+            )));
+        }
+        let kernels = Kernels::new(params.smoothing_radius);
+        let mass = lattice_mass(&params, &kernels);
+        Ok(Self {
+            params,
+            kernels,
+            mass,
+            particles: ParticleSet::new(positions, velocity),
+            time: 0.0,
+            steps: 0,
+            primed: false,
+            colour_field_valid: false,
+        })
+    }
+
+    /// A block of particles on a cubic lattice of the parameters' spacing filling the box
+    /// `min..max` (the first particle half a spacing in from `min`).
+    pub fn block(
+        params: FluidParams,
+        min: Vec3,
+        max: Vec3,
+        velocity: Vec3,
+    ) -> Result<Self, FluidError> {
+        params.validate()?;
+        let positions = lattice(min, max, params.spacing)?;
+        Self::new(params, positions, velocity)
+    }
+
+    /// The parameters in force.
+    pub fn params(&self) -> &FluidParams {
+        &self.params
+    }
+
+    /// Replaces the parameters from the next step on. Invalid ones are refused and the last
+    /// good ones kept. The particle mass stays as it was at creation (changing `spacing` does
+    /// not resample the fluid).
+    pub fn set_params(&mut self, params: FluidParams) -> Result<(), ParamError> {
+        params.validate()?;
+        self.kernels = Kernels::new(params.smoothing_radius);
+        self.params = params;
+        Ok(())
+    }
+
+    /// The kernels for the current smoothing radius.
+    pub fn kernels(&self) -> &Kernels {
+        &self.kernels
+    }
+
+    /// Mass of each particle in kg.
+    pub fn particle_mass(&self) -> f32 {
+        self.mass
+    }
+
+    /// Simulated time in seconds.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.particles.len()
+    }
+
+    /// Whether the fluid has no particles.
+    pub fn is_empty(&self) -> bool {
+        self.particles.is_empty()
+    }
+
+    /// Adds particles (for emitters); they start on the next step.
+    pub fn add_particles(&mut self, positions: &[Vec3], velocity: Vec3) -> Result<(), FluidError> {
+        if self.len() + positions.len() > MAX_PARTICLES {
+            return Err(FluidError::TooManyParticles(
+                (self.len() + positions.len()) as u128,
+            ));
+        }
+        if let Some(p) = positions.iter().find(|p| !p.is_finite()) {
+            return Err(FluidError::NonFinite(format!("particle at {p}")));
+        }
+        self.particles.extend(positions, velocity);
+        Ok(())
+    }
+}
+
+/// Lattice points of spacing `s` filling `min..max`.
+pub fn lattice(min: Vec3, max: Vec3, s: f32) -> Result<Vec<Vec3>, FluidError> {
+    if !min.is_finite() || !max.is_finite() {
+        return Err(FluidError::Region(format!(
+            "corners must be finite, got {min} .. {max}"
+        )));
+    }
+    let extent = max - min;
+    if !extent.cmpgt(Vec3::ZERO).all() {
+        return Err(FluidError::Region(format!(
+            "min {min} must be below max {max} on every axis"
+        )));
+    }
+    let counts = (extent / s).floor();
+    if counts.min_element() < 1.0 {
+        return Err(FluidError::Region(format!(
+            "the box {min} .. {max} is thinner than one spacing ({s} m): it would hold no particle"
+        )));
+    }
+    let total = counts.x as u128 * counts.y as u128 * counts.z as u128;
+    if total > MAX_PARTICLES as u128 {
+        return Err(FluidError::TooManyParticles(total));
+    }
+    let [nx, ny, nz] = [counts.x as u32, counts.y as u32, counts.z as u32];
+    let mut out = Vec::with_capacity(total as usize);
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                out.push(min + (Vec3::new(i as f32, j as f32, k as f32) + 0.5) * s);
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Particle mass such that a particle inside an infinite lattice of the parameters' spacing has
+/// exactly the rest density: m = ρ0 / Σ_j W_poly6(x_j) (eq. 3 solved for m). With m = ρ0 s³ the
+/// lattice sum would be off by the kernel's quadrature error (a few per cent at h = 2s) and the
+/// fluid would expand or shrink as it settles.
+pub fn lattice_mass(params: &FluidParams, kernels: &Kernels) -> f32 {
+    let s = params.spacing as f64;
+    let reach = (params.smoothing_radius as f64 / s).ceil() as i32;
+    let mut sum = 0.0_f64;
+    for i in -reach..=reach {
+        for j in -reach..=reach {
+            for k in -reach..=reach {
+                let r2 = ((i * i + j * j + k * k) as f64 * s * s) as f32;
+                sum += kernels.poly6(r2) as f64;
+            }
+        }
+    }
+    (params.rest_density as f64 / sum) as f32
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lattice_mass_is_close_to_rho0_s3() {
+        let p = FluidParams::water();
+        let m = lattice_mass(&p, &Kernels::new(p.smoothing_radius));
+        let naive = p.rest_density * p.spacing.powi(3);
+        assert!((m / naive - 1.0).abs() < 0.1, "m = {m}, ρ0 s³ = {naive}");
+    }
+
+    #[test]
+    fn bad_blocks_are_refused() {
+        let p = FluidParams::water();
+        assert!(matches!(
+            Fluid::block(p.clone(), Vec3::ZERO, Vec3::new(1.0, 0.01, 1.0), Vec3::ZERO),
+            Err(FluidError::Region(_))
+        ));
+        assert!(matches!(
+            Fluid::block(p.clone(), Vec3::ONE, Vec3::ZERO, Vec3::ZERO),
+            Err(FluidError::Region(_))
+        ));
+        assert!(matches!(
+            Fluid::block(p.clone(), Vec3::ZERO, Vec3::splat(100.0), Vec3::ZERO),
+            Err(FluidError::TooManyParticles(_))
+        ));
+        assert!(matches!(
+            Fluid::new(p.clone(), vec![Vec3::splat(f32::NAN)], Vec3::ZERO),
+            Err(FluidError::NonFinite(_))
+        ));
+        let mut bad = p;
+        bad.dt = -1.0;
+        assert!(matches!(
+            Fluid::block(bad, Vec3::ZERO, Vec3::ONE, Vec3::ZERO),
+            Err(FluidError::Param(_))
+        ));
+    }
+
+    #[test]
+    fn set_params_keeps_last_good_values() {
+        let mut f = Fluid::block(
+            FluidParams::water(),
+            Vec3::ZERO,
+            Vec3::splat(0.1),
+            Vec3::ZERO,
+        )
+        .unwrap();
+        let mut bad = f.params().clone();
+        bad.smoothing_radius = -1.0;
+        assert!(f.set_params(bad).is_err());
+        assert_eq!(f.params(), &FluidParams::water());
+        let mut good = f.params().clone();
+        good.viscosity = 0.5;
+        f.set_params(good).unwrap();
+        assert_eq!(f.params().viscosity, 0.5);
+    }
+}

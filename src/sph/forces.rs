@@ -1,0 +1,265 @@
+//! The SPH passes of Müller et al. 2003, section 3: density (eq. 3), pressure (eq. 12), and the
+//! pressure (eq. 10), viscosity (eq. 14) and colour-field surface-tension (eqs. 15-19) forces.
+//!
+//! Forces are computed as accelerations `a_i = f_i / ρ_i` (eq. 9) by gathering over each
+//! particle's neighbours, so each particle's sum is independent of thread count and order of
+//! the other sums. The symmetrised pair terms are equal and opposite when multiplied by the
+//! masses (momentum is conserved to round-off).
+//!
+//! The force pass is compiled once per combination of models (const generics), so a model that
+//! is off costs nothing inside the neighbour loop.
+
+use super::boundary::BoxContainer;
+use super::grid::NeighbourGrid;
+use super::kernel::Kernels;
+use super::params::FluidParams;
+use super::particles::ParticleSet;
+use glam::Vec3;
+use rayon::prelude::*;
+
+/// Minimum work per rayon task.
+const MIN_LEN: usize = 256;
+
+/// Writes `f(i)` into `out[i]`, on rayon's pool or on this thread.
+pub(crate) fn fill<T: Send>(parallel: bool, out: &mut [T], f: impl Fn(usize) -> T + Sync + Send) {
+    if parallel {
+        out.par_iter_mut()
+            .enumerate()
+            .with_min_len(MIN_LEN)
+            .for_each(|(i, o)| *o = f(i));
+    } else {
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = f(i);
+        }
+    }
+}
+
+/// Density `ρ_i = Σ_j m W_poly6(x_i − x_j)` with the self term (eq. 3) plus the walls' share
+/// `ρ0 Φ(d)` (see [`BoxContainer::wall_terms`]), then pressure
+/// `p_i = k (ρ_i − ρ0)` (eq. 12), clamped at zero if the parameters say so.
+pub fn density_pass(
+    particles: &mut ParticleSet,
+    grid: &NeighbourGrid,
+    kernels: &Kernels,
+    mass: f32,
+    params: &FluidParams,
+    container: &BoxContainer,
+) {
+    let parallel = params.parallel;
+    let position = &particles.position;
+    let self_term = kernels.poly6(0.0);
+    let rho0 = params.rest_density;
+    fill(parallel, &mut particles.density, |i| {
+        let xi = position[i];
+        let sum: f32 = grid
+            .neighbours(i)
+            .iter()
+            .map(|&j| kernels.poly6((xi - position[j as usize]).length_squared()))
+            .sum();
+        let wall = container
+            .wall_terms(xi, kernels)
+            .map_or(0.0, |t| rho0 * t.density_fraction);
+        mass * (self_term + sum) + wall
+    });
+    let k = params.gas_constant;
+    let density = &particles.density;
+    if params.clamp_negative_pressure {
+        fill(parallel, &mut particles.pressure, |i| {
+            k * (density[i] - rho0).max(0.0)
+        });
+    } else {
+        fill(parallel, &mut particles.pressure, |i| {
+            k * (density[i] - rho0)
+        });
+    }
+}
+
+/// What the force pass produces for one particle.
+#[derive(Clone, Copy, Default)]
+struct ForceOut {
+    acceleration: Vec3,
+    normal: Vec3,
+    surface: bool,
+}
+
+/// Pressure, viscosity and surface-tension accelerations (and the colour-field normal and
+/// surface flag) for every particle, with the models chosen in `params.models`. Gravity and
+/// external fields are added by the integrator.
+pub fn force_pass(
+    particles: &mut ParticleSet,
+    grid: &NeighbourGrid,
+    kernels: &Kernels,
+    mass: f32,
+    params: &FluidParams,
+    container: &BoxContainer,
+) {
+    let m = params.models;
+    match (m.pressure, m.viscosity, m.needs_colour_field()) {
+        (true, true, true) => {
+            force_pass_with::<true, true, true>(particles, grid, kernels, mass, params, container)
+        }
+        (true, true, false) => {
+            force_pass_with::<true, true, false>(particles, grid, kernels, mass, params, container)
+        }
+        (true, false, true) => {
+            force_pass_with::<true, false, true>(particles, grid, kernels, mass, params, container)
+        }
+        (true, false, false) => {
+            force_pass_with::<true, false, false>(particles, grid, kernels, mass, params, container)
+        }
+        (false, true, true) => {
+            force_pass_with::<false, true, true>(particles, grid, kernels, mass, params, container)
+        }
+        (false, true, false) => {
+            force_pass_with::<false, true, false>(particles, grid, kernels, mass, params, container)
+        }
+        (false, false, true) => {
+            force_pass_with::<false, false, true>(particles, grid, kernels, mass, params, container)
+        }
+        (false, false, false) => {}
+    }
+}
+
+fn force_pass_with<const PRESSURE: bool, const VISCOSITY: bool, const COLOUR: bool>(
+    particles: &mut ParticleSet,
+    grid: &NeighbourGrid,
+    kernels: &Kernels,
+    mass: f32,
+    params: &FluidParams,
+    container: &BoxContainer,
+) {
+    let ParticleSet {
+        position,
+        velocity,
+        density,
+        pressure,
+        acceleration,
+        normal,
+        surface,
+        ..
+    } = particles;
+    let (position, velocity, density, pressure) = (&*position, &*velocity, &*density, &*pressure);
+    let mu = params.viscosity;
+    let rho0 = params.rest_density;
+    let sigma = params.surface_tension;
+    let apply_tension = params.models.surface_tension;
+    let threshold2 = params.surface_threshold * params.surface_threshold;
+    // Below this distance two particles count as coincident (see below).
+    let coincident2 = (1e-6 * kernels.h) * (1e-6 * kernels.h);
+    let colour_self_laplacian = kernels.poly6_laplacian(0.0);
+
+    let per_particle = |i: usize| -> ForceOut {
+        let xi = position[i];
+        let vi = velocity[i];
+        let rho_i = density[i];
+        let p_i = pressure[i];
+        let mut a_pressure = Vec3::ZERO;
+        let mut a_viscosity = Vec3::ZERO;
+        let mut n = Vec3::ZERO;
+        let mut lap = 0.0_f32;
+        for &j in grid.neighbours(i) {
+            let j = j as usize;
+            let r = xi - position[j];
+            let r2 = r.length_squared();
+            let rho_j = density[j];
+            if PRESSURE || VISCOSITY {
+                let d = r2.sqrt();
+                if PRESSURE {
+                    // Eq. 10 with the spiky gradient (eq. 21), as acceleration:
+                    // a_i += −m (p_i + p_j) / (2 ρ_i ρ_j) ∇W_spiky(x_i − x_j).
+                    // Coincident particles get a direction from their index order instead of
+                    // r/|r| (undefined): still antisymmetric, and they separate.
+                    let dir = if r2 > coincident2 {
+                        r / d
+                    } else if i < j {
+                        Vec3::Y
+                    } else {
+                        -Vec3::Y
+                    };
+                    let grad = dir * kernels.spiky_grad_magnitude(d);
+                    a_pressure -= grad * ((p_i + pressure[j]) / (2.0 * rho_i * rho_j));
+                }
+                if VISCOSITY {
+                    // Eq. 14 with the viscosity Laplacian (eq. 22), as acceleration:
+                    // a_i += μ m (v_j − v_i) / (ρ_i ρ_j) ∇²W_visc(|x_i − x_j|).
+                    a_viscosity +=
+                        (velocity[j] - vi) * (kernels.viscosity_laplacian(d) / (rho_i * rho_j));
+                }
+            }
+            if COLOUR {
+                // Eqs. 15-16: n = ∇c_S = Σ m/ρ_j ∇W_poly6, and ∇²c_S for the curvature.
+                let w = 1.0 / rho_j;
+                n += kernels.poly6_grad(r) * w;
+                lap += kernels.poly6_laplacian(r2) * w;
+            }
+        }
+        let mut a = Vec3::ZERO;
+        let wall = if PRESSURE || COLOUR {
+            container.wall_terms(xi, kernels)
+        } else {
+            None
+        };
+        if PRESSURE {
+            a += a_pressure * mass;
+            if let Some(w) = wall {
+                // The walls' share ρ0 D of the density stores internal energy like any other;
+                // the force that conserves it is −(p_i ρ0 / ρ_i²) ∇D, halved as eq. 10 halves
+                // the pressure gradient (Σ_j m (p_i + p_j)/(2ρ_j) ∇W ≈ ½ ∇p in the bulk). The
+                // mirrored form (p_i/ρ_i) ∫∇W_spiky is 2.4× stronger and pumps energy: a resting
+                // tank never settles with it (see boundary.rs).
+                a -= w.density_gradient * (0.5 * p_i * rho0 / (rho_i * rho_i));
+            }
+        }
+        if VISCOSITY {
+            a += a_viscosity * (mu * mass);
+        }
+        let mut out = ForceOut::default();
+        if COLOUR {
+            n *= mass;
+            lap = (lap + colour_self_laplacian / rho_i) * mass;
+            if let Some(w) = wall {
+                // c_S of the walls is D itself (m/ρ → dV, ρ → ρ0).
+                n += w.density_gradient;
+                lap += w.density_laplacian;
+            }
+            let n2 = n.length_squared();
+            // Section 4: surface particles are those with |n| > l; the tension acts only there.
+            out.surface = n2 > threshold2;
+            if apply_tension && out.surface {
+                // Eq. 19: f = −σ ∇²c_S n/|n|, as acceleration f/ρ_i.
+                a -= n * (sigma * lap / (n2.sqrt() * rho_i));
+            }
+            out.normal = n;
+        }
+        out.acceleration = a;
+        out
+    };
+
+    if params.parallel {
+        acceleration
+            .par_iter_mut()
+            .zip(normal.par_iter_mut())
+            .zip(surface.par_iter_mut())
+            .enumerate()
+            .with_min_len(MIN_LEN)
+            .for_each(|(i, ((a, n), s))| store::<COLOUR>(per_particle(i), a, n, s));
+    } else {
+        for (i, ((a, n), s)) in acceleration
+            .iter_mut()
+            .zip(normal.iter_mut())
+            .zip(surface.iter_mut())
+            .enumerate()
+        {
+            store::<COLOUR>(per_particle(i), a, n, s);
+        }
+    }
+}
+
+#[inline(always)]
+fn store<const COLOUR: bool>(o: ForceOut, a: &mut Vec3, n: &mut Vec3, s: &mut bool) {
+    *a = o.acceleration;
+    if COLOUR {
+        *n = o.normal;
+        *s = o.surface;
+    }
+}

@@ -1,0 +1,537 @@
+//! Neighbour search on a uniform grid of cell size h (Müller et al. 2003, section 5).
+//!
+//! Each step:
+//! 1. every particle gets the key of its cell, a Morton (Z-order) code of the cell's integer
+//!    coordinates ([`CellOrdering::ZOrder`]) or a row-major code ([`CellOrdering::RowMajor`]);
+//! 2. the particles are sorted by key and the particle arrays themselves are reordered
+//!    ("copies of the particles in the cells"), so each cell is a contiguous run and cells near
+//!    in space are near in memory;
+//! 3. the non-empty cells go into a hash table keyed by cell code: memory grows with the
+//!    number of particles, never with the extent of the domain (a particle 1 km away costs one
+//!    cell, not a dense array over the bounding box);
+//! 4. each cell gets the merged index ranges of its 27 neighbour cells, and each particle the
+//!    list of particles closer than h.
+//!
+//! [`brute_force_neighbours`] is the O(n²) oracle the tests compare against.
+
+use super::params::CellOrdering;
+use super::particles::{ParticleSet, PermuteScratch};
+use glam::Vec3;
+use rayon::prelude::*;
+
+/// Particles per neighbour-list chunk (the unit of parallel work).
+const CHUNK: usize = 512;
+/// Cell coordinates are clamped to ±2²⁰ cells (21 bits per axis in a 63-bit key). Clamping is
+/// monotone and never widens a gap, so particles closer than h stay in adjacent cells and the
+/// search stays exact even beyond this range (±42 km at h = 4 cm); it only gets slower there.
+const COORD_LIMIT: i64 = (1 << 20) - 1;
+const COORD_OFFSET: i64 = 1 << 20;
+const EMPTY: u64 = u64::MAX;
+
+/// Neighbour lists of a run of [`CHUNK`] consecutive particles.
+#[derive(Clone, Debug, Default)]
+struct NeighbourChunk {
+    /// `offsets[l]..offsets[l + 1]` indexes `list` for the chunk's `l`-th particle.
+    offsets: Vec<u32>,
+    list: Vec<u32>,
+}
+
+/// The grid and the neighbour lists of one fluid, reused from step to step (nothing is
+/// allocated once the buffers have grown to the particle count).
+#[derive(Clone, Debug, Default)]
+pub struct NeighbourGrid {
+    h: f32,
+    ordering: CellOrdering,
+    /// (cell key, particle index), sorted by key (stable, so ties keep their order).
+    sorted: Vec<(u64, u32)>,
+    order: Vec<u32>,
+    /// Positions in sorted order (only filled for [`CellOrdering::Unsorted`]).
+    sorted_position: Vec<Vec3>,
+    cell_key: Vec<u64>,
+    cell_coord: Vec<[i64; 3]>,
+    /// `cell_start[c]..cell_start[c + 1]`: the cell's run in sorted order.
+    cell_start: Vec<u32>,
+    /// Open-addressing table: (key, cell index).
+    table: Vec<(u64, u32)>,
+    /// `range_offsets[c]..range_offsets[c + 1]` indexes `ranges` for cell `c`.
+    range_offsets: Vec<u32>,
+    /// Merged runs (in sorted order) of the 27 cells around a cell.
+    ranges: Vec<(u32, u32)>,
+    /// Cell of each particle, by particle index.
+    particle_cell: Vec<u32>,
+    chunks: Vec<NeighbourChunk>,
+    neighbour_pairs: usize,
+}
+
+impl NeighbourGrid {
+    /// An empty grid.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Sorts `particles` into cell order (unless `ordering` is `Unsorted`) and builds the grid
+    /// and the neighbour lists for radius `h`. After this call, [`NeighbourGrid::neighbours`]
+    /// refers to the particles' new indices.
+    pub fn rebuild(
+        &mut self,
+        particles: &mut ParticleSet,
+        h: f32,
+        ordering: CellOrdering,
+        parallel: bool,
+        scratch: &mut PermuteScratch,
+    ) {
+        self.sort(&particles.position, h, ordering);
+        if ordering != CellOrdering::Unsorted {
+            particles.permute(&self.order, scratch);
+            // The arrays are now in sorted order: the sorted index of a particle is its index.
+            for (k, e) in self.sorted.iter_mut().enumerate() {
+                e.1 = k as u32;
+            }
+        }
+        self.build(&particles.position, parallel);
+    }
+
+    /// Builds the grid and neighbour lists over `positions` as they are (no reordering), for
+    /// radius `h`. Neighbour indices refer to `positions`.
+    pub fn build_unsorted(&mut self, positions: &[Vec3], h: f32, parallel: bool) {
+        self.sort(positions, h, CellOrdering::Unsorted);
+        self.build(positions, parallel);
+    }
+
+    /// Neighbours of particle `i`: indices `j != i` with `|x_i − x_j|² < h²`, in a
+    /// deterministic order.
+    #[inline]
+    pub fn neighbours(&self, i: usize) -> &[u32] {
+        let c = &self.chunks[i / CHUNK];
+        let l = i % CHUNK;
+        &c.list[c.offsets[l] as usize..c.offsets[l + 1] as usize]
+    }
+
+    /// Number of ordered neighbour pairs (i, j) found by the last build.
+    pub fn neighbour_pairs(&self) -> usize {
+        self.neighbour_pairs
+    }
+
+    /// Number of non-empty cells of the last build.
+    pub fn cell_count(&self) -> usize {
+        self.cell_key.len()
+    }
+
+    /// The radius of the last build.
+    pub fn radius(&self) -> f32 {
+        self.h
+    }
+
+    /// Step 1 and 2: cell keys and the sorted order.
+    fn sort(&mut self, positions: &[Vec3], h: f32, ordering: CellOrdering) {
+        self.h = h;
+        self.ordering = ordering;
+        // A cell a hair wider than h, with coordinates computed in f64: a pair the f32 distance
+        // test accepts is then never two cells apart.
+        let inv_cell = 1.0 / (h as f64 * (1.0 + 1e-6));
+        let morton = ordering != CellOrdering::RowMajor;
+        self.sorted.clear();
+        self.sorted
+            .extend(positions.iter().enumerate().map(|(i, p)| {
+                let c = cell_coord(*p, inv_cell);
+                (cell_key(c, morton), i as u32)
+            }));
+        // Stable sort: adaptive (nearly linear) on the almost-sorted keys of the last step.
+        self.sorted.sort_by_key(|e| e.0);
+        self.order.clear();
+        self.order.extend(self.sorted.iter().map(|e| e.1));
+    }
+
+    /// Steps 3 and 4, over positions in either sorted order (reordered arrays) or original order.
+    fn build(&mut self, positions: &[Vec3], parallel: bool) {
+        let n = positions.len();
+        let inv_cell = 1.0 / (self.h as f64 * (1.0 + 1e-6));
+
+        // Cells: runs of equal keys.
+        self.cell_key.clear();
+        self.cell_coord.clear();
+        self.cell_start.clear();
+        self.particle_cell.clear();
+        self.particle_cell.resize(n, 0);
+        for (k, &(key, i)) in self.sorted.iter().enumerate() {
+            if self.cell_key.last() != Some(&key) {
+                self.cell_key.push(key);
+                self.cell_coord
+                    .push(cell_coord(positions[i as usize], inv_cell).map(|c| c - COORD_OFFSET));
+                self.cell_start.push(k as u32);
+            }
+            self.particle_cell[i as usize] = (self.cell_key.len() - 1) as u32;
+        }
+        self.cell_start.push(n as u32);
+
+        // Hash table over the non-empty cells (load factor ≤ 1/2).
+        let cells = self.cell_key.len();
+        let cap = (2 * cells).next_power_of_two().max(16);
+        self.table.clear();
+        self.table.resize(cap, (EMPTY, 0));
+        let mask = cap - 1;
+        for (c, &key) in self.cell_key.iter().enumerate() {
+            let mut s = hash(key) & mask;
+            while self.table[s].0 != EMPTY {
+                s = (s + 1) & mask;
+            }
+            self.table[s] = (key, c as u32);
+        }
+
+        // Merged neighbour-cell runs of each cell.
+        let morton = self.ordering != CellOrdering::RowMajor;
+        self.range_offsets.clear();
+        self.ranges.clear();
+        let mut runs: Vec<(u32, u32)> = Vec::with_capacity(27);
+        for c in 0..cells {
+            self.range_offsets.push(self.ranges.len() as u32);
+            let [x, y, z] = self.cell_coord[c];
+            runs.clear();
+            for dz in -1..=1 {
+                for dy in -1..=1 {
+                    for dx in -1..=1 {
+                        let nc =
+                            [x + dx, y + dy, z + dz].map(|v| v.clamp(-COORD_LIMIT, COORD_LIMIT));
+                        let key = cell_key(nc.map(|v| v + COORD_OFFSET), morton);
+                        if let Some(nc) = lookup(&self.table, mask, key) {
+                            let run = (self.cell_start[nc], self.cell_start[nc + 1]);
+                            // Clamped coordinates can name the same cell twice.
+                            if !runs.contains(&run) {
+                                runs.push(run);
+                            }
+                        }
+                    }
+                }
+            }
+            runs.sort_unstable();
+            let first = self.ranges.len();
+            for &(a, b) in runs.iter() {
+                // Merge runs that are adjacent in memory (common along the curve).
+                let len = self.ranges.len();
+                match self.ranges.last_mut() {
+                    Some(last) if last.1 == a && len > first => last.1 = b,
+                    _ => self.ranges.push((a, b)),
+                }
+            }
+        }
+        self.range_offsets.push(self.ranges.len() as u32);
+
+        // Positions in sorted order: the arrays themselves, or a gathered copy.
+        let unsorted = self.ordering == CellOrdering::Unsorted;
+        if unsorted {
+            self.sorted_position.clear();
+            self.sorted_position
+                .extend(self.order.iter().map(|&i| positions[i as usize]));
+        }
+
+        // Neighbour lists, chunk by chunk.
+        let chunk_count = n.div_ceil(CHUNK);
+        self.chunks.resize_with(chunk_count, Default::default);
+        self.chunks.truncate(chunk_count);
+        let ctx = ListContext {
+            h2: self.h * self.h,
+            positions,
+            sorted_position: if unsorted {
+                &self.sorted_position
+            } else {
+                positions
+            },
+            order: if unsorted { Some(&self.order) } else { None },
+            particle_cell: &self.particle_cell,
+            range_offsets: &self.range_offsets,
+            ranges: &self.ranges,
+        };
+        if parallel {
+            self.chunks
+                .par_iter_mut()
+                .enumerate()
+                .for_each(|(ci, chunk)| ctx.fill(ci, chunk));
+        } else {
+            for (ci, chunk) in self.chunks.iter_mut().enumerate() {
+                ctx.fill(ci, chunk);
+            }
+        }
+        self.neighbour_pairs = self.chunks.iter().map(|c| c.list.len()).sum();
+    }
+}
+
+/// What a chunk's neighbour-list fill reads.
+struct ListContext<'a> {
+    h2: f32,
+    positions: &'a [Vec3],
+    sorted_position: &'a [Vec3],
+    order: Option<&'a [u32]>,
+    particle_cell: &'a [u32],
+    range_offsets: &'a [u32],
+    ranges: &'a [(u32, u32)],
+}
+
+impl ListContext<'_> {
+    fn fill(&self, ci: usize, chunk: &mut NeighbourChunk) {
+        let start = ci * CHUNK;
+        let end = (start + CHUNK).min(self.positions.len());
+        chunk.offsets.clear();
+        chunk.list.clear();
+        chunk.offsets.push(0);
+        for i in start..end {
+            let xi = self.positions[i];
+            let c = self.particle_cell[i] as usize;
+            let runs =
+                &self.ranges[self.range_offsets[c] as usize..self.range_offsets[c + 1] as usize];
+            for &(a, b) in runs {
+                for k in a as usize..b as usize {
+                    let d2 = (xi - self.sorted_position[k]).length_squared();
+                    if d2 < self.h2 {
+                        let j = match self.order {
+                            Some(order) => order[k] as usize,
+                            None => k,
+                        };
+                        if j != i {
+                            chunk.list.push(j as u32);
+                        }
+                    }
+                }
+            }
+            chunk.offsets.push(chunk.list.len() as u32);
+        }
+    }
+}
+
+/// Integer cell coordinates (offset to be non-negative), clamped to the key range.
+#[inline]
+fn cell_coord(p: Vec3, inv_cell: f64) -> [i64; 3] {
+    [p.x, p.y, p.z].map(|v| {
+        // `as` saturates and maps NaN to 0: a broken position cannot index out of range.
+        let c = (v as f64 * inv_cell).floor() as i64;
+        c.clamp(-COORD_LIMIT, COORD_LIMIT) + COORD_OFFSET
+    })
+}
+
+/// Cell key: Morton code (interleaved bits) or row-major code of non-negative coordinates.
+#[inline]
+fn cell_key(c: [i64; 3], morton: bool) -> u64 {
+    let [x, y, z] = c.map(|v| v as u64);
+    if morton {
+        spread3(x) | (spread3(y) << 1) | (spread3(z) << 2)
+    } else {
+        (z << 42) | (y << 21) | x
+    }
+}
+
+/// Spreads the low 21 bits of `v` to every third bit (Morton encoding).
+#[inline]
+fn spread3(v: u64) -> u64 {
+    let mut x = v & 0x1f_ffff;
+    x = (x | (x << 32)) & 0x1f00000000ffff;
+    x = (x | (x << 16)) & 0x1f0000ff0000ff;
+    x = (x | (x << 8)) & 0x100f00f00f00f00f;
+    x = (x | (x << 4)) & 0x10c30c30c30c30c3;
+    x = (x | (x << 2)) & 0x1249249249249249;
+    x
+}
+
+#[inline]
+fn hash(key: u64) -> usize {
+    (key.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 32) as usize
+}
+
+#[inline]
+fn lookup(table: &[(u64, u32)], mask: usize, key: u64) -> Option<usize> {
+    let mut s = hash(key) & mask;
+    loop {
+        let (k, c) = table[s];
+        if k == key {
+            return Some(c as usize);
+        }
+        if k == EMPTY {
+            return None;
+        }
+        s = (s + 1) & mask;
+    }
+}
+
+/// The O(n²) oracle: for each particle, the sorted indices of all others closer than `h`
+/// (same `|x_i − x_j|² < h²` test as the grid).
+pub fn brute_force_neighbours(positions: &[Vec3], h: f32) -> Vec<Vec<u32>> {
+    let h2 = h * h;
+    positions
+        .iter()
+        .enumerate()
+        .map(|(i, &xi)| {
+            positions
+                .iter()
+                .enumerate()
+                .filter(|&(j, &xj)| j != i && (xi - xj).length_squared() < h2)
+                .map(|(j, _)| j as u32)
+                .collect()
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lcg(seed: &mut u64) -> f32 {
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (*seed >> 40) as f32 / (1u64 << 24) as f32
+    }
+
+    fn check_against_oracle(positions: &[Vec3], h: f32, what: &str) {
+        let expected = brute_force_neighbours(positions, h);
+        for parallel in [false, true] {
+            let mut g = NeighbourGrid::new();
+            g.build_unsorted(positions, h, parallel);
+            for (i, exp) in expected.iter().enumerate() {
+                let mut got = g.neighbours(i).to_vec();
+                got.sort_unstable();
+                assert_eq!(
+                    &got, exp,
+                    "{what}: neighbours of particle {i} at {} differ from brute force",
+                    positions[i]
+                );
+            }
+            let pairs: usize = expected.iter().map(Vec::len).sum();
+            assert_eq!(g.neighbour_pairs(), pairs, "{what}: pair count");
+        }
+    }
+
+    #[test]
+    fn matches_oracle_on_random_sets() {
+        let mut seed = 7;
+        for (n, extent) in [(10, 0.1), (500, 0.3), (2000, 0.5), (3000, 2.0)] {
+            let pos: Vec<Vec3> = (0..n)
+                .map(|_| {
+                    Vec3::new(lcg(&mut seed), lcg(&mut seed), lcg(&mut seed)) * extent
+                        - Vec3::splat(extent * 0.3)
+                })
+                .collect();
+            check_against_oracle(&pos, 0.04, &format!("random n={n} extent={extent}"));
+        }
+    }
+
+    #[test]
+    fn pairs_exactly_h_apart_and_on_cell_borders() {
+        let h = 0.04_f32;
+        let mut pos = Vec::new();
+        // Pairs exactly h apart along each axis, starting on cell borders and off them.
+        for (k, base) in [0.0_f32, h, -h, 0.5 * h, 3.0 * h].iter().enumerate() {
+            let o = Vec3::new(*base, k as f32 * 10.0 * h, 0.0);
+            pos.push(o);
+            pos.push(o + Vec3::X * h);
+            pos.push(o + Vec3::Y * h);
+            pos.push(o + Vec3::Z * h);
+            pos.push(o + Vec3::X * (h * 0.99999));
+            pos.push(o + Vec3::new(h, h, 0.0) * 0.70710677);
+        }
+        // A lattice with spacing h/2 laid exactly on cell borders.
+        for i in -3..3 {
+            for j in -3..3 {
+                for l in -3..3 {
+                    pos.push(Vec3::new(i as f32, j as f32 + 40.0, l as f32) * (0.5 * h));
+                }
+            }
+        }
+        check_against_oracle(&pos, h, "border pairs");
+    }
+
+    #[test]
+    fn negative_coordinates() {
+        let mut seed = 99;
+        let pos: Vec<Vec3> = (0..1500)
+            .map(|_| -Vec3::new(lcg(&mut seed), lcg(&mut seed), lcg(&mut seed)) * 0.4 - 0.05)
+            .collect();
+        check_against_oracle(&pos, 0.04, "negative coordinates");
+    }
+
+    #[test]
+    fn all_particles_in_one_cell() {
+        let mut seed = 3;
+        let pos: Vec<Vec3> = (0..600)
+            .map(|_| Vec3::new(lcg(&mut seed), lcg(&mut seed), lcg(&mut seed)) * 0.01 + 0.001)
+            .collect();
+        check_against_oracle(&pos, 0.04, "one cell");
+        let mut g = NeighbourGrid::new();
+        g.build_unsorted(&pos, 0.04, true);
+        assert_eq!(g.cell_count(), 1, "all particles should share one cell");
+    }
+
+    #[test]
+    fn very_sparse_set_far_away_allocates_little() {
+        let mut pos = vec![
+            Vec3::ZERO,
+            Vec3::new(0.01, 0.0, 0.0),
+            Vec3::new(1000.0, 0.0, 0.0),
+            Vec3::new(1000.0, 0.02, 0.0),
+            Vec3::new(-1000.0, 500.0, 1000.0),
+            Vec3::new(1.0e7, -1.0e7, 3.0e6), // far beyond the key range: clamped, still exact
+            Vec3::new(1.0e7, -1.0e7, 3.0e6 + 0.01),
+        ];
+        pos.push(Vec3::new(0.0, 1.0e6, 0.0));
+        check_against_oracle(&pos, 0.04, "sparse");
+        let mut g = NeighbourGrid::new();
+        g.build_unsorted(&pos, 0.04, false);
+        assert!(g.table.len() <= 64, "hash table grew to {}", g.table.len());
+        assert!(g.cell_count() <= pos.len());
+    }
+
+    #[test]
+    fn non_finite_positions_do_not_panic() {
+        let pos = vec![
+            Vec3::ZERO,
+            Vec3::splat(f32::NAN),
+            Vec3::splat(f32::INFINITY),
+            Vec3::X * 0.01,
+        ];
+        let mut g = NeighbourGrid::new();
+        g.build_unsorted(&pos, 0.04, true);
+        assert_eq!(g.neighbours(0), &[3]);
+        assert!(g.neighbours(1).is_empty(), "NaN has no neighbours");
+    }
+
+    #[test]
+    fn reordering_keeps_neighbour_sets() {
+        let mut seed = 11;
+        let pos: Vec<Vec3> = (0..4000)
+            .map(|_| Vec3::new(lcg(&mut seed), lcg(&mut seed), lcg(&mut seed)) * 0.6)
+            .collect();
+        let expected = brute_force_neighbours(&pos, 0.05);
+        for ordering in [
+            CellOrdering::ZOrder,
+            CellOrdering::RowMajor,
+            CellOrdering::Unsorted,
+        ] {
+            let mut p = ParticleSet::new(pos.clone(), Vec3::ZERO);
+            let mut g = NeighbourGrid::new();
+            g.rebuild(&mut p, 0.05, ordering, true, &mut PermuteScratch::default());
+            for k in 0..p.len() {
+                let mut got: Vec<u32> = g.neighbours(k).iter().map(|&j| p.id[j as usize]).collect();
+                got.sort_unstable();
+                let id = p.id[k] as usize;
+                assert_eq!(got, expected[id], "{ordering:?}: particle id {id}");
+                assert_eq!(
+                    p.position[k], pos[id],
+                    "{ordering:?}: position moved with its id"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn z_order_keeps_cells_contiguous_and_morton_sorted() {
+        // Morton codes of the 8 cells of a 2×2×2 block are consecutive.
+        let mut keys: Vec<u64> = (0..8)
+            .map(|i| {
+                cell_key(
+                    [(i & 1) as i64, ((i >> 1) & 1) as i64, ((i >> 2) & 1) as i64],
+                    true,
+                )
+            })
+            .collect();
+        keys.sort_unstable();
+        assert_eq!(keys, (0..8).collect::<Vec<u64>>());
+        assert_eq!(spread3(0x1f_ffff).count_ones(), 21);
+    }
+}

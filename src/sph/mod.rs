@@ -1,0 +1,39 @@
+//! The engine-free SPH core after Müller, Charypar & Gross 2003, "Particle-Based Fluid
+//! Simulation for Interactive Applications" (SCA 2003). Plain Rust over glam and rayon: no
+//! Bevy anywhere in this module, so it can be tested and benchmarked alone.
+//!
+//! A [`Fluid`] owns its parameters and particles; a [`Solver`] owns the reusable workspace and
+//! steps a fluid inside a [`BoxContainer`] under a list of [`ForceField`]s:
+//!
+//! ```
+//! use tidepool::sph::{scenario, FluidParams, Solver};
+//! let mut s = scenario::dam_break(FluidParams::water(), 1000)?;
+//! let mut solver = Solver::new();
+//! for _ in 0..10 {
+//!     solver.step(&mut s.fluid, &s.container, &[])?;
+//! }
+//! assert_eq!(s.fluid.len(), 1024);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+pub mod boundary;
+pub mod diagnostics;
+pub mod fields;
+pub mod fluid;
+pub mod forces;
+pub mod grid;
+pub mod kernel;
+pub mod params;
+pub mod particles;
+pub mod scenario;
+pub mod step;
+
+pub use boundary::BoxContainer;
+pub use diagnostics::FluidStats;
+pub use fields::{FieldKind, ForceField};
+pub use fluid::{Fluid, FluidError};
+pub use grid::NeighbourGrid;
+pub use kernel::Kernels;
+pub use params::{CellOrdering, FluidParams, Models, ParamError};
+pub use particles::ParticleSet;
+pub use step::{Solver, StageTimings, StepError};

@@ -1,0 +1,296 @@
+//! Physical and numerical parameters of one fluid, validated on construction.
+//!
+//! The defaults describe water at a resolution that runs interactively (2 cm particles) and is
+//! stable out of the box; each default says where it comes from. Invalid values are reported as
+//! a [`ParamError`] naming the field, never a panic.
+
+use glam::Vec3;
+use std::fmt;
+
+/// How the cells of the neighbour grid are laid out in memory (paper section 5: particles are
+/// stored as copies in cell order; a space-filling curve improves locality).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum CellOrdering {
+    /// Cells sorted along the Z-order (Morton) curve; particle arrays reordered each step.
+    #[default]
+    ZOrder,
+    /// Cells sorted row by row (x fastest, then y, then z); particle arrays reordered each step.
+    RowMajor,
+    /// Particle arrays left in their original order; the grid refers to them by index.
+    /// Kept as the baseline that measures what reordering buys.
+    Unsorted,
+}
+
+/// Which physical models act on a fluid. An off model's pass does not run at all.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Models {
+    /// Pressure force, eq. 10, from the ideal-gas state equation, eq. 12.
+    pub pressure: bool,
+    /// Viscosity force, eq. 14.
+    pub viscosity: bool,
+    /// Colour-field surface tension, eqs. 15-19 (also marks surface particles).
+    pub surface_tension: bool,
+    /// Mark surface particles (|n| > l, section 4) even when surface tension is off.
+    pub track_surface: bool,
+    /// Uniform gravity.
+    pub gravity: bool,
+}
+
+impl Default for Models {
+    fn default() -> Self {
+        Self {
+            pressure: true,
+            viscosity: true,
+            surface_tension: true,
+            track_surface: true,
+            gravity: true,
+        }
+    }
+}
+
+impl Models {
+    /// Whether any model needs the colour field (normal `n` and its Laplacian).
+    pub fn needs_colour_field(&self) -> bool {
+        self.surface_tension || self.track_surface
+    }
+
+    /// Whether any model needs densities (and so the neighbour search).
+    pub fn needs_density(&self) -> bool {
+        self.pressure || self.viscosity || self.needs_colour_field()
+    }
+}
+
+/// Parameters of one fluid. Build with [`FluidParams::water`] and adjust fields, then
+/// [`FluidParams::validate`] (the solver validates before it steps, too).
+#[derive(Clone, Debug, PartialEq)]
+pub struct FluidParams {
+    /// Rest density ρ0 in kg/m³. Default 998.29: water at 20 °C (Kelager 2006, table 3.2).
+    pub rest_density: f32,
+    /// Initial particle spacing in metres; sets the particle mass. Default 0.02 m, a resolution
+    /// at which 50k particles (a 6-litre dam break) step at interactive rates.
+    pub spacing: f32,
+    /// Smoothing radius h in metres; must exceed the spacing. Default 2 × spacing (≈33
+    /// neighbours; the paper uses ≈20, at which the density estimate is noisier).
+    pub smoothing_radius: f32,
+    /// Gas constant k of eq. 12 in J/kg (= m²/s²). Default 400. Eq. 10 yields ½∇p/ρ in the
+    /// bulk, so the fluid's sound speed is √(k/2) = 14 m/s (CFL c·dt/h = 0.35 at the default
+    /// dt) and a column of height H compresses at its foot by 2gH/k: 2 % for 40 cm. Müller's
+    /// real-time value (k = 3) compresses a tank by a third.
+    pub gas_constant: f32,
+    /// Dynamic viscosity μ of eq. 14 in Pa·s. Default 2.0: far above water's 10⁻³, as every
+    /// particle method at this resolution needs (Kelager 2006 uses 3.5). Measured on a resting
+    /// 8000-particle tank at k = 400: μ = 0.5 boils (rms speed 1.5 m/s after 3 s), μ = 1
+    /// settles slowly (0.035 m/s), μ = 2 settles (0.013 m/s). Lower values splash more.
+    pub viscosity: f32,
+    /// Surface tension coefficient σ of eq. 19 in N/m. Default 0.0728: water against air.
+    pub surface_tension: f32,
+    /// Surface threshold l on |n| = |∇c_S| in 1/m (section 4). Default 7.065 (Kelager 2006,
+    /// √(ρ0 / 20)); an interior particle has |n| ≈ 0, one on a flat surface ≈ 1/h.
+    pub surface_threshold: f32,
+    /// Clamp negative pressures to zero (p = k max(ρ − ρ0, 0)). Default on. Eq. 12 as written
+    /// gives tension wherever the density is below ρ0, and within h of a free surface or a wall
+    /// the SPH density is deficient by up to half: at a gas constant stiff enough for water
+    /// (k = 200) that tension is ~100 kPa and tears the fluid apart in a few steps (measured:
+    /// a resting 8000-particle tank reaches 50 m/s within 0.1 s at k = 200). Müller's k = 3
+    /// keeps it mild at the cost of a 30 % compressible fluid. Clamping is the usual weakly-compressible SPH
+    /// remedy (e.g. Becker & Teschner 2007; SPlisHSPlasH clamps ρ to ρ0 for the pressure).
+    /// Off, eq. 12 applies as written.
+    pub clamp_negative_pressure: bool,
+    /// Gravity in m/s² (y up). Default (0, −9.81, 0).
+    pub gravity: Vec3,
+    /// Time step in seconds. Default 0.001 s (CFL 0.35 with the default k and h).
+    pub dt: f32,
+    /// Which models act.
+    pub models: Models,
+    /// Memory layout of the neighbour grid.
+    pub ordering: CellOrdering,
+    /// Run the passes on rayon's thread pool (falls back to one thread on the web).
+    pub parallel: bool,
+}
+
+impl FluidParams {
+    /// Water with the documented defaults.
+    pub fn water() -> Self {
+        Self {
+            rest_density: 998.29,
+            spacing: 0.02,
+            smoothing_radius: 0.04,
+            gas_constant: 400.0,
+            viscosity: 2.0,
+            surface_tension: 0.0728,
+            surface_threshold: 7.065,
+            clamp_negative_pressure: true,
+            gravity: Vec3::new(0.0, -9.81, 0.0),
+            dt: 0.001,
+            models: Models::default(),
+            ordering: CellOrdering::default(),
+            parallel: true,
+        }
+    }
+
+    /// Water at another spacing, with h and dt scaled to keep the neighbour count and the CFL
+    /// number of the defaults.
+    pub fn water_with_spacing(spacing: f32) -> Self {
+        let base = Self::water();
+        let scale = spacing / base.spacing;
+        Self {
+            spacing,
+            smoothing_radius: base.smoothing_radius * scale,
+            dt: base.dt * scale,
+            ..base
+        }
+    }
+
+    /// Checks every field; the first invalid one is returned.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        positive("rest_density", self.rest_density, "kg/m³")?;
+        positive("spacing", self.spacing, "m")?;
+        positive("smoothing_radius", self.smoothing_radius, "m")?;
+        if self.spacing >= self.smoothing_radius {
+            return Err(ParamError {
+                field: "spacing",
+                value: self.spacing.to_string(),
+                expected: format!(
+                    "a spacing smaller than smoothing_radius = {} m (h/spacing of 1.5 to 3 works well)",
+                    self.smoothing_radius
+                ),
+            });
+        }
+        if self.smoothing_radius > 1000.0 * self.spacing {
+            return Err(ParamError {
+                field: "smoothing_radius",
+                value: self.smoothing_radius.to_string(),
+                expected: format!(
+                    "at most 1000 × spacing ({} m): more would put billions of particles in one kernel",
+                    1000.0 * self.spacing
+                ),
+            });
+        }
+        non_negative("gas_constant", self.gas_constant, "J/kg")?;
+        non_negative("viscosity", self.viscosity, "Pa·s")?;
+        non_negative("surface_tension", self.surface_tension, "N/m")?;
+        non_negative("surface_threshold", self.surface_threshold, "1/m")?;
+        if !self.gravity.is_finite() {
+            return Err(ParamError {
+                field: "gravity",
+                value: format!("{}", self.gravity),
+                expected: "a finite vector in m/s²".into(),
+            });
+        }
+        positive("dt", self.dt, "s")?;
+        if self.dt > 0.1 {
+            return Err(ParamError {
+                field: "dt",
+                value: self.dt.to_string(),
+                expected: "at most 0.1 s (an SPH step that long is never stable)".into(),
+            });
+        }
+        Ok(())
+    }
+}
+
+impl Default for FluidParams {
+    fn default() -> Self {
+        Self::water()
+    }
+}
+
+fn positive(field: &'static str, v: f32, unit: &str) -> Result<(), ParamError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(ParamError {
+            field,
+            value: v.to_string(),
+            expected: format!("a finite number > 0 (in {unit})"),
+        })
+    }
+}
+
+fn non_negative(field: &'static str, v: f32, unit: &str) -> Result<(), ParamError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(ParamError {
+            field,
+            value: v.to_string(),
+            expected: format!("a finite number >= 0 (in {unit})"),
+        })
+    }
+}
+
+/// An invalid parameter: which field, the value given, and what was expected.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParamError {
+    /// The field's name, as in [`FluidParams`].
+    pub field: &'static str,
+    /// The value that was refused, as text.
+    pub value: String,
+    /// What would have been accepted.
+    pub expected: String,
+}
+
+impl fmt::Display for ParamError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "invalid fluid parameter `{}` = {}: expected {}",
+            self.field, self.value, self.expected
+        )
+    }
+}
+
+impl std::error::Error for ParamError {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn water_defaults_are_valid() {
+        FluidParams::water()
+            .validate()
+            .expect("defaults must validate");
+        FluidParams::water_with_spacing(0.01)
+            .validate()
+            .expect("scaled defaults");
+    }
+
+    #[test]
+    fn invalid_values_name_their_field() {
+        type Edit = Box<dyn Fn(&mut FluidParams)>;
+        let cases: Vec<(&str, Edit)> = vec![
+            ("smoothing_radius", Box::new(|p| p.smoothing_radius = 0.0)),
+            ("smoothing_radius", Box::new(|p| p.smoothing_radius = -1.0)),
+            ("rest_density", Box::new(|p| p.rest_density = 0.0)),
+            ("rest_density", Box::new(|p| p.rest_density = f32::NAN)),
+            ("spacing", Box::new(|p| p.spacing = 0.05)),
+            ("spacing", Box::new(|p| p.spacing = -0.01)),
+            ("dt", Box::new(|p| p.dt = 0.0)),
+            ("dt", Box::new(|p| p.dt = f32::INFINITY)),
+            ("dt", Box::new(|p| p.dt = 1.0)),
+            ("gas_constant", Box::new(|p| p.gas_constant = -3.0)),
+            ("viscosity", Box::new(|p| p.viscosity = f32::NAN)),
+            ("surface_tension", Box::new(|p| p.surface_tension = -0.1)),
+            (
+                "surface_threshold",
+                Box::new(|p| p.surface_threshold = -1.0),
+            ),
+            (
+                "gravity",
+                Box::new(|p| p.gravity = Vec3::new(0.0, f32::NAN, 0.0)),
+            ),
+            ("smoothing_radius", Box::new(|p| p.smoothing_radius = 1e6)),
+        ];
+        for (field, edit) in cases {
+            let mut p = FluidParams::water();
+            edit(&mut p);
+            let err = p
+                .validate()
+                .expect_err("invalid parameters must be refused");
+            assert_eq!(err.field, field, "{err}");
+            let text = err.to_string();
+            assert!(text.contains(field) && text.contains("expected"), "{text}");
+        }
+    }
+}
