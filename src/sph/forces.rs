@@ -35,7 +35,7 @@ pub(crate) fn fill<T: Send>(parallel: bool, out: &mut [T], f: impl Fn(usize) -> 
 }
 
 /// Density `ρ_i = Σ_j m W_poly6(x_i − x_j)` with the self term (eq. 3) plus the walls' share
-/// `ρ0 Φ(d)` (see [`BoxContainer::wall_terms`]), then pressure
+/// `ρ0 D` (see [`BoxContainer::wall_terms`]), its inverse into `inv_density`, then pressure
 /// `p_i = k (ρ_i − ρ0)` (eq. 12), clamped at zero if the parameters say so.
 pub fn density_pass(
     particles: &mut ParticleSet,
@@ -44,6 +44,7 @@ pub fn density_pass(
     mass: f32,
     params: &FluidParams,
     container: &BoxContainer,
+    inv_density: &mut Vec<f32>,
 ) {
     let parallel = params.parallel;
     let position = &particles.position;
@@ -63,6 +64,8 @@ pub fn density_pass(
     });
     let k = params.gas_constant;
     let density = &particles.density;
+    inv_density.resize(density.len(), 0.0);
+    fill(parallel, inv_density, |i| density[i].recip());
     if params.clamp_negative_pressure {
         fill(parallel, &mut particles.pressure, |i| {
             k * (density[i] - rho0).max(0.0)
@@ -83,7 +86,8 @@ struct ForceOut {
 }
 
 /// Pressure, viscosity and surface-tension accelerations (and the colour-field normal and
-/// surface flag) for every particle, with the models chosen in `params.models`. Gravity and
+/// surface flag) for every particle, with the models chosen in `params.models`; `inv_density`
+/// holds 1/ρ from [`density_pass`]. Gravity and
 /// external fields are added by the integrator.
 pub fn force_pass(
     particles: &mut ParticleSet,
@@ -92,30 +96,73 @@ pub fn force_pass(
     mass: f32,
     params: &FluidParams,
     container: &BoxContainer,
+    inv_density: &[f32],
 ) {
     let m = params.models;
     match (m.pressure, m.viscosity, m.needs_colour_field()) {
-        (true, true, true) => {
-            force_pass_with::<true, true, true>(particles, grid, kernels, mass, params, container)
-        }
-        (true, true, false) => {
-            force_pass_with::<true, true, false>(particles, grid, kernels, mass, params, container)
-        }
-        (true, false, true) => {
-            force_pass_with::<true, false, true>(particles, grid, kernels, mass, params, container)
-        }
-        (true, false, false) => {
-            force_pass_with::<true, false, false>(particles, grid, kernels, mass, params, container)
-        }
-        (false, true, true) => {
-            force_pass_with::<false, true, true>(particles, grid, kernels, mass, params, container)
-        }
-        (false, true, false) => {
-            force_pass_with::<false, true, false>(particles, grid, kernels, mass, params, container)
-        }
-        (false, false, true) => {
-            force_pass_with::<false, false, true>(particles, grid, kernels, mass, params, container)
-        }
+        (true, true, true) => force_pass_with::<true, true, true>(
+            particles,
+            grid,
+            kernels,
+            mass,
+            params,
+            container,
+            inv_density,
+        ),
+        (true, true, false) => force_pass_with::<true, true, false>(
+            particles,
+            grid,
+            kernels,
+            mass,
+            params,
+            container,
+            inv_density,
+        ),
+        (true, false, true) => force_pass_with::<true, false, true>(
+            particles,
+            grid,
+            kernels,
+            mass,
+            params,
+            container,
+            inv_density,
+        ),
+        (true, false, false) => force_pass_with::<true, false, false>(
+            particles,
+            grid,
+            kernels,
+            mass,
+            params,
+            container,
+            inv_density,
+        ),
+        (false, true, true) => force_pass_with::<false, true, true>(
+            particles,
+            grid,
+            kernels,
+            mass,
+            params,
+            container,
+            inv_density,
+        ),
+        (false, true, false) => force_pass_with::<false, true, false>(
+            particles,
+            grid,
+            kernels,
+            mass,
+            params,
+            container,
+            inv_density,
+        ),
+        (false, false, true) => force_pass_with::<false, false, true>(
+            particles,
+            grid,
+            kernels,
+            mass,
+            params,
+            container,
+            inv_density,
+        ),
         (false, false, false) => {}
     }
 }
@@ -127,18 +174,18 @@ fn force_pass_with<const PRESSURE: bool, const VISCOSITY: bool, const COLOUR: bo
     mass: f32,
     params: &FluidParams,
     container: &BoxContainer,
+    inv_density: &[f32],
 ) {
     let ParticleSet {
         position,
         velocity,
-        density,
         pressure,
         acceleration,
         normal,
         surface,
         ..
     } = particles;
-    let (position, velocity, density, pressure) = (&*position, &*velocity, &*density, &*pressure);
+    let (position, velocity, pressure) = (&*position, &*velocity, &*pressure);
     let mu = params.viscosity;
     let rho0 = params.rest_density;
     let sigma = params.surface_tension;
@@ -151,48 +198,49 @@ fn force_pass_with<const PRESSURE: bool, const VISCOSITY: bool, const COLOUR: bo
     let per_particle = |i: usize| -> ForceOut {
         let xi = position[i];
         let vi = velocity[i];
-        let rho_i = density[i];
         let p_i = pressure[i];
-        let mut a_pressure = Vec3::ZERO;
-        let mut a_viscosity = Vec3::ZERO;
+        // The sums below carry 1/ρ_j per pair; the common factors m/ρ_i are applied once after.
+        let mut sum_pressure = Vec3::ZERO;
+        let mut sum_viscosity = Vec3::ZERO;
         let mut n = Vec3::ZERO;
         let mut lap = 0.0_f32;
         for &j in grid.neighbours(i) {
             let j = j as usize;
             let r = xi - position[j];
             let r2 = r.length_squared();
-            let rho_j = density[j];
+            let w_j = inv_density[j];
             if PRESSURE || VISCOSITY {
                 let d = r2.sqrt();
                 if PRESSURE {
                     // Eq. 10 with the spiky gradient (eq. 21), as acceleration:
-                    // a_i += −m (p_i + p_j) / (2 ρ_i ρ_j) ∇W_spiky(x_i − x_j).
+                    // a_i = −m/(2ρ_i) Σ_j (p_i + p_j)/ρ_j ∇W_spiky(x_i − x_j).
                     // Coincident particles get a direction from their index order instead of
                     // r/|r| (undefined): still antisymmetric, and they separate.
                     let dir = if r2 > coincident2 {
-                        r / d
+                        r * d.recip()
                     } else if i < j {
                         Vec3::Y
                     } else {
                         -Vec3::Y
                     };
-                    let grad = dir * kernels.spiky_grad_magnitude(d);
-                    a_pressure -= grad * ((p_i + pressure[j]) / (2.0 * rho_i * rho_j));
+                    sum_pressure +=
+                        dir * (kernels.spiky_grad_magnitude(d) * (p_i + pressure[j]) * w_j);
                 }
                 if VISCOSITY {
                     // Eq. 14 with the viscosity Laplacian (eq. 22), as acceleration:
-                    // a_i += μ m (v_j − v_i) / (ρ_i ρ_j) ∇²W_visc(|x_i − x_j|).
-                    a_viscosity +=
-                        (velocity[j] - vi) * (kernels.viscosity_laplacian(d) / (rho_i * rho_j));
+                    // a_i = μ m/ρ_i Σ_j (v_j − v_i)/ρ_j ∇²W_visc(|x_i − x_j|).
+                    sum_viscosity += (velocity[j] - vi) * (kernels.viscosity_laplacian(d) * w_j);
                 }
             }
             if COLOUR {
                 // Eqs. 15-16: n = ∇c_S = Σ m/ρ_j ∇W_poly6, and ∇²c_S for the curvature.
-                let w = 1.0 / rho_j;
-                n += kernels.poly6_grad(r) * w;
-                lap += kernels.poly6_laplacian(r2) * w;
+                n += kernels.poly6_grad(r) * w_j;
+                lap += kernels.poly6_laplacian(r2) * w_j;
             }
         }
+        let inv_rho_i = inv_density[i];
+        let a_pressure = sum_pressure * (-0.5 * inv_rho_i);
+        let a_viscosity = sum_viscosity * inv_rho_i;
         let mut a = Vec3::ZERO;
         let wall = if PRESSURE || COLOUR {
             container.wall_terms(xi, kernels)
@@ -207,7 +255,7 @@ fn force_pass_with<const PRESSURE: bool, const VISCOSITY: bool, const COLOUR: bo
                 // the pressure gradient (Σ_j m (p_i + p_j)/(2ρ_j) ∇W ≈ ½ ∇p in the bulk). The
                 // mirrored form (p_i/ρ_i) ∫∇W_spiky is 2.4× stronger and pumps energy: a resting
                 // tank never settles with it (see boundary.rs).
-                a -= w.density_gradient * (0.5 * p_i * rho0 / (rho_i * rho_i));
+                a -= w.density_gradient * (0.5 * p_i * rho0 * inv_rho_i * inv_rho_i);
             }
         }
         if VISCOSITY {
@@ -216,7 +264,7 @@ fn force_pass_with<const PRESSURE: bool, const VISCOSITY: bool, const COLOUR: bo
         let mut out = ForceOut::default();
         if COLOUR {
             n *= mass;
-            lap = (lap + colour_self_laplacian / rho_i) * mass;
+            lap = (lap + colour_self_laplacian * inv_rho_i) * mass;
             if let Some(w) = wall {
                 // c_S of the walls is D itself (m/ρ → dV, ρ → ρ0).
                 n += w.density_gradient;
@@ -227,7 +275,7 @@ fn force_pass_with<const PRESSURE: bool, const VISCOSITY: bool, const COLOUR: bo
             out.surface = n2 > threshold2;
             if apply_tension && out.surface {
                 // Eq. 19: f = −σ ∇²c_S n/|n|, as acceleration f/ρ_i.
-                a -= n * (sigma * lap / (n2.sqrt() * rho_i));
+                a -= n * (sigma * lap * inv_rho_i / n2.sqrt());
             }
             out.normal = n;
         }

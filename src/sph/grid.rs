@@ -36,6 +36,13 @@ struct NeighbourChunk {
     list: Vec<u32>,
 }
 
+/// The merged neighbour runs of one cell (at most 27).
+#[derive(Clone, Copy, Debug, Default)]
+struct CellRuns {
+    len: usize,
+    runs: [(u32, u32); 27],
+}
+
 /// The grid and the neighbour lists of one fluid, reused from step to step (nothing is
 /// allocated once the buffers have grown to the particle count).
 #[derive(Clone, Debug, Default)]
@@ -57,6 +64,8 @@ pub struct NeighbourGrid {
     range_offsets: Vec<u32>,
     /// Merged runs (in sorted order) of the 27 cells around a cell.
     ranges: Vec<(u32, u32)>,
+    /// Per-cell scratch for the parallel computation of `ranges`.
+    cell_runs: Vec<CellRuns>,
     /// Cell of each particle, by particle index.
     particle_cell: Vec<u32>,
     chunks: Vec<NeighbourChunk>,
@@ -80,9 +89,9 @@ impl NeighbourGrid {
         parallel: bool,
         scratch: &mut PermuteScratch,
     ) {
-        self.sort(&particles.position, h, ordering);
+        self.sort(&particles.position, h, ordering, parallel);
         if ordering != CellOrdering::Unsorted {
-            particles.permute(&self.order, scratch);
+            particles.permute(&self.order, scratch, parallel);
             // The arrays are now in sorted order: the sorted index of a particle is its index.
             for (k, e) in self.sorted.iter_mut().enumerate() {
                 e.1 = k as u32;
@@ -94,7 +103,7 @@ impl NeighbourGrid {
     /// Builds the grid and neighbour lists over `positions` as they are (no reordering), for
     /// radius `h`. Neighbour indices refer to `positions`.
     pub fn build_unsorted(&mut self, positions: &[Vec3], h: f32, parallel: bool) {
-        self.sort(positions, h, CellOrdering::Unsorted);
+        self.sort(positions, h, CellOrdering::Unsorted, parallel);
         self.build(positions, parallel);
     }
 
@@ -123,19 +132,21 @@ impl NeighbourGrid {
     }
 
     /// Step 1 and 2: cell keys and the sorted order.
-    fn sort(&mut self, positions: &[Vec3], h: f32, ordering: CellOrdering) {
+    fn sort(&mut self, positions: &[Vec3], h: f32, ordering: CellOrdering, parallel: bool) {
         self.h = h;
         self.ordering = ordering;
         // A cell a hair wider than h, with coordinates computed in f64: a pair the f32 distance
         // test accepts is then never two cells apart.
         let inv_cell = 1.0 / (h as f64 * (1.0 + 1e-6));
         let morton = ordering != CellOrdering::RowMajor;
+        let key = |(i, p): (usize, &Vec3)| (cell_key(cell_coord(*p, inv_cell), morton), i as u32);
         self.sorted.clear();
-        self.sorted
-            .extend(positions.iter().enumerate().map(|(i, p)| {
-                let c = cell_coord(*p, inv_cell);
-                (cell_key(c, morton), i as u32)
-            }));
+        if parallel {
+            self.sorted
+                .par_extend(positions.par_iter().enumerate().map(key));
+        } else {
+            self.sorted.extend(positions.iter().enumerate().map(key));
+        }
         // Stable sort: adaptive (nearly linear) on the almost-sorted keys of the last step.
         self.sorted.sort_by_key(|e| e.0);
         self.order.clear();
@@ -178,41 +189,61 @@ impl NeighbourGrid {
             self.table[s] = (key, c as u32);
         }
 
-        // Merged neighbour-cell runs of each cell.
+        // Merged neighbour-cell runs of each cell (in parallel: one hash lookup per cell of
+        // the 3×3×3 block).
         let morton = self.ordering != CellOrdering::RowMajor;
-        self.range_offsets.clear();
-        self.ranges.clear();
-        let mut runs: Vec<(u32, u32)> = Vec::with_capacity(27);
-        for c in 0..cells {
-            self.range_offsets.push(self.ranges.len() as u32);
-            let [x, y, z] = self.cell_coord[c];
-            runs.clear();
+        let (table, cell_coord, cell_start) = (&self.table, &self.cell_coord, &self.cell_start);
+        let runs_of = |c: usize, out: &mut CellRuns| {
+            let [x, y, z] = cell_coord[c];
+            let mut runs = [(0u32, 0u32); 27];
+            let mut n = 0;
             for dz in -1..=1 {
                 for dy in -1..=1 {
                     for dx in -1..=1 {
                         let nc =
                             [x + dx, y + dy, z + dz].map(|v| v.clamp(-COORD_LIMIT, COORD_LIMIT));
-                        let key = cell_key(nc.map(|v| v + COORD_OFFSET), morton);
-                        if let Some(nc) = lookup(&self.table, mask, key) {
-                            let run = (self.cell_start[nc], self.cell_start[nc + 1]);
-                            // Clamped coordinates can name the same cell twice.
-                            if !runs.contains(&run) {
-                                runs.push(run);
-                            }
+                        if let Some(nc) =
+                            lookup(table, mask, cell_key(nc.map(|v| v + COORD_OFFSET), morton))
+                        {
+                            runs[n] = (cell_start[nc], cell_start[nc + 1]);
+                            n += 1;
                         }
                     }
                 }
             }
+            let runs = &mut runs[..n];
             runs.sort_unstable();
-            let first = self.ranges.len();
+            // Merge runs adjacent in memory (common along the curve); clamped coordinates can
+            // name one cell twice, which the merge drops.
+            out.len = 0;
             for &(a, b) in runs.iter() {
-                // Merge runs that are adjacent in memory (common along the curve).
-                let len = self.ranges.len();
-                match self.ranges.last_mut() {
-                    Some(last) if last.1 == a && len > first => last.1 = b,
-                    _ => self.ranges.push((a, b)),
+                match out.len.checked_sub(1).map(|l| &mut out.runs[l]) {
+                    Some(last) if *last == (a, b) => {}
+                    Some(last) if last.1 == a => last.1 = b,
+                    _ => {
+                        out.runs[out.len] = (a, b);
+                        out.len += 1;
+                    }
                 }
             }
+        };
+        self.cell_runs.resize(cells, CellRuns::default());
+        if parallel {
+            self.cell_runs
+                .par_iter_mut()
+                .enumerate()
+                .with_min_len(64)
+                .for_each(|(c, out)| runs_of(c, out));
+        } else {
+            for (c, out) in self.cell_runs.iter_mut().enumerate() {
+                runs_of(c, out);
+            }
+        }
+        self.range_offsets.clear();
+        self.ranges.clear();
+        for r in &self.cell_runs[..cells] {
+            self.range_offsets.push(self.ranges.len() as u32);
+            self.ranges.extend_from_slice(&r.runs[..r.len]);
         }
         self.range_offsets.push(self.ranges.len() as u32);
 
@@ -268,6 +299,14 @@ struct ListContext<'a> {
 
 impl ListContext<'_> {
     fn fill(&self, ci: usize, chunk: &mut NeighbourChunk) {
+        match self.order {
+            None => self.fill_with(ci, chunk, |k| k),
+            Some(order) => self.fill_with(ci, chunk, |k| order[k] as usize),
+        }
+    }
+
+    #[inline(always)]
+    fn fill_with(&self, ci: usize, chunk: &mut NeighbourChunk, index_of: impl Fn(usize) -> usize) {
         let start = ci * CHUNK;
         let end = (start + CHUNK).min(self.positions.len());
         chunk.offsets.clear();
@@ -278,20 +317,23 @@ impl ListContext<'_> {
             let c = self.particle_cell[i] as usize;
             let runs =
                 &self.ranges[self.range_offsets[c] as usize..self.range_offsets[c + 1] as usize];
+            let candidates: usize = runs.iter().map(|&(a, b)| (b - a) as usize).sum();
+            // Branch-free compaction: write every candidate, advance only past neighbours (a
+            // data-dependent branch here mispredicts on a good part of the ~200 candidates).
+            let base = chunk.list.len();
+            chunk.list.resize(base + candidates, 0);
+            let out = &mut chunk.list[base..];
+            let mut found = 0;
             for &(a, b) in runs {
-                for k in a as usize..b as usize {
-                    let d2 = (xi - self.sorted_position[k]).length_squared();
-                    if d2 < self.h2 {
-                        let j = match self.order {
-                            Some(order) => order[k] as usize,
-                            None => k,
-                        };
-                        if j != i {
-                            chunk.list.push(j as u32);
-                        }
-                    }
+                let (a, b) = (a as usize, b as usize);
+                for (k, xk) in (a..b).zip(&self.sorted_position[a..b]) {
+                    let d2 = (xi - *xk).length_squared();
+                    let j = index_of(k);
+                    out[found] = j as u32;
+                    found += (d2 < self.h2 && j != i) as usize;
                 }
             }
+            chunk.list.truncate(base + found);
             chunk.offsets.push(chunk.list.len() as u32);
         }
     }

@@ -5,6 +5,7 @@
 //! [`ParticleSet::id`] follows each particle through the reordering.
 
 use glam::Vec3;
+use rayon::prelude::*;
 
 /// All per-particle fields of one fluid. Every `Vec` has the same length.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -81,26 +82,36 @@ impl ParticleSet {
     }
 
     /// Reorders every field so that new index `k` holds old particle `order[k]`.
-    /// `order` must be a permutation of `0..len`.
-    pub fn permute(&mut self, order: &[u32], scratch: &mut PermuteScratch) {
+    /// `order` must be a permutation of `0..len`. `parallel` gathers on rayon's pool.
+    pub fn permute(&mut self, order: &[u32], scratch: &mut PermuteScratch, parallel: bool) {
         debug_assert_eq!(order.len(), self.len());
-        permute_field(&mut self.id, order, &mut scratch.u);
-        permute_field(&mut self.position, order, &mut scratch.v3);
-        permute_field(&mut self.velocity, order, &mut scratch.v3);
-        permute_field(&mut self.velocity_half, order, &mut scratch.v3);
-        permute_field(&mut self.acceleration, order, &mut scratch.v3);
-        permute_field(&mut self.density, order, &mut scratch.f);
-        permute_field(&mut self.pressure, order, &mut scratch.f);
-        permute_field(&mut self.normal, order, &mut scratch.v3);
-        permute_field(&mut self.surface, order, &mut scratch.b);
+        permute_field(&mut self.id, order, &mut scratch.u, parallel);
+        permute_field(&mut self.position, order, &mut scratch.v3, parallel);
+        permute_field(&mut self.velocity, order, &mut scratch.v3, parallel);
+        permute_field(&mut self.velocity_half, order, &mut scratch.v3, parallel);
+        permute_field(&mut self.acceleration, order, &mut scratch.v3, parallel);
+        permute_field(&mut self.density, order, &mut scratch.f, parallel);
+        permute_field(&mut self.pressure, order, &mut scratch.f, parallel);
+        permute_field(&mut self.normal, order, &mut scratch.v3, parallel);
+        permute_field(&mut self.surface, order, &mut scratch.b, parallel);
     }
 }
 
 /// Gathers `field` through `order` into `scratch`, then swaps the two (no allocation once
 /// `scratch` has grown to the field's length).
-fn permute_field<T: Copy>(field: &mut Vec<T>, order: &[u32], scratch: &mut Vec<T>) {
+fn permute_field<T: Copy + Send + Sync>(
+    field: &mut Vec<T>,
+    order: &[u32],
+    scratch: &mut Vec<T>,
+    parallel: bool,
+) {
     scratch.clear();
-    scratch.extend(order.iter().map(|&i| field[i as usize]));
+    if parallel {
+        let f = &*field;
+        scratch.par_extend(order.par_iter().map(|&i| f[i as usize]));
+    } else {
+        scratch.extend(order.iter().map(|&i| field[i as usize]));
+    }
     std::mem::swap(field, scratch);
 }
 
@@ -117,7 +128,7 @@ mod tests {
             p.surface[i] = i.is_multiple_of(2);
         }
         let mut s = PermuteScratch::default();
-        p.permute(&[3, 0, 4, 1, 2], &mut s);
+        p.permute(&[3, 0, 4, 1, 2], &mut s, false);
         assert_eq!(p.id, vec![3, 0, 4, 1, 2]);
         for k in 0..5 {
             let old = p.id[k] as usize;

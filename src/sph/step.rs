@@ -67,6 +67,7 @@ impl std::error::Error for StepError {}
 pub struct Solver {
     grid: NeighbourGrid,
     scratch: PermuteScratch,
+    inv_density: Vec<f32>,
     /// Timings of the last step.
     pub last: StageTimings,
     /// Timings summed over all steps since creation or [`Solver::reset_timings`].
@@ -130,6 +131,7 @@ impl Solver {
                 mass,
                 &params,
                 container,
+                &mut self.inv_density,
             );
             t.density = t0.elapsed();
         }
@@ -144,6 +146,7 @@ impl Solver {
                 mass,
                 &params,
                 container,
+                &self.inv_density,
             );
             t.forces = t0.elapsed();
         }
