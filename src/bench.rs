@@ -1,6 +1,7 @@
 //! The step benchmark: particle-steps per second of the whole step and of each stage, for a
 //! dam break of N particles (what `tidepool bench` prints and docs/benchmarks.md records).
 
+use crate::sph::particles::PermuteScratch;
 use crate::sph::{
     CellOrdering, FluidParams, FluidStats, Solver, StageTimings, StepError, scenario,
 };
@@ -34,21 +35,50 @@ impl BenchRow {
     }
 }
 
-/// Runs a dam break of about `n` particles: `warmup` untimed steps (so the column is moving),
-/// then `steps` timed ones.
-pub fn run(
-    n: usize,
-    warmup: usize,
-    steps: usize,
-    ordering: CellOrdering,
-    parallel: bool,
-) -> Result<BenchRow, Box<dyn std::error::Error>> {
+/// How a benchmark run is set up.
+#[derive(Clone, Copy, Debug)]
+pub struct BenchConfig {
+    /// Untimed steps first (so the column is moving).
+    pub warmup: usize,
+    /// Timed steps.
+    pub steps: usize,
+    /// Grid memory layout.
+    pub ordering: CellOrdering,
+    /// Use rayon's pool.
+    pub parallel: bool,
+    /// Start from the particles in a random memory order, as in a fluid that has mixed for a
+    /// long time (the lattice a scene starts from is already in near cell order).
+    pub shuffle: bool,
+}
+
+/// Runs a dam break of about `n` particles as `config` says.
+pub fn run(n: usize, config: BenchConfig) -> Result<BenchRow, Box<dyn std::error::Error>> {
+    let BenchConfig {
+        warmup,
+        steps,
+        ordering,
+        parallel,
+        shuffle,
+    } = config;
     let params = FluidParams {
         ordering,
         parallel,
         ..FluidParams::water()
     };
     let mut s = scenario::dam_break(params, n)?;
+    if shuffle {
+        let mut order: Vec<u32> = (0..s.fluid.len() as u32).collect();
+        let mut seed = 0x9E37_79B9_7F4A_7C15_u64;
+        for i in (1..order.len()).rev() {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            order.swap(i, (seed >> 33) as usize % (i + 1));
+        }
+        s.fluid
+            .particles
+            .permute(&order, &mut PermuteScratch::default(), false);
+    }
     let mut solver = Solver::new();
     let mut step = |solver: &mut Solver| -> Result<(), StepError> {
         solver.step(&mut s.fluid, &s.container, &[])

@@ -9,7 +9,7 @@ const USAGE: &str = "tidepool — SPH fluid sandbox (Müller et al. 2003)
 USAGE:
     tidepool run [--scenario dam-break|resting-tank] [--particles N] [--seconds S] [--serial]
         Headless run of a built-in scenario; prints a JSON summary on stdout.
-    tidepool bench [--particles N]... [--steps K] [--warmup K] [--ordering z|row|none] [--serial] [--threads N]
+    tidepool bench [--particles N]... [--steps K] [--warmup K] [--ordering z|row|none] [--shuffle] [--serial] [--threads N]
         Particle-steps per second of the whole step and of each stage (Markdown table).
     tidepool help
         This text. (The sandbox window comes with the Bevy app.)";
@@ -118,17 +118,24 @@ fn run(args: &[String]) -> Result<(), String> {
 fn bench_cmd(args: &[String]) -> Result<(), String> {
     let mut a = Args { rest: args };
     let mut sizes = Vec::new();
-    let (mut steps, mut warmup, mut ordering, mut parallel, mut threads) =
-        (100usize, 50usize, CellOrdering::ZOrder, true, None::<usize>);
+    let mut config = bench::BenchConfig {
+        warmup: 50,
+        steps: 100,
+        ordering: CellOrdering::ZOrder,
+        parallel: true,
+        shuffle: false,
+    };
+    let mut threads = None::<usize>;
     while let Some(flag) = a.next() {
         match flag {
             "--particles" => sizes.push(a.value(flag)?),
-            "--steps" => steps = a.value(flag)?,
-            "--warmup" => warmup = a.value(flag)?,
-            "--serial" => parallel = false,
+            "--steps" => config.steps = a.value(flag)?,
+            "--warmup" => config.warmup = a.value(flag)?,
+            "--serial" => config.parallel = false,
+            "--shuffle" => config.shuffle = true,
             "--threads" => threads = Some(a.value(flag)?),
             "--ordering" => {
-                ordering = match a.value::<String>(flag)?.as_str() {
+                config.ordering = match a.value::<String>(flag)?.as_str() {
                     "z" => CellOrdering::ZOrder,
                     "row" => CellOrdering::RowMajor,
                     "none" => CellOrdering::Unsorted,
@@ -145,7 +152,7 @@ fn bench_cmd(args: &[String]) -> Result<(), String> {
     if sizes.is_empty() {
         sizes = vec![1_000, 10_000, 50_000, 100_000];
     }
-    if steps == 0 {
+    if config.steps == 0 {
         return Err("--steps must be at least 1".into());
     }
     if let Some(t) = threads {
@@ -156,17 +163,25 @@ fn bench_cmd(args: &[String]) -> Result<(), String> {
     }
     let mut rows = Vec::new();
     for n in sizes {
-        let row = bench::run(n, warmup, steps, ordering, parallel).map_err(|e| e.to_string())?;
+        let row = bench::run(n, config).map_err(|e| e.to_string())?;
         eprintln!("measured {} particles", row.particles);
         rows.push(row);
     }
     println!(
-        "ordering {ordering:?}, {} threads, {steps} steps after {warmup} warm-up steps (Mp·steps/s = million particle-steps per second)\n",
-        if parallel {
+        "ordering {:?}{}, {} threads, {} steps after {} warm-up steps (Mp·steps/s = million particle-steps per second)\n",
+        config.ordering,
+        if config.shuffle {
+            ", shuffled start"
+        } else {
+            ""
+        },
+        if config.parallel {
             rayon::current_num_threads()
         } else {
             1
-        }
+        },
+        config.steps,
+        config.warmup
     );
     print!("{}", bench::markdown(&rows));
     Ok(())
