@@ -34,6 +34,8 @@ struct NeighbourChunk {
     /// `offsets[l]..offsets[l + 1]` indexes `list` for the chunk's `l`-th particle.
     offsets: Vec<u32>,
     list: Vec<u32>,
+    /// Candidate buffer of the branch-free compaction.
+    scratch: Vec<u32>,
 }
 
 /// The merged neighbour runs of one cell (at most 27).
@@ -320,9 +322,11 @@ impl ListContext<'_> {
             let candidates: usize = runs.iter().map(|&(a, b)| (b - a) as usize).sum();
             // Branch-free compaction: write every candidate, advance only past neighbours (a
             // data-dependent branch here mispredicts on a good part of the ~200 candidates).
-            let base = chunk.list.len();
-            chunk.list.resize(base + candidates, 0);
-            let out = &mut chunk.list[base..];
+            // The scratch only ever grows, so this costs no fill per particle.
+            if chunk.scratch.len() < candidates {
+                chunk.scratch.resize(candidates, 0);
+            }
+            let out = &mut chunk.scratch[..];
             let mut found = 0;
             for &(a, b) in runs {
                 let (a, b) = (a as usize, b as usize);
@@ -333,7 +337,7 @@ impl ListContext<'_> {
                     found += (d2 < self.h2 && j != i) as usize;
                 }
             }
-            chunk.list.truncate(base + found);
+            chunk.list.extend_from_slice(&chunk.scratch[..found]);
             chunk.offsets.push(chunk.list.len() as u32);
         }
     }
