@@ -98,84 +98,50 @@ pub fn force_pass(
     container: &BoxContainer,
     inv_density: &[f32],
 ) {
+    let input = ForceInput {
+        grid,
+        kernels,
+        mass,
+        params,
+        container,
+        inv_density,
+    };
     let m = params.models;
-    match (m.pressure, m.viscosity, m.needs_colour_field()) {
-        (true, true, true) => force_pass_with::<true, true, true>(
-            particles,
-            grid,
-            kernels,
-            mass,
-            params,
-            container,
-            inv_density,
-        ),
-        (true, true, false) => force_pass_with::<true, true, false>(
-            particles,
-            grid,
-            kernels,
-            mass,
-            params,
-            container,
-            inv_density,
-        ),
-        (true, false, true) => force_pass_with::<true, false, true>(
-            particles,
-            grid,
-            kernels,
-            mass,
-            params,
-            container,
-            inv_density,
-        ),
-        (true, false, false) => force_pass_with::<true, false, false>(
-            particles,
-            grid,
-            kernels,
-            mass,
-            params,
-            container,
-            inv_density,
-        ),
-        (false, true, true) => force_pass_with::<false, true, true>(
-            particles,
-            grid,
-            kernels,
-            mass,
-            params,
-            container,
-            inv_density,
-        ),
-        (false, true, false) => force_pass_with::<false, true, false>(
-            particles,
-            grid,
-            kernels,
-            mass,
-            params,
-            container,
-            inv_density,
-        ),
-        (false, false, true) => force_pass_with::<false, false, true>(
-            particles,
-            grid,
-            kernels,
-            mass,
-            params,
-            container,
-            inv_density,
-        ),
-        (false, false, false) => {}
-    }
+    let pass = match (m.pressure, m.viscosity, m.needs_colour_field()) {
+        (true, true, true) => force_pass_with::<true, true, true>,
+        (true, true, false) => force_pass_with::<true, true, false>,
+        (true, false, true) => force_pass_with::<true, false, true>,
+        (true, false, false) => force_pass_with::<true, false, false>,
+        (false, true, true) => force_pass_with::<false, true, true>,
+        (false, true, false) => force_pass_with::<false, true, false>,
+        (false, false, true) => force_pass_with::<false, false, true>,
+        (false, false, false) => return,
+    };
+    pass(particles, &input);
+}
+
+/// The read-only inputs of the force pass.
+struct ForceInput<'a> {
+    grid: &'a NeighbourGrid,
+    kernels: &'a Kernels,
+    mass: f32,
+    params: &'a FluidParams,
+    container: &'a BoxContainer,
+    inv_density: &'a [f32],
 }
 
 fn force_pass_with<const PRESSURE: bool, const VISCOSITY: bool, const COLOUR: bool>(
     particles: &mut ParticleSet,
-    grid: &NeighbourGrid,
-    kernels: &Kernels,
-    mass: f32,
-    params: &FluidParams,
-    container: &BoxContainer,
-    inv_density: &[f32],
+    input: &ForceInput,
 ) {
+    let ForceInput {
+        grid,
+        kernels,
+        mass,
+        params,
+        container,
+        inv_density,
+    } = *input;
     let ParticleSet {
         position,
         velocity,
