@@ -29,8 +29,8 @@ pub fn dam_break(params: FluidParams, n: usize) -> Result<Scenario, FluidError> 
     Ok(Scenario { fluid, container })
 }
 
-/// A resting tank with about `n` particles: a block of water as wide as its box, filled to
-/// `fill` of the box height, that only has to settle.
+/// A resting tank with about `n` particles: a block of water as wide as its box and
+/// `aspect_height` times as high as wide, in a box half again as high, that only has to settle.
 pub fn resting_tank(
     params: FluidParams,
     n: usize,
