@@ -74,6 +74,9 @@ fn run(args: &[String]) -> Result<(), String> {
             "--seconds must be a finite number >= 0, got {seconds}"
         ));
     }
+    if n == 0 {
+        return Err("--particles must be at least 1".into());
+    }
     let params = FluidParams {
         parallel,
         ..FluidParams::water()
@@ -154,6 +157,9 @@ fn bench_cmd(args: &[String]) -> Result<(), String> {
     }
     if config.steps == 0 {
         return Err("--steps must be at least 1".into());
+    }
+    if sizes.contains(&0) {
+        return Err("--particles must be at least 1".into());
     }
     if let Some(t) = threads {
         rayon::ThreadPoolBuilder::new()

@@ -59,6 +59,8 @@ fn bad_arguments_fail_with_a_reason() {
         &["run", "--seconds", "-1"],
         &["run", "--scenario", "nope"],
         &["run", "--bogus"],
+        &["run", "--particles", "0"],
+        &["run", "--particles", "100000000"],
         &["bench", "--ordering", "spiral"],
         &["frobnicate"],
     ] {
