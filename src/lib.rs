@@ -7,6 +7,8 @@
 //!   force fields, diagnostics. No Bevy import.
 //! - [`bench`]: the particle-steps-per-second benchmark behind `tidepool bench`.
 
+#![warn(missing_docs)]
+
 pub mod bench;
 pub mod sph;
 

@@ -150,7 +150,11 @@ impl NeighbourGrid {
             self.sorted.extend(positions.iter().enumerate().map(key));
         }
         // Stable sort: adaptive (nearly linear) on the almost-sorted keys of the last step.
-        self.sorted.sort_by_key(|e| e.0);
+        if parallel {
+            self.sorted.par_sort_by_key(|e| e.0);
+        } else {
+            self.sorted.sort_by_key(|e| e.0);
+        }
         self.order.clear();
         self.order.extend(self.sorted.iter().map(|e| e.1));
     }
