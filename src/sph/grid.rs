@@ -16,7 +16,7 @@
 
 use super::params::CellOrdering;
 use super::particles::{ParticleSet, PermuteScratch};
-use glam::Vec3;
+use glam::{Vec3, Vec3A};
 use rayon::prelude::*;
 
 /// Particles per neighbour-list chunk (the unit of parallel work).
@@ -54,8 +54,8 @@ pub struct NeighbourGrid {
     /// (cell key, particle index), sorted by key (stable, so ties keep their order).
     sorted: Vec<(u64, u32)>,
     order: Vec<u32>,
-    /// Positions in sorted order (only filled for [`CellOrdering::Unsorted`]).
-    sorted_position: Vec<Vec3>,
+    /// Positions in sorted order, 16-byte aligned (one SSE load per candidate).
+    sorted_position: Vec<Vec3A>,
     cell_key: Vec<u64>,
     cell_coord: Vec<[i64; 3]>,
     /// `cell_start[c]..cell_start[c + 1]`: the cell's run in sorted order.
@@ -253,12 +253,23 @@ impl NeighbourGrid {
         }
         self.range_offsets.push(self.ranges.len() as u32);
 
-        // Positions in sorted order: the arrays themselves, or a gathered copy.
+        // Positions in sorted order as aligned vectors (a copy costs less than the unaligned
+        // loads it saves in the candidate loop).
         let unsorted = self.ordering == CellOrdering::Unsorted;
-        if unsorted {
-            self.sorted_position.clear();
+        let order = &self.order;
+        let sorted_at = |k: usize| {
+            Vec3A::from(if unsorted {
+                positions[order[k] as usize]
+            } else {
+                positions[k]
+            })
+        };
+        self.sorted_position.clear();
+        if parallel {
             self.sorted_position
-                .extend(self.order.iter().map(|&i| positions[i as usize]));
+                .par_extend((0..n).into_par_iter().map(sorted_at));
+        } else {
+            self.sorted_position.extend((0..n).map(sorted_at));
         }
 
         // Neighbour lists, chunk by chunk.
@@ -268,11 +279,7 @@ impl NeighbourGrid {
         let ctx = ListContext {
             h2: self.h * self.h,
             positions,
-            sorted_position: if unsorted {
-                &self.sorted_position
-            } else {
-                positions
-            },
+            sorted_position: &self.sorted_position,
             order: if unsorted { Some(&self.order) } else { None },
             particle_cell: &self.particle_cell,
             range_offsets: &self.range_offsets,
@@ -296,7 +303,7 @@ impl NeighbourGrid {
 struct ListContext<'a> {
     h2: f32,
     positions: &'a [Vec3],
-    sorted_position: &'a [Vec3],
+    sorted_position: &'a [Vec3A],
     order: Option<&'a [u32]>,
     particle_cell: &'a [u32],
     range_offsets: &'a [u32],
@@ -319,7 +326,7 @@ impl ListContext<'_> {
         chunk.list.clear();
         chunk.offsets.push(0);
         for i in start..end {
-            let xi = self.positions[i];
+            let xi = Vec3A::from(self.positions[i]);
             let c = self.particle_cell[i] as usize;
             let runs =
                 &self.ranges[self.range_offsets[c] as usize..self.range_offsets[c + 1] as usize];
