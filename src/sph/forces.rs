@@ -14,7 +14,7 @@ use super::grid::NeighbourGrid;
 use super::kernel::Kernels;
 use super::params::FluidParams;
 use super::particles::ParticleSet;
-use glam::Vec3;
+use glam::{Vec3, Vec3A};
 use rayon::prelude::*;
 
 /// Minimum work per rayon task.
@@ -47,7 +47,7 @@ pub fn density_pass(
     inv_density: &mut Vec<f32>,
 ) {
     let parallel = params.parallel;
-    let position = &particles.position;
+    let position = grid.aligned_positions();
     let self_term = kernels.poly6(0.0);
     let rho0 = params.rest_density;
     fill(parallel, &mut particles.density, |i| {
@@ -58,7 +58,7 @@ pub fn density_pass(
             .map(|&j| kernels.poly6((xi - position[j as usize]).length_squared()))
             .sum();
         let wall = container
-            .wall_terms(xi, kernels)
+            .wall_terms(xi.into(), kernels)
             .map_or(0.0, |t| rho0 * t.density_fraction);
         mass * (self_term + sum) + wall
     });
@@ -143,7 +143,6 @@ fn force_pass_with<const PRESSURE: bool, const VISCOSITY: bool, const COLOUR: bo
         inv_density,
     } = *input;
     let ParticleSet {
-        position,
         velocity,
         pressure,
         acceleration,
@@ -151,7 +150,9 @@ fn force_pass_with<const PRESSURE: bool, const VISCOSITY: bool, const COLOUR: bo
         surface,
         ..
     } = particles;
-    let (position, velocity, pressure) = (&*position, &*velocity, &*pressure);
+    let (velocity, pressure) = (&*velocity, &*pressure);
+    // Aligned copies of the positions (same values): SSE loads in the neighbour loop.
+    let position = grid.aligned_positions();
     let mu = params.viscosity;
     let rho0 = params.rest_density;
     let sigma = params.surface_tension;
@@ -163,12 +164,12 @@ fn force_pass_with<const PRESSURE: bool, const VISCOSITY: bool, const COLOUR: bo
 
     let per_particle = |i: usize| -> ForceOut {
         let xi = position[i];
-        let vi = velocity[i];
+        let vi = Vec3A::from(velocity[i]);
         let p_i = pressure[i];
         // The sums below carry 1/ρ_j per pair; the common factors m/ρ_i are applied once after.
-        let mut sum_pressure = Vec3::ZERO;
-        let mut sum_viscosity = Vec3::ZERO;
-        let mut n = Vec3::ZERO;
+        let mut sum_pressure = Vec3A::ZERO;
+        let mut sum_viscosity = Vec3A::ZERO;
+        let mut n = Vec3A::ZERO;
         let mut lap = 0.0_f32;
         for &j in grid.neighbours(i) {
             let j = j as usize;
@@ -185,9 +186,9 @@ fn force_pass_with<const PRESSURE: bool, const VISCOSITY: bool, const COLOUR: bo
                     let dir = if r2 > coincident2 {
                         r * d.recip()
                     } else if i < j {
-                        Vec3::Y
+                        Vec3A::Y
                     } else {
-                        -Vec3::Y
+                        -Vec3A::Y
                     };
                     sum_pressure +=
                         dir * (kernels.spiky_grad_magnitude(d) * (p_i + pressure[j]) * w_j);
@@ -195,18 +196,21 @@ fn force_pass_with<const PRESSURE: bool, const VISCOSITY: bool, const COLOUR: bo
                 if VISCOSITY {
                     // Eq. 14 with the viscosity Laplacian (eq. 22), as acceleration:
                     // a_i = μ m/ρ_i Σ_j (v_j − v_i)/ρ_j ∇²W_visc(|x_i − x_j|).
-                    sum_viscosity += (velocity[j] - vi) * (kernels.viscosity_laplacian(d) * w_j);
+                    sum_viscosity +=
+                        (Vec3A::from(velocity[j]) - vi) * (kernels.viscosity_laplacian(d) * w_j);
                 }
             }
             if COLOUR {
                 // Eqs. 15-16: n = ∇c_S = Σ m/ρ_j ∇W_poly6, and ∇²c_S for the curvature.
-                n += kernels.poly6_grad(r) * w_j;
+                n += r * (kernels.poly6_grad_factor(r2) * w_j);
                 lap += kernels.poly6_laplacian(r2) * w_j;
             }
         }
         let inv_rho_i = inv_density[i];
-        let a_pressure = sum_pressure * (-0.5 * inv_rho_i);
-        let a_viscosity = sum_viscosity * inv_rho_i;
+        let a_pressure = Vec3::from(sum_pressure * (-0.5 * inv_rho_i));
+        let a_viscosity = Vec3::from(sum_viscosity * inv_rho_i);
+        let xi = Vec3::from(xi);
+        let mut n = Vec3::from(n);
         let mut a = Vec3::ZERO;
         let wall = if PRESSURE || COLOUR {
             container.wall_terms(xi, kernels)

@@ -54,8 +54,10 @@ pub struct NeighbourGrid {
     /// (cell key, particle index), sorted by key (stable, so ties keep their order).
     sorted: Vec<(u64, u32)>,
     order: Vec<u32>,
-    /// Positions in sorted order, 16-byte aligned (one SSE load per candidate).
-    sorted_position: Vec<Vec3A>,
+    /// Positions by particle index, 16-byte aligned (one SSE load per candidate).
+    aligned: Vec<Vec3A>,
+    /// The same in sorted order (only for [`CellOrdering::Unsorted`]).
+    sorted_aligned: Vec<Vec3A>,
     cell_key: Vec<u64>,
     cell_coord: Vec<[i64; 3]>,
     /// `cell_start[c]..cell_start[c + 1]`: the cell's run in sorted order.
@@ -116,6 +118,12 @@ impl NeighbourGrid {
         let c = &self.chunks[i / CHUNK];
         let l = i % CHUNK;
         &c.list[c.offsets[l] as usize..c.offsets[l + 1] as usize]
+    }
+
+    /// The positions of the last build by particle index, as aligned vectors (for the passes'
+    /// neighbour loops).
+    pub fn aligned_positions(&self) -> &[Vec3A] {
+        &self.aligned
     }
 
     /// Number of ordered neighbour pairs (i, j) found by the last build.
@@ -253,23 +261,23 @@ impl NeighbourGrid {
         }
         self.range_offsets.push(self.ranges.len() as u32);
 
-        // Positions in sorted order as aligned vectors (a copy costs less than the unaligned
-        // loads it saves in the candidate loop).
+        // Positions as aligned vectors (a copy costs less than the unaligned loads it saves in
+        // the candidate loop and the passes), by particle index and, if the arrays are not
+        // reordered, in sorted order too.
         let unsorted = self.ordering == CellOrdering::Unsorted;
-        let order = &self.order;
-        let sorted_at = |k: usize| {
-            Vec3A::from(if unsorted {
-                positions[order[k] as usize]
-            } else {
-                positions[k]
-            })
-        };
-        self.sorted_position.clear();
+        self.aligned.clear();
         if parallel {
-            self.sorted_position
-                .par_extend((0..n).into_par_iter().map(sorted_at));
+            self.aligned
+                .par_extend(positions.par_iter().map(|&p| Vec3A::from(p)));
         } else {
-            self.sorted_position.extend((0..n).map(sorted_at));
+            self.aligned
+                .extend(positions.iter().map(|&p| Vec3A::from(p)));
+        }
+        if unsorted {
+            self.sorted_aligned.clear();
+            let aligned = &self.aligned;
+            self.sorted_aligned
+                .extend(self.order.iter().map(|&i| aligned[i as usize]));
         }
 
         // Neighbour lists, chunk by chunk.
@@ -278,8 +286,12 @@ impl NeighbourGrid {
         self.chunks.truncate(chunk_count);
         let ctx = ListContext {
             h2: self.h * self.h,
-            positions,
-            sorted_position: &self.sorted_position,
+            aligned: &self.aligned,
+            sorted_position: if unsorted {
+                &self.sorted_aligned
+            } else {
+                &self.aligned
+            },
             order: if unsorted { Some(&self.order) } else { None },
             particle_cell: &self.particle_cell,
             range_offsets: &self.range_offsets,
@@ -302,7 +314,7 @@ impl NeighbourGrid {
 /// What a chunk's neighbour-list fill reads.
 struct ListContext<'a> {
     h2: f32,
-    positions: &'a [Vec3],
+    aligned: &'a [Vec3A],
     sorted_position: &'a [Vec3A],
     order: Option<&'a [u32]>,
     particle_cell: &'a [u32],
@@ -321,12 +333,12 @@ impl ListContext<'_> {
     #[inline(always)]
     fn fill_with(&self, ci: usize, chunk: &mut NeighbourChunk, index_of: impl Fn(usize) -> usize) {
         let start = ci * CHUNK;
-        let end = (start + CHUNK).min(self.positions.len());
+        let end = (start + CHUNK).min(self.aligned.len());
         chunk.offsets.clear();
         chunk.list.clear();
         chunk.offsets.push(0);
         for i in start..end {
-            let xi = Vec3A::from(self.positions[i]);
+            let xi = self.aligned[i];
             let c = self.particle_cell[i] as usize;
             let runs =
                 &self.ranges[self.range_offsets[c] as usize..self.range_offsets[c + 1] as usize];

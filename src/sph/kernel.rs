@@ -68,12 +68,17 @@ impl Kernels {
     /// `∇W_poly6 = −945/(32 π h⁹) r (h² − r²)²`, with `r = x_i − x_j`.
     #[inline(always)]
     pub fn poly6_grad(&self, r: Vec3) -> Vec3 {
-        let r2 = r.length_squared();
+        r * self.poly6_grad_factor(r.length_squared())
+    }
+
+    /// The factor `−945/(32 π h⁹) (h² − r²)²` with `∇W_poly6 = r × factor`, taking `r²`.
+    #[inline(always)]
+    pub fn poly6_grad_factor(&self, r2: f32) -> f32 {
         if r2 >= self.h2 {
-            return Vec3::ZERO;
+            return 0.0;
         }
         let d = self.h2 - r2;
-        r * (self.poly6_d * d * d)
+        self.poly6_d * d * d
     }
 
     /// `∇²W_poly6 = −945/(32 π h⁹) (h² − r²)(3h² − 7r²)`, taking `r²`.
