@@ -36,6 +36,9 @@ struct NeighbourChunk {
     list: Vec<u32>,
     /// Candidate buffer of the branch-free compaction.
     scratch: Vec<u32>,
+    /// Positions and particle indices of the current cell's candidates.
+    cand_position: Vec<Vec3A>,
+    cand_index: Vec<u32>,
 }
 
 /// The merged neighbour runs of one cell (at most 27).
@@ -323,45 +326,56 @@ struct ListContext<'a> {
 }
 
 impl ListContext<'_> {
+    /// Neighbour lists of the chunk's particles. The candidates of a cell (the particles of its
+    /// 27 neighbour cells, in run order) are gathered once into a flat, aligned buffer that all
+    /// of the cell's particles then scan in one loop: no per-run overhead, whatever the number
+    /// of runs the cell ordering leaves. Candidates keep their run order, so lists are identical
+    /// whatever the threading.
     fn fill(&self, ci: usize, chunk: &mut NeighbourChunk) {
-        match self.order {
-            None => self.fill_with(ci, chunk, |k| k),
-            Some(order) => self.fill_with(ci, chunk, |k| order[k] as usize),
-        }
-    }
-
-    #[inline(always)]
-    fn fill_with(&self, ci: usize, chunk: &mut NeighbourChunk, index_of: impl Fn(usize) -> usize) {
         let start = ci * CHUNK;
         let end = (start + CHUNK).min(self.aligned.len());
         chunk.offsets.clear();
         chunk.list.clear();
         chunk.offsets.push(0);
+        let mut gathered = u32::MAX;
         for i in start..end {
+            let c = self.particle_cell[i];
+            if c != gathered {
+                self.gather(c as usize, chunk);
+                gathered = c;
+            }
             let xi = self.aligned[i];
-            let c = self.particle_cell[i] as usize;
-            let runs =
-                &self.ranges[self.range_offsets[c] as usize..self.range_offsets[c + 1] as usize];
-            let candidates: usize = runs.iter().map(|&(a, b)| (b - a) as usize).sum();
             // Branch-free compaction: write every candidate, advance only past neighbours (a
             // data-dependent branch here mispredicts on a good part of the ~200 candidates).
             // The scratch only ever grows, so this costs no fill per particle.
-            if chunk.scratch.len() < candidates {
-                chunk.scratch.resize(candidates, 0);
+            let n = chunk.cand_index.len();
+            if chunk.scratch.len() < n {
+                chunk.scratch.resize(n, 0);
             }
-            let out = &mut chunk.scratch[..];
+            let out = &mut chunk.scratch[..n];
             let mut found = 0;
-            for &(a, b) in runs {
-                let (a, b) = (a as usize, b as usize);
-                for (k, xk) in (a..b).zip(&self.sorted_position[a..b]) {
-                    let d2 = (xi - *xk).length_squared();
-                    let j = index_of(k);
-                    out[found] = j as u32;
-                    found += (d2 < self.h2 && j != i) as usize;
-                }
+            for (xk, &j) in chunk.cand_position.iter().zip(&chunk.cand_index) {
+                let d2 = (xi - *xk).length_squared();
+                out[found] = j;
+                found += (d2 < self.h2 && j as usize != i) as usize;
             }
             chunk.list.extend_from_slice(&chunk.scratch[..found]);
             chunk.offsets.push(chunk.list.len() as u32);
+        }
+    }
+
+    /// Copies the candidates of cell `c` (positions and particle indices) into the chunk.
+    fn gather(&self, c: usize, chunk: &mut NeighbourChunk) {
+        chunk.cand_position.clear();
+        chunk.cand_index.clear();
+        let runs = &self.ranges[self.range_offsets[c] as usize..self.range_offsets[c + 1] as usize];
+        for &(a, b) in runs {
+            let (a, b) = (a as usize, b as usize);
+            chunk.cand_position.extend_from_slice(&self.sorted_position[a..b]);
+            match self.order {
+                Some(order) => chunk.cand_index.extend_from_slice(&order[a..b]),
+                None => chunk.cand_index.extend(a as u32..b as u32),
+            }
         }
     }
 }
