@@ -9,7 +9,7 @@
 //! The force pass is compiled once per combination of models (const generics), so a model that
 //! is off costs nothing inside the neighbour loop.
 
-use super::boundary::BoxContainer;
+use super::boundary::{BoxContainer, WallTerms};
 use super::grid::NeighbourGrid;
 use super::kernel::Kernels;
 use super::params::FluidParams;
@@ -35,7 +35,8 @@ pub(crate) fn fill<T: Send>(parallel: bool, out: &mut [T], f: impl Fn(usize) -> 
 }
 
 /// Density `ρ_i = Σ_j m W_poly6(x_i − x_j)` with the self term (eq. 3) plus the walls' share
-/// `ρ0 D` (see [`BoxContainer::wall_terms`]), its inverse into `inv_density`, then pressure
+/// `ρ0 D` (see [`BoxContainer::wall_terms`]); 1/ρ and the wall terms go into `scratch` for
+/// [`force_pass`]; then pressure
 /// `p_i = k (ρ_i − ρ0)` (eq. 12), clamped at zero if the parameters say so.
 pub fn density_pass(
     particles: &mut ParticleSet,
@@ -44,12 +45,20 @@ pub fn density_pass(
     mass: f32,
     params: &FluidParams,
     container: &BoxContainer,
-    inv_density: &mut Vec<f32>,
+    scratch: &mut PassScratch,
 ) {
     let parallel = params.parallel;
     let position = grid.aligned_positions();
     let self_term = kernels.poly6(0.0);
     let rho0 = params.rest_density;
+    let n = particles.len();
+    scratch.walls.resize(n, WallTerms::default());
+    fill(parallel, &mut scratch.walls, |i| {
+        container
+            .wall_terms(position[i].into(), kernels)
+            .unwrap_or_default()
+    });
+    let walls = &scratch.walls;
     fill(parallel, &mut particles.density, |i| {
         let xi = position[i];
         let sum: f32 = grid
@@ -57,15 +66,12 @@ pub fn density_pass(
             .iter()
             .map(|&j| kernels.poly6((xi - position[j as usize]).length_squared()))
             .sum();
-        let wall = container
-            .wall_terms(xi.into(), kernels)
-            .map_or(0.0, |t| rho0 * t.density_fraction);
-        mass * (self_term + sum) + wall
+        mass * (self_term + sum) + rho0 * walls[i].density_fraction
     });
     let k = params.gas_constant;
     let density = &particles.density;
-    inv_density.resize(density.len(), 0.0);
-    fill(parallel, inv_density, |i| density[i].recip());
+    scratch.inv_density.resize(n, 0.0);
+    fill(parallel, &mut scratch.inv_density, |i| density[i].recip());
     if params.clamp_negative_pressure {
         fill(parallel, &mut particles.pressure, |i| {
             k * (density[i] - rho0).max(0.0)
@@ -77,6 +83,14 @@ pub fn density_pass(
     }
 }
 
+/// Per-particle values the density pass leaves for the force pass: 1/ρ and the wall terms
+/// (positions do not move in between). Reused from step to step.
+#[derive(Clone, Debug, Default)]
+pub struct PassScratch {
+    inv_density: Vec<f32>,
+    walls: Vec<WallTerms>,
+}
+
 /// What the force pass produces for one particle.
 #[derive(Clone, Copy, Default)]
 struct ForceOut {
@@ -86,8 +100,8 @@ struct ForceOut {
 }
 
 /// Pressure, viscosity and surface-tension accelerations (and the colour-field normal and
-/// surface flag) for every particle, with the models chosen in `params.models`; `inv_density`
-/// holds 1/ρ from [`density_pass`]. Gravity and
+/// surface flag) for every particle, with the models chosen in `params.models`; `scratch`
+/// comes from [`density_pass`] on the same positions. Gravity and
 /// external fields are added by the integrator.
 pub fn force_pass(
     particles: &mut ParticleSet,
@@ -95,16 +109,15 @@ pub fn force_pass(
     kernels: &Kernels,
     mass: f32,
     params: &FluidParams,
-    container: &BoxContainer,
-    inv_density: &[f32],
+    scratch: &PassScratch,
 ) {
     let input = ForceInput {
         grid,
         kernels,
         mass,
         params,
-        container,
-        inv_density,
+        inv_density: &scratch.inv_density,
+        walls: &scratch.walls,
     };
     let m = params.models;
     let pass = match (m.pressure, m.viscosity, m.needs_colour_field()) {
@@ -126,8 +139,8 @@ struct ForceInput<'a> {
     kernels: &'a Kernels,
     mass: f32,
     params: &'a FluidParams,
-    container: &'a BoxContainer,
     inv_density: &'a [f32],
+    walls: &'a [WallTerms],
 }
 
 fn force_pass_with<const PRESSURE: bool, const VISCOSITY: bool, const COLOUR: bool>(
@@ -139,8 +152,8 @@ fn force_pass_with<const PRESSURE: bool, const VISCOSITY: bool, const COLOUR: bo
         kernels,
         mass,
         params,
-        container,
         inv_density,
+        walls,
     } = *input;
     let ParticleSet {
         velocity,
@@ -209,24 +222,17 @@ fn force_pass_with<const PRESSURE: bool, const VISCOSITY: bool, const COLOUR: bo
         let inv_rho_i = inv_density[i];
         let a_pressure = Vec3::from(sum_pressure * (-0.5 * inv_rho_i));
         let a_viscosity = Vec3::from(sum_viscosity * inv_rho_i);
-        let xi = Vec3::from(xi);
         let mut n = Vec3::from(n);
         let mut a = Vec3::ZERO;
-        let wall = if PRESSURE || COLOUR {
-            container.wall_terms(xi, kernels)
-        } else {
-            None
-        };
+        let wall = &walls[i];
         if PRESSURE {
             a += a_pressure * mass;
-            if let Some(w) = wall {
-                // The walls' share ρ0 D of the density stores internal energy like any other;
-                // the force that conserves it is −(p_i ρ0 / ρ_i²) ∇D, halved as eq. 10 halves
-                // the pressure gradient (Σ_j m (p_i + p_j)/(2ρ_j) ∇W ≈ ½ ∇p in the bulk). The
-                // mirrored form (p_i/ρ_i) ∫∇W_spiky is 2.4× stronger and pumps energy: a resting
-                // tank never settles with it (see boundary.rs).
-                a -= w.density_gradient * (0.5 * p_i * rho0 * inv_rho_i * inv_rho_i);
-            }
+            // The walls' share ρ0 D of the density stores internal energy like any other; the
+            // force that conserves it is −(p_i ρ0 / ρ_i²) ∇D, halved as eq. 10 halves the
+            // pressure gradient (Σ_j m (p_i + p_j)/(2ρ_j) ∇W ≈ ½ ∇p in the bulk). The mirrored
+            // form (p_i/ρ_i) ∫∇W_spiky is 2.4× stronger and pumps energy: a resting tank never
+            // settles with it (see boundary.rs). Zero away from the walls.
+            a -= wall.density_gradient * (0.5 * p_i * rho0 * inv_rho_i * inv_rho_i);
         }
         if VISCOSITY {
             a += a_viscosity * (mu * mass);
@@ -234,12 +240,9 @@ fn force_pass_with<const PRESSURE: bool, const VISCOSITY: bool, const COLOUR: bo
         let mut out = ForceOut::default();
         if COLOUR {
             n *= mass;
-            lap = (lap + colour_self_laplacian * inv_rho_i) * mass;
-            if let Some(w) = wall {
-                // c_S of the walls is D itself (m/ρ → dV, ρ → ρ0).
-                n += w.density_gradient;
-                lap += w.density_laplacian;
-            }
+            // c_S of the walls is D itself (m/ρ → dV, ρ → ρ0).
+            n += wall.density_gradient;
+            lap = (lap + colour_self_laplacian * inv_rho_i) * mass + wall.density_laplacian;
             let n2 = n.length_squared();
             // Section 4: surface particles are those with |n| > l; the tension acts only there.
             out.surface = n2 > threshold2;

@@ -41,7 +41,7 @@ struct NeighbourChunk {
     cand_index: Vec<u32>,
 }
 
-/// The merged neighbour runs of one cell (at most 27).
+/// The index runs of the (at most 27) non-empty cells around one cell.
 #[derive(Clone, Copy, Debug, Default)]
 struct CellRuns {
     len: usize,
@@ -69,7 +69,7 @@ pub struct NeighbourGrid {
     table: Vec<(u64, u32)>,
     /// `range_offsets[c]..range_offsets[c + 1]` indexes `ranges` for cell `c`.
     range_offsets: Vec<u32>,
-    /// Merged runs (in sorted order) of the 27 cells around a cell.
+    /// Index runs (in sorted order) of the 27 cells around each cell.
     ranges: Vec<(u32, u32)>,
     /// Per-cell scratch for the parallel computation of `ranges`.
     cell_runs: Vec<CellRuns>,
@@ -206,14 +206,15 @@ impl NeighbourGrid {
             self.table[s] = (key, c as u32);
         }
 
-        // Merged neighbour-cell runs of each cell (in parallel: one hash lookup per cell of
-        // the 3×3×3 block).
+        // The runs of the 27 cells around each cell, in a fixed (dz, dy, dx) order (in
+        // parallel: one hash lookup per cell of the 3×3×3 block). Cells at the clamp limit can
+        // name one cell twice; only there are duplicates looked for.
         let morton = self.ordering != CellOrdering::RowMajor;
         let (table, cell_coord, cell_start) = (&self.table, &self.cell_coord, &self.cell_start);
         let runs_of = |c: usize, out: &mut CellRuns| {
             let [x, y, z] = cell_coord[c];
-            let mut runs = [(0u32, 0u32); 27];
-            let mut n = 0;
+            let at_limit = [x, y, z].iter().any(|v| v.abs() >= COORD_LIMIT);
+            out.len = 0;
             for dz in -1..=1 {
                 for dy in -1..=1 {
                     for dx in -1..=1 {
@@ -222,24 +223,12 @@ impl NeighbourGrid {
                         if let Some(nc) =
                             lookup(table, mask, cell_key(nc.map(|v| v + COORD_OFFSET), morton))
                         {
-                            runs[n] = (cell_start[nc], cell_start[nc + 1]);
-                            n += 1;
+                            let run = (cell_start[nc], cell_start[nc + 1]);
+                            if !(at_limit && out.runs[..out.len].contains(&run)) {
+                                out.runs[out.len] = run;
+                                out.len += 1;
+                            }
                         }
-                    }
-                }
-            }
-            let runs = &mut runs[..n];
-            runs.sort_unstable();
-            // Merge runs adjacent in memory (common along the curve); clamped coordinates can
-            // name one cell twice, which the merge drops.
-            out.len = 0;
-            for &(a, b) in runs.iter() {
-                match out.len.checked_sub(1).map(|l| &mut out.runs[l]) {
-                    Some(last) if *last == (a, b) => {}
-                    Some(last) if last.1 == a => last.1 = b,
-                    _ => {
-                        out.runs[out.len] = (a, b);
-                        out.len += 1;
                     }
                 }
             }
@@ -371,7 +360,9 @@ impl ListContext<'_> {
         let runs = &self.ranges[self.range_offsets[c] as usize..self.range_offsets[c + 1] as usize];
         for &(a, b) in runs {
             let (a, b) = (a as usize, b as usize);
-            chunk.cand_position.extend_from_slice(&self.sorted_position[a..b]);
+            chunk
+                .cand_position
+                .extend_from_slice(&self.sorted_position[a..b]);
             match self.order {
                 Some(order) => chunk.cand_index.extend_from_slice(&order[a..b]),
                 None => chunk.cand_index.extend(a as u32..b as u32),

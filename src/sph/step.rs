@@ -5,7 +5,7 @@
 use super::boundary::{BoxContainer, ContainerError};
 use super::fields::{FieldError, ForceField};
 use super::fluid::Fluid;
-use super::forces::{density_pass, force_pass};
+use super::forces::{PassScratch, density_pass, force_pass};
 use super::grid::NeighbourGrid;
 use super::particles::PermuteScratch;
 use glam::Vec3;
@@ -67,7 +67,7 @@ impl std::error::Error for StepError {}
 pub struct Solver {
     grid: NeighbourGrid,
     scratch: PermuteScratch,
-    inv_density: Vec<f32>,
+    passes: PassScratch,
     /// Timings of the last step.
     pub last: StageTimings,
     /// Timings summed over all steps since creation or [`Solver::reset_timings`].
@@ -131,7 +131,7 @@ impl Solver {
                 mass,
                 &params,
                 container,
-                &mut self.inv_density,
+                &mut self.passes,
             );
             t.density = t0.elapsed();
         }
@@ -145,8 +145,7 @@ impl Solver {
                 &kernels,
                 mass,
                 &params,
-                container,
-                &self.inv_density,
+                &self.passes,
             );
             t.forces = t0.elapsed();
         }
