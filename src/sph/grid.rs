@@ -87,8 +87,10 @@ impl NeighbourGrid {
 
     /// Sorts `particles` into cell order (unless `ordering` is `Unsorted`) and builds the grid
     /// and the neighbour lists for radius `h`. After this call, [`NeighbourGrid::neighbours`]
-    /// refers to the particles' new indices.
-    pub fn rebuild(
+    /// refers to the particles' new indices. Only the integrated state (ids, positions,
+    /// velocities) is reordered: the derived fields are stale until the step's passes rewrite
+    /// them, which [`crate::sph::Solver::step`] always does.
+    pub(crate) fn rebuild(
         &mut self,
         particles: &mut ParticleSet,
         h: f32,
@@ -98,7 +100,7 @@ impl NeighbourGrid {
     ) {
         self.sort(&particles.position, h, ordering, parallel);
         if ordering != CellOrdering::Unsorted {
-            particles.permute(&self.order, scratch, parallel);
+            particles.permute_state(&self.order, scratch, parallel);
             // The arrays are now in sorted order: the sorted index of a particle is its index.
             for (k, e) in self.sorted.iter_mut().enumerate() {
                 e.1 = k as u32;
@@ -214,15 +216,23 @@ impl NeighbourGrid {
         let runs_of = |c: usize, out: &mut CellRuns| {
             let [x, y, z] = cell_coord[c];
             let at_limit = [x, y, z].iter().any(|v| v.abs() >= COORD_LIMIT);
+            // The keys of the 27 cells from nine per-axis parts (a key is an OR of them).
+            let part = |v: i64, d: i64, shift: u32| -> u64 {
+                let c = ((v + d).clamp(-COORD_LIMIT, COORD_LIMIT) + COORD_OFFSET) as u64;
+                if morton {
+                    spread3(c) << shift
+                } else {
+                    c << (21 * shift)
+                }
+            };
+            let px = [-1, 0, 1].map(|d| part(x, d, 0));
+            let py = [-1, 0, 1].map(|d| part(y, d, 1));
+            let pz = [-1, 0, 1].map(|d| part(z, d, 2));
             out.len = 0;
-            for dz in -1..=1 {
-                for dy in -1..=1 {
-                    for dx in -1..=1 {
-                        let nc =
-                            [x + dx, y + dy, z + dz].map(|v| v.clamp(-COORD_LIMIT, COORD_LIMIT));
-                        if let Some(nc) =
-                            lookup(table, mask, cell_key(nc.map(|v| v + COORD_OFFSET), morton))
-                        {
+            for kz in pz {
+                for ky in py {
+                    for kx in px {
+                        if let Some(nc) = lookup(table, mask, kx | ky | kz) {
                             let run = (cell_start[nc], cell_start[nc + 1]);
                             if !(at_limit && out.runs[..out.len].contains(&run)) {
                                 out.runs[out.len] = run;

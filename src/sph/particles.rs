@@ -97,6 +97,25 @@ impl ParticleSet {
     }
 }
 
+impl ParticleSet {
+    /// Reorders only the integrated state (`id`, `position`, `velocity`, `velocity_half`), as
+    /// [`ParticleSet::permute`] does; the derived fields (density, pressure, acceleration,
+    /// normal, surface) are left as they are, in the old order. For the solver, which rewrites
+    /// all of them in the same step before anyone reads them.
+    pub(crate) fn permute_state(
+        &mut self,
+        order: &[u32],
+        scratch: &mut PermuteScratch,
+        parallel: bool,
+    ) {
+        debug_assert_eq!(order.len(), self.len());
+        permute_field(&mut self.id, order, &mut scratch.u, parallel);
+        permute_field(&mut self.position, order, &mut scratch.v3, parallel);
+        permute_field(&mut self.velocity, order, &mut scratch.v3, parallel);
+        permute_field(&mut self.velocity_half, order, &mut scratch.v3, parallel);
+    }
+}
+
 /// Gathers `field` through `order` into `scratch`, then swaps the two (no allocation once
 /// `scratch` has grown to the field's length).
 fn permute_field<T: Copy + Send + Sync>(
