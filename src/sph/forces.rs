@@ -64,7 +64,7 @@ pub fn density_pass(
         let sum: f32 = grid
             .neighbours(i)
             .iter()
-            .map(|&j| kernels.poly6((xi - position[j as usize]).length_squared()))
+            .map(|&j| kernels.poly6_inside((xi - position[j as usize]).length_squared()))
             .sum();
         mass * (self_term + sum) + rho0 * walls[i].density_fraction
     });

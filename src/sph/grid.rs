@@ -33,9 +33,8 @@ const EMPTY: u64 = u64::MAX;
 struct NeighbourChunk {
     /// `offsets[l]..offsets[l + 1]` indexes `list` for the chunk's `l`-th particle.
     offsets: Vec<u32>,
+    /// The lists, back to back; only ever grows (entries past the last offset are scratch).
     list: Vec<u32>,
-    /// Candidate buffer of the branch-free compaction.
-    scratch: Vec<u32>,
     /// Positions and particle indices of the current cell's candidates.
     cand_position: Vec<Vec3A>,
     cand_index: Vec<u32>,
@@ -309,7 +308,11 @@ impl NeighbourGrid {
                 ctx.fill(ci, chunk);
             }
         }
-        self.neighbour_pairs = self.chunks.iter().map(|c| c.list.len()).sum();
+        self.neighbour_pairs = self
+            .chunks
+            .iter()
+            .map(|c| *c.offsets.last().unwrap_or(&0) as usize)
+            .sum();
     }
 }
 
@@ -334,8 +337,8 @@ impl ListContext<'_> {
         let start = ci * CHUNK;
         let end = (start + CHUNK).min(self.aligned.len());
         chunk.offsets.clear();
-        chunk.list.clear();
         chunk.offsets.push(0);
+        let mut used = 0;
         let mut gathered = u32::MAX;
         for i in start..end {
             let c = self.particle_cell[i];
@@ -344,22 +347,22 @@ impl ListContext<'_> {
                 gathered = c;
             }
             let xi = self.aligned[i];
-            // Branch-free compaction: write every candidate, advance only past neighbours (a
-            // data-dependent branch here mispredicts on a good part of the ~200 candidates).
-            // The scratch only ever grows, so this costs no fill per particle.
+            // Branch-free compaction straight into the list: write every candidate, advance
+            // only past neighbours (a data-dependent branch here mispredicts on a good part of
+            // the ~200 candidates). `list` only ever grows; `used` is its logical length.
             let n = chunk.cand_index.len();
-            if chunk.scratch.len() < n {
-                chunk.scratch.resize(n, 0);
+            if chunk.list.len() < used + n {
+                chunk.list.resize(used + n, 0);
             }
-            let out = &mut chunk.scratch[..n];
+            let out = &mut chunk.list[used..used + n];
             let mut found = 0;
             for (xk, &j) in chunk.cand_position.iter().zip(&chunk.cand_index) {
                 let d2 = (xi - *xk).length_squared();
                 out[found] = j;
                 found += (d2 < self.h2 && j as usize != i) as usize;
             }
-            chunk.list.extend_from_slice(&chunk.scratch[..found]);
-            chunk.offsets.push(chunk.list.len() as u32);
+            used += found;
+            chunk.offsets.push(used as u32);
         }
     }
 

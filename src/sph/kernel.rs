@@ -65,6 +65,14 @@ impl Kernels {
         self.poly6 * d * d * d
     }
 
+    /// [`Kernels::poly6`] for `r² < h²` (a neighbour), without the support test.
+    #[inline(always)]
+    pub fn poly6_inside(&self, r2: f32) -> f32 {
+        debug_assert!(r2 < self.h2);
+        let d = self.h2 - r2;
+        self.poly6 * d * d * d
+    }
+
     /// `∇W_poly6 = −945/(32 π h⁹) r (h² − r²)²`, with `r = x_i − x_j`.
     #[inline(always)]
     pub fn poly6_grad(&self, r: Vec3) -> Vec3 {
