@@ -14,7 +14,7 @@ use super::grid::NeighbourGrid;
 use super::kernel::Kernels;
 use super::params::FluidParams;
 use super::particles::ParticleSet;
-use glam::{Vec3, Vec3A};
+use glam::{Vec3, Vec3A, Vec4};
 use rayon::prelude::*;
 
 /// Minimum work per rayon task.
@@ -81,14 +81,31 @@ pub fn density_pass(
             k * (density[i] - rho0)
         });
     }
+    let (pressure, velocity, inv) = (
+        &particles.pressure,
+        &particles.velocity,
+        &scratch.inv_density,
+    );
+    scratch.position_pw.resize(n, Vec4::ZERO);
+    scratch.velocity_w.resize(n, Vec4::ZERO);
+    fill(parallel, &mut scratch.position_pw, |i| {
+        position[i].extend(pressure[i] * inv[i])
+    });
+    fill(parallel, &mut scratch.velocity_w, |i| {
+        velocity[i].extend(inv[i])
+    });
 }
 
-/// Per-particle values the density pass leaves for the force pass: 1/ρ and the wall terms
-/// (positions do not move in between). Reused from step to step.
+/// Per-particle values the density pass leaves for the force pass: 1/ρ, the wall terms, and
+/// the packed neighbour data (positions do not move in between). Reused from step to step.
 #[derive(Clone, Debug, Default)]
 pub struct PassScratch {
     inv_density: Vec<f32>,
     walls: Vec<WallTerms>,
+    /// Per particle (x, y, z, p/ρ) and (vx, vy, vz, 1/ρ): what a neighbour contributes to the
+    /// force sums, in two aligned loads.
+    position_pw: Vec<Vec4>,
+    velocity_w: Vec<Vec4>,
 }
 
 /// What the force pass produces for one particle.
@@ -118,6 +135,8 @@ pub fn force_pass(
         params,
         inv_density: &scratch.inv_density,
         walls: &scratch.walls,
+        position_pw: &scratch.position_pw,
+        velocity_w: &scratch.velocity_w,
     };
     let m = params.models;
     let pass = match (m.pressure, m.viscosity, m.needs_colour_field()) {
@@ -141,6 +160,8 @@ struct ForceInput<'a> {
     params: &'a FluidParams,
     inv_density: &'a [f32],
     walls: &'a [WallTerms],
+    position_pw: &'a [Vec4],
+    velocity_w: &'a [Vec4],
 }
 
 fn force_pass_with<const PRESSURE: bool, const VISCOSITY: bool, const COLOUR: bool>(
@@ -154,18 +175,17 @@ fn force_pass_with<const PRESSURE: bool, const VISCOSITY: bool, const COLOUR: bo
         params,
         inv_density,
         walls,
+        position_pw,
+        velocity_w,
     } = *input;
     let ParticleSet {
-        velocity,
         pressure,
         acceleration,
         normal,
         surface,
         ..
     } = particles;
-    let (velocity, pressure) = (&*velocity, &*pressure);
-    // Aligned copies of the positions (same values): SSE loads in the neighbour loop.
-    let position = grid.aligned_positions();
+    let pressure = &*pressure;
     let mu = params.viscosity;
     let rho0 = params.rest_density;
     let sigma = params.surface_tension;
@@ -176,8 +196,8 @@ fn force_pass_with<const PRESSURE: bool, const VISCOSITY: bool, const COLOUR: bo
     let colour_self_laplacian = kernels.poly6_laplacian(0.0);
 
     let per_particle = |i: usize| -> ForceOut {
-        let xi = position[i];
-        let vi = Vec3A::from(velocity[i]);
+        let xi = Vec3A::from_vec4(position_pw[i]);
+        let vi = Vec3A::from_vec4(velocity_w[i]);
         let p_i = pressure[i];
         // The sums below carry 1/ρ_j per pair; the common factors m/ρ_i are applied once after.
         let mut sum_pressure = Vec3A::ZERO;
@@ -186,16 +206,18 @@ fn force_pass_with<const PRESSURE: bool, const VISCOSITY: bool, const COLOUR: bo
         let mut lap = 0.0_f32;
         for &j in grid.neighbours(i) {
             let j = j as usize;
-            let r = xi - position[j];
+            let (xj, vj) = (position_pw[j], velocity_w[j]);
+            let r = xi - Vec3A::from_vec4(xj);
             let r2 = r.length_squared();
-            let w_j = inv_density[j];
+            let w_j = vj.w;
             if PRESSURE || VISCOSITY {
                 let d = r2.sqrt();
                 if PRESSURE {
                     // Eq. 10 with the spiky gradient (eq. 21), as acceleration:
-                    // a_i = −m/(2ρ_i) Σ_j (p_i + p_j)/ρ_j ∇W_spiky(x_i − x_j).
-                    // Coincident particles get a direction from their index order instead of
-                    // r/|r| (undefined): still antisymmetric, and they separate.
+                    // a_i = −m/(2ρ_i) Σ_j (p_i + p_j)/ρ_j ∇W_spiky(x_i − x_j),
+                    // with p_j/ρ_j packed beside x_j. Coincident particles get a direction
+                    // from their index order instead of r/|r| (undefined): still
+                    // antisymmetric, and they separate.
                     let dir = if r2 > coincident2 {
                         r * d.recip()
                     } else if i < j {
@@ -203,14 +225,13 @@ fn force_pass_with<const PRESSURE: bool, const VISCOSITY: bool, const COLOUR: bo
                     } else {
                         -Vec3A::Y
                     };
-                    sum_pressure +=
-                        dir * (kernels.spiky_grad_magnitude(d) * (p_i + pressure[j]) * w_j);
+                    sum_pressure += dir * (kernels.spiky_grad_magnitude(d) * (p_i * w_j + xj.w));
                 }
                 if VISCOSITY {
                     // Eq. 14 with the viscosity Laplacian (eq. 22), as acceleration:
                     // a_i = μ m/ρ_i Σ_j (v_j − v_i)/ρ_j ∇²W_visc(|x_i − x_j|).
                     sum_viscosity +=
-                        (Vec3A::from(velocity[j]) - vi) * (kernels.viscosity_laplacian(d) * w_j);
+                        (Vec3A::from_vec4(vj) - vi) * (kernels.viscosity_laplacian(d) * w_j);
                 }
             }
             if COLOUR {
