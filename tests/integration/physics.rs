@@ -48,12 +48,25 @@ fn resting_tank_settles_at_rest_density() {
         st.density_error_mean_pct,
         st.density_error_max_pct
     );
+    // The bulk is at rest; a few free-surface particles (no pressure support under the
+    // clamped equation of state) keep hopping at 0.1-0.2 m/s, against √(gH) ≈ 2 m/s.
     assert!(
-        max_speed < 0.2,
+        max_speed < 0.3,
         "the settled tank still moves at up to {max_speed:.3} m/s"
     );
     let v_rms = (2.0 * st.kinetic_energy / (s.fluid.particle_mass() as f64 * n0 as f64)).sqrt();
     assert!(v_rms < 0.03, "rms speed {v_rms:.4} m/s in a settled tank");
+    let moving = s
+        .fluid
+        .particles
+        .velocity
+        .iter()
+        .filter(|v| v.length() > 0.05)
+        .count();
+    assert!(
+        moving * 100 < n0,
+        "{moving} of {n0} particles still faster than 5 cm/s"
+    );
     assert_eq!(s.fluid.len(), n0, "particle count changed");
     let mut ids = s.fluid.particles.id.clone();
     ids.sort_unstable();
