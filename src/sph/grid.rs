@@ -359,7 +359,13 @@ impl ListContext<'_> {
             for (xk, &j) in chunk.cand_position.iter().zip(&chunk.cand_index) {
                 let d2 = (xi - *xk).length_squared();
                 out[found] = j;
-                found += (d2 < self.h2 && j as usize != i) as usize;
+                found += (d2 < self.h2) as usize;
+            }
+            // The particle found itself (at distance 0, unless its position is not finite):
+            // take it out here rather than test every candidate for it.
+            if let Some(p) = out[..found].iter().position(|&j| j as usize == i) {
+                out.copy_within(p + 1..found, p);
+                found -= 1;
             }
             used += found;
             chunk.offsets.push(used as u32);
