@@ -9,8 +9,9 @@
 //! 3. the non-empty cells go into a hash table keyed by cell code: memory grows with the
 //!    number of particles, never with the extent of the domain (a particle 1 km away costs one
 //!    cell, not a dense array over the bounding box);
-//! 4. each cell gets the merged index ranges of its 27 neighbour cells, and each particle the
-//!    list of particles closer than h.
+//! 4. each cell gets the index runs of its 27 neighbour cells; their particles are gathered
+//!    once per cell into a flat candidate buffer, and each particle of the cell gets the list
+//!    of candidates closer than h.
 //!
 //! [`brute_force_neighbours`] is the O(n²) oracle the tests compare against.
 
