@@ -35,9 +35,9 @@ pub(crate) fn fill<T: Send>(parallel: bool, out: &mut [T], f: impl Fn(usize) -> 
 }
 
 /// Density `ρ_i = Σ_j m W_poly6(x_i − x_j)` with the self term (eq. 3) plus the walls' share
-/// `ρ0 D` (see [`BoxContainer::wall_terms`]); 1/ρ and the wall terms go into `scratch` for
-/// [`force_pass`]; then pressure
-/// `p_i = k (ρ_i − ρ0)` (eq. 12), clamped at zero if the parameters say so.
+/// `ρ0 D` (see [`BoxContainer::wall_terms`]), then pressure
+/// `p_i = k (ρ_i − ρ0)` (eq. 12), clamped at zero if the parameters say so. The wall terms
+/// and the packed neighbour data (x, p/ρ), (v, 1/ρ) go into `scratch` for [`force_pass`].
 pub fn density_pass(
     particles: &mut ParticleSet,
     grid: &NeighbourGrid,
@@ -70,8 +70,6 @@ pub fn density_pass(
     });
     let k = params.gas_constant;
     let density = &particles.density;
-    scratch.inv_density.resize(n, 0.0);
-    fill(parallel, &mut scratch.inv_density, |i| density[i].recip());
     if params.clamp_negative_pressure {
         fill(parallel, &mut particles.pressure, |i| {
             k * (density[i] - rho0).max(0.0)
@@ -81,26 +79,21 @@ pub fn density_pass(
             k * (density[i] - rho0)
         });
     }
-    let (pressure, velocity, inv) = (
-        &particles.pressure,
-        &particles.velocity,
-        &scratch.inv_density,
-    );
+    let (pressure, velocity) = (&particles.pressure, &particles.velocity);
     scratch.position_pw.resize(n, Vec4::ZERO);
     scratch.velocity_w.resize(n, Vec4::ZERO);
     fill(parallel, &mut scratch.position_pw, |i| {
-        position[i].extend(pressure[i] * inv[i])
+        position[i].extend(pressure[i] / density[i])
     });
     fill(parallel, &mut scratch.velocity_w, |i| {
-        velocity[i].extend(inv[i])
+        velocity[i].extend(density[i].recip())
     });
 }
 
-/// Per-particle values the density pass leaves for the force pass: 1/ρ, the wall terms, and
-/// the packed neighbour data (positions do not move in between). Reused from step to step.
+/// Per-particle values the density pass leaves for the force pass: the wall terms and the
+/// packed neighbour data (positions do not move in between). Reused from step to step.
 #[derive(Clone, Debug, Default)]
 pub struct PassScratch {
-    inv_density: Vec<f32>,
     walls: Vec<WallTerms>,
     /// Per particle (x, y, z, p/ρ) and (vx, vy, vz, 1/ρ): what a neighbour contributes to the
     /// force sums, in two aligned loads.
@@ -133,7 +126,6 @@ pub fn force_pass(
         kernels,
         mass,
         params,
-        inv_density: &scratch.inv_density,
         walls: &scratch.walls,
         position_pw: &scratch.position_pw,
         velocity_w: &scratch.velocity_w,
@@ -158,7 +150,6 @@ struct ForceInput<'a> {
     kernels: &'a Kernels,
     mass: f32,
     params: &'a FluidParams,
-    inv_density: &'a [f32],
     walls: &'a [WallTerms],
     position_pw: &'a [Vec4],
     velocity_w: &'a [Vec4],
@@ -173,7 +164,6 @@ fn force_pass_with<const PRESSURE: bool, const VISCOSITY: bool, const COLOUR: bo
         kernels,
         mass,
         params,
-        inv_density,
         walls,
         position_pw,
         velocity_w,
@@ -240,7 +230,7 @@ fn force_pass_with<const PRESSURE: bool, const VISCOSITY: bool, const COLOUR: bo
                 lap += kernels.poly6_laplacian(r2) * w_j;
             }
         }
-        let inv_rho_i = inv_density[i];
+        let inv_rho_i = velocity_w[i].w;
         let a_pressure = Vec3::from(sum_pressure * (-0.5 * inv_rho_i));
         let a_viscosity = Vec3::from(sum_viscosity * inv_rho_i);
         let mut n = Vec3::from(n);

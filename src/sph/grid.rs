@@ -67,11 +67,7 @@ pub struct NeighbourGrid {
     cell_start: Vec<u32>,
     /// Open-addressing table: (key, cell index).
     table: Vec<(u64, u32)>,
-    /// `range_offsets[c]..range_offsets[c + 1]` indexes `ranges` for cell `c`.
-    range_offsets: Vec<u32>,
     /// Index runs (in sorted order) of the 27 cells around each cell.
-    ranges: Vec<(u32, u32)>,
-    /// Per-cell scratch for the parallel computation of `ranges`.
     cell_runs: Vec<CellRuns>,
     /// Cell of each particle, by particle index.
     particle_cell: Vec<u32>,
@@ -255,13 +251,6 @@ impl NeighbourGrid {
                 runs_of(c, out);
             }
         }
-        self.range_offsets.clear();
-        self.ranges.clear();
-        for r in &self.cell_runs[..cells] {
-            self.range_offsets.push(self.ranges.len() as u32);
-            self.ranges.extend_from_slice(&r.runs[..r.len]);
-        }
-        self.range_offsets.push(self.ranges.len() as u32);
 
         // Positions as aligned vectors (a copy costs less than the unaligned loads it saves in
         // the candidate loop and the passes), by particle index and, if the arrays are not
@@ -296,8 +285,7 @@ impl NeighbourGrid {
             },
             order: if unsorted { Some(&self.order) } else { None },
             particle_cell: &self.particle_cell,
-            range_offsets: &self.range_offsets,
-            ranges: &self.ranges,
+            cell_runs: &self.cell_runs,
         };
         if parallel {
             self.chunks
@@ -324,8 +312,7 @@ struct ListContext<'a> {
     sorted_position: &'a [Vec3A],
     order: Option<&'a [u32]>,
     particle_cell: &'a [u32],
-    range_offsets: &'a [u32],
-    ranges: &'a [(u32, u32)],
+    cell_runs: &'a [CellRuns],
 }
 
 impl ListContext<'_> {
@@ -377,7 +364,8 @@ impl ListContext<'_> {
     fn gather(&self, c: usize, chunk: &mut NeighbourChunk) {
         chunk.cand_position.clear();
         chunk.cand_index.clear();
-        let runs = &self.ranges[self.range_offsets[c] as usize..self.range_offsets[c + 1] as usize];
+        let runs = &self.cell_runs[c];
+        let runs = &runs.runs[..runs.len];
         for &(a, b) in runs {
             let (a, b) = (a as usize, b as usize);
             chunk
