@@ -84,11 +84,7 @@ impl ParticleSet {
     /// Reorders every field so that new index `k` holds old particle `order[k]`.
     /// `order` must be a permutation of `0..len`. `parallel` gathers on rayon's pool.
     pub fn permute(&mut self, order: &[u32], scratch: &mut PermuteScratch, parallel: bool) {
-        debug_assert_eq!(order.len(), self.len());
-        permute_field(&mut self.id, order, &mut scratch.u, parallel);
-        permute_field(&mut self.position, order, &mut scratch.v3, parallel);
-        permute_field(&mut self.velocity, order, &mut scratch.v3, parallel);
-        permute_field(&mut self.velocity_half, order, &mut scratch.v3, parallel);
+        self.permute_state(order, scratch, parallel);
         permute_field(&mut self.acceleration, order, &mut scratch.v3, parallel);
         permute_field(&mut self.density, order, &mut scratch.f, parallel);
         permute_field(&mut self.pressure, order, &mut scratch.f, parallel);
