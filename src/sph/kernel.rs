@@ -61,8 +61,7 @@ impl Kernels {
         if r2 >= self.h2 {
             return 0.0;
         }
-        let d = self.h2 - r2;
-        self.poly6 * d * d * d
+        self.poly6_inside(r2)
     }
 
     /// [`Kernels::poly6`] for `r² < h²` (a neighbour), without the support test.
