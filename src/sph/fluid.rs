@@ -13,7 +13,7 @@ pub const MAX_PARTICLES: usize = 20_000_000;
 /// A fluid: parameters, the particle mass they imply, and the particle state.
 #[derive(Clone, Debug)]
 pub struct Fluid {
-    params: FluidParams,
+    pub(crate) params: FluidParams,
     kernels: Kernels,
     mass: f32,
     /// The particle state (one array per field, in cell order after each step).

@@ -45,6 +45,7 @@ pub fn density_pass(
     mass: f32,
     params: &FluidParams,
     container: &BoxContainer,
+    others: &[FluidNeighbour],
     scratch: &mut PassScratch,
 ) {
     let parallel = params.parallel;
@@ -66,7 +67,16 @@ pub fn density_pass(
             .iter()
             .map(|&j| kernels.poly6_inside((xi - position[j as usize]).length_squared()))
             .sum();
-        mass * (self_term + sum) + rho0 * walls[i].density_fraction
+        let own = mass * (self_term + sum) + rho0 * walls[i].density_fraction;
+        // Other fluids in the same world count in the density like this fluid's own
+        // particles (eq. 3 summed over all particles), with the pair's kernel.
+        others.iter().fold(own, |rho, o| {
+            let k = o.pair_kernels(kernels);
+            let mut sum = 0.0;
+            o.grid
+                .for_each_within(xi.into(), k.h, |_, r2| sum += k.poly6_inside(r2));
+            rho + o.mass * sum
+        })
     });
     let k = params.gas_constant;
     let density = &particles.density;
@@ -88,6 +98,94 @@ pub fn density_pass(
     fill(parallel, &mut scratch.velocity_w, |i| {
         velocity[i].extend(density[i].recip())
     });
+}
+
+/// What another fluid of the same world lends to a fluid's passes: its neighbour grid
+/// (after its neighbour stage) and its packed (x, p/ρ), (v, 1/ρ) (after its density stage).
+/// Pairs of particles from two fluids use the larger of the two smoothing radii and the mean
+/// viscosity, so the pair terms stay symmetric and momentum is conserved across fluids.
+#[derive(Clone, Copy, Debug)]
+pub struct FluidNeighbour<'a> {
+    pub(crate) grid: &'a NeighbourGrid,
+    pub(crate) passes: &'a PassScratch,
+    pub(crate) mass: f32,
+    pub(crate) kernels: Kernels,
+    pub(crate) viscosity: f32,
+    /// Whether `passes` hold this step's density and pressure.
+    pub(crate) has_density: bool,
+}
+
+impl FluidNeighbour<'_> {
+    /// Kernels for pairs between this fluid and one with kernels `own`.
+    #[inline]
+    fn pair_kernels(&self, own: &Kernels) -> Kernels {
+        if self.kernels.h >= own.h {
+            self.kernels
+        } else {
+            *own
+        }
+    }
+}
+
+/// Pressure and viscosity accelerations from the particles of other fluids (eqs. 10 and 14
+/// summed over their particles with the pair's kernel), added to this fluid's accelerations.
+/// `scratch` holds this fluid's packed data from [`density_pass`].
+pub fn coupling_force_pass(
+    particles: &mut ParticleSet,
+    kernels: &Kernels,
+    params: &FluidParams,
+    others: &[FluidNeighbour],
+    scratch: &PassScratch,
+) {
+    let m = params.models;
+    if others.is_empty() || !(m.pressure || m.viscosity) {
+        return;
+    }
+    let (position_pw, velocity_w) = (&scratch.position_pw, &scratch.velocity_w);
+    let ParticleSet {
+        pressure,
+        acceleration,
+        ..
+    } = particles;
+    let pressure = &*pressure;
+    let per_particle = |i: usize| -> Vec3 {
+        let xi = Vec3A::from_vec4(position_pw[i]);
+        let vi = Vec3A::from_vec4(velocity_w[i]);
+        let (p_i, inv_rho_i) = (pressure[i], velocity_w[i].w);
+        let mut a = Vec3A::ZERO;
+        for o in others {
+            let k = o.pair_kernels(kernels);
+            let mu = 0.5 * (params.viscosity + o.viscosity);
+            let coincident2 = (1e-6 * k.h) * (1e-6 * k.h);
+            let (mut sum_p, mut sum_v) = (Vec3A::ZERO, Vec3A::ZERO);
+            o.grid.for_each_within(xi.into(), k.h, |j, r2| {
+                let (xj, vj) = (o.passes.position_pw[j], o.passes.velocity_w[j]);
+                let d = r2.sqrt();
+                if m.pressure && r2 > coincident2 {
+                    // Eq. 10 across fluids: −m_j/(2ρ_i) (p_i + p_j)/ρ_j ∇W_spiky.
+                    let r = xi - Vec3A::from_vec4(xj);
+                    sum_p += r * (d.recip() * k.spiky_grad_magnitude(d) * (p_i * vj.w + xj.w));
+                }
+                if m.viscosity {
+                    // Eq. 14 across fluids: μ m_j/ρ_i (v_j − v_i)/ρ_j ∇²W_visc.
+                    sum_v += (Vec3A::from_vec4(vj) - vi) * (k.viscosity_laplacian(d) * vj.w);
+                }
+            });
+            a += sum_p * (-0.5 * inv_rho_i * o.mass) + sum_v * (mu * inv_rho_i * o.mass);
+        }
+        Vec3::from(a)
+    };
+    if params.parallel {
+        acceleration
+            .par_iter_mut()
+            .enumerate()
+            .with_min_len(MIN_LEN)
+            .for_each(|(i, a)| *a += per_particle(i));
+    } else {
+        for (i, a) in acceleration.iter_mut().enumerate() {
+            *a += per_particle(i);
+        }
+    }
 }
 
 /// Per-particle values the density pass leaves for the force pass: the wall terms and the

@@ -142,6 +142,46 @@ impl NeighbourGrid {
         self.h
     }
 
+    /// Calls `f(j, r²)` for every particle `j` of the last build with `|p − x_j|² < r²`, for a
+    /// point `p` that need not be one of the grid's particles and any radius `r` (the cells
+    /// overlapping the ball are visited). Particles come in a fixed order for a given grid.
+    /// Used by the coupling between fluids, whose smoothing radii may differ.
+    pub fn for_each_within(&self, p: Vec3, r: f32, mut f: impl FnMut(usize, f32)) {
+        if self.table.is_empty() || !(r > 0.0) || !p.is_finite() {
+            return;
+        }
+        let inv_cell = 1.0 / (self.h as f64 * (1.0 + 1e-6));
+        let lo = cell_coord(p - Vec3::splat(r), inv_cell);
+        let hi = cell_coord(p + Vec3::splat(r), inv_cell);
+        let morton = self.ordering != CellOrdering::RowMajor;
+        let mask = self.table.len() - 1;
+        let (r2, pa) = (r * r, Vec3A::from(p));
+        let positions = if self.ordering == CellOrdering::Unsorted {
+            &self.sorted_aligned
+        } else {
+            &self.aligned
+        };
+        for z in lo[2]..=hi[2] {
+            for y in lo[1]..=hi[1] {
+                for x in lo[0]..=hi[0] {
+                    let Some(c) = lookup(&self.table, mask, cell_key([x, y, z], morton)) else {
+                        continue;
+                    };
+                    for k in self.cell_start[c] as usize..self.cell_start[c + 1] as usize {
+                        let d2 = (pa - positions[k]).length_squared();
+                        if d2 < r2 {
+                            let j = match self.ordering {
+                                CellOrdering::Unsorted => self.order[k] as usize,
+                                _ => k,
+                            };
+                            f(j, d2);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
     /// Step 1 and 2: cell keys and the sorted order.
     fn sort(&mut self, positions: &[Vec3], h: f32, ordering: CellOrdering, parallel: bool) {
         self.h = h;
@@ -477,6 +517,40 @@ mod tests {
             }
             let pairs: usize = expected.iter().map(Vec::len).sum();
             assert_eq!(g.neighbour_pairs(), pairs, "{what}: pair count");
+        }
+    }
+
+    #[test]
+    fn point_queries_match_brute_force() {
+        let mut seed = 7;
+        let positions: Vec<Vec3> = (0..2000)
+            .map(|_| Vec3::new(lcg(&mut seed), lcg(&mut seed), lcg(&mut seed)) * 0.5)
+            .collect();
+        let h = 0.04;
+        for ordering in [
+            CellOrdering::ZOrder,
+            CellOrdering::RowMajor,
+            CellOrdering::Unsorted,
+        ] {
+            let mut g = NeighbourGrid::new();
+            let mut set = ParticleSet::new(positions.clone(), Vec3::ZERO);
+            g.rebuild(&mut set, h, ordering, false, &mut PermuteScratch::default());
+            // Indices refer to the reordered arrays (or the original ones, unsorted).
+            let positions = &set.position;
+            // Radii below, at and above the cell size (another fluid's h may be larger).
+            for r in [0.01, 0.04, 0.1] {
+                for q in 0..50 {
+                    let p = Vec3::new(lcg(&mut seed), lcg(&mut seed), lcg(&mut seed)) * 0.6
+                        - Vec3::splat(0.05);
+                    let mut got = Vec::new();
+                    g.for_each_within(p, r, |j, _| got.push(j));
+                    got.sort_unstable();
+                    let expected: Vec<usize> = (0..positions.len())
+                        .filter(|&j| (p - positions[j]).length_squared() < r * r)
+                        .collect();
+                    assert_eq!(got, expected, "{ordering:?}, r = {r}, query {q} at {p}");
+                }
+            }
         }
     }
 

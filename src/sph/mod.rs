@@ -32,8 +32,11 @@ pub use boundary::BoxContainer;
 pub use diagnostics::FluidStats;
 pub use fields::{FieldKind, ForceField};
 pub use fluid::{Fluid, FluidError};
+pub use forces::FluidNeighbour;
 pub use grid::NeighbourGrid;
 pub use kernel::Kernels;
 pub use params::{CellOrdering, FluidParams, Models, ParamError};
 pub use particles::ParticleSet;
-pub use step::{Solver, StageTimings, StepError};
+pub use step::{
+    Solver, StageTimings, StepError, for_each_with_others, step_coupled, validate_inputs,
+};

@@ -5,7 +5,7 @@
 use super::boundary::{BoxContainer, ContainerError};
 use super::fields::{FieldError, ForceField};
 use super::fluid::Fluid;
-use super::forces::{PassScratch, density_pass, force_pass};
+use super::forces::{FluidNeighbour, PassScratch, coupling_force_pass, density_pass, force_pass};
 use super::grid::NeighbourGrid;
 use super::particles::PermuteScratch;
 use glam::Vec3;
@@ -32,13 +32,6 @@ impl StageTimings {
     pub fn total(&self) -> Duration {
         self.neighbours + self.density + self.forces + self.integrate
     }
-
-    fn add(&mut self, o: &StageTimings) {
-        self.neighbours += o.neighbours;
-        self.density += o.density;
-        self.forces += o.forces;
-        self.integrate += o.integrate;
-    }
 }
 
 /// Why a step was refused (nothing was changed).
@@ -63,15 +56,33 @@ impl std::error::Error for StepError {}
 
 /// Steps fluids. Holds the reusable workspace (grid, neighbour lists, scratch), so nothing is
 /// allocated per step once it has grown, and the stage timings.
+///
+/// [`Solver::step`] runs the four stages of one step. They are also public one by one, so that
+/// a scheduler (the Bevy plugin) can run each stage for every fluid of a world before the next
+/// stage starts; fluids that share a world then see each other through [`Solver::neighbour`]:
+/// stage by stage, for each fluid, [`Solver::neighbours`], [`Solver::density`] (reads the
+/// other fluids' grids), [`Solver::forces`] (reads their densities and pressures),
+/// [`Solver::integrate`].
 #[derive(Clone, Debug, Default)]
 pub struct Solver {
     grid: NeighbourGrid,
     scratch: PermuteScratch,
     passes: PassScratch,
+    /// Whether the density stage of the current step has run (the packed data are current).
+    density_done: bool,
     /// Timings of the last step.
     pub last: StageTimings,
     /// Timings summed over all steps since creation or [`Solver::reset_timings`].
     pub total: StageTimings,
+}
+
+/// Checks a container and force fields before they are used in a step.
+pub fn validate_inputs(container: &BoxContainer, fields: &[ForceField]) -> Result<(), StepError> {
+    container.validate().map_err(StepError::Container)?;
+    for (i, f) in fields.iter().enumerate() {
+        f.validate().map_err(|e| StepError::Field(i, e))?;
+    }
+    Ok(())
 }
 
 impl Solver {
@@ -98,56 +109,112 @@ impl Solver {
         container: &BoxContainer,
         fields: &[ForceField],
     ) -> Result<(), StepError> {
-        container.validate().map_err(StepError::Container)?;
-        for (i, f) in fields.iter().enumerate() {
-            f.validate().map_err(|e| StepError::Field(i, e))?;
-        }
-        let params = fluid.params().clone();
-        let kernels = *fluid.kernels();
-        let mass = fluid.particle_mass();
-        let models = params.models;
-        let mut t = StageTimings::default();
+        validate_inputs(container, fields)?;
+        self.neighbours(fluid);
+        self.density(fluid, container, &[]);
+        self.forces(fluid, &[]);
+        self.integrate(fluid, container, fields);
+        Ok(())
+    }
 
-        // 1. Neighbours: sort into cell order, grid, neighbour lists (section 5).
-        let needs_density = models.needs_density();
+    /// What this solver's fluid lends to the other fluids of its world: valid for
+    /// [`Solver::density`] after this fluid's [`Solver::neighbours`], and for
+    /// [`Solver::forces`] after its [`Solver::density`] (before, its contribution is left
+    /// out). `None` if the fluid does not take part in the particle interactions.
+    pub fn neighbour<'a>(&'a self, fluid: &Fluid) -> Option<FluidNeighbour<'a>> {
+        let models = fluid.params().models;
+        models.needs_density().then_some(FluidNeighbour {
+            grid: &self.grid,
+            passes: &self.passes,
+            mass: fluid.particle_mass(),
+            kernels: *fluid.kernels(),
+            viscosity: fluid.params().viscosity,
+            has_density: self.density_done,
+        })
+    }
+
+    /// Stage 1, neighbours: sorts the particles into cell order and builds the grid and the
+    /// neighbour lists (section 5). Starts a step: the last step's timings are cleared.
+    pub fn neighbours(&mut self, fluid: &mut Fluid) {
+        self.last = StageTimings::default();
+        self.density_done = false;
+        let params = fluid.params();
+        if !params.models.needs_density() {
+            return;
+        }
+        let (h, ordering, parallel) = (fluid.kernels().h, params.ordering, params.parallel);
+        let t0 = Instant::now();
+        self.grid.rebuild(
+            &mut fluid.particles,
+            h,
+            ordering,
+            parallel,
+            &mut self.scratch,
+        );
+        self.last.neighbours = t0.elapsed();
+        self.total.neighbours += self.last.neighbours;
+    }
+
+    /// Stage 2, density and pressure (eqs. 3, 12), with the other fluids' particles counted.
+    pub fn density(
+        &mut self,
+        fluid: &mut Fluid,
+        container: &BoxContainer,
+        others: &[FluidNeighbour],
+    ) {
+        if !fluid.params().models.needs_density() {
+            return;
+        }
+        let t0 = Instant::now();
+        let (kernels, mass) = (*fluid.kernels(), fluid.particle_mass());
+        density_pass(
+            &mut fluid.particles,
+            &self.grid,
+            &kernels,
+            mass,
+            &fluid.params,
+            container,
+            others,
+            &mut self.passes,
+        );
+        self.density_done = true;
+        self.last.density = t0.elapsed();
+        self.total.density += self.last.density;
+    }
+
+    /// Stage 3, internal forces (eqs. 10, 14, 19), and the pressure and viscosity forces of the
+    /// other fluids' particles.
+    pub fn forces(&mut self, fluid: &mut Fluid, others: &[FluidNeighbour]) {
+        let models = fluid.params().models;
         let runs_forces = models.pressure || models.viscosity || models.needs_colour_field();
-        if needs_density {
+        if runs_forces && self.density_done {
             let t0 = Instant::now();
-            self.grid.rebuild(
-                &mut fluid.particles,
-                kernels.h,
-                params.ordering,
-                params.parallel,
-                &mut self.scratch,
-            );
-            t.neighbours = t0.elapsed();
-
-            // 2. Density and pressure (eqs. 3, 12).
-            let t0 = Instant::now();
-            density_pass(
-                &mut fluid.particles,
-                &self.grid,
-                &kernels,
-                mass,
-                &params,
-                container,
-                &mut self.passes,
-            );
-            t.density = t0.elapsed();
-        }
-
-        // 3. Internal forces (eqs. 10, 14, 19).
-        if runs_forces {
-            let t0 = Instant::now();
+            let (kernels, mass) = (*fluid.kernels(), fluid.particle_mass());
             force_pass(
                 &mut fluid.particles,
                 &self.grid,
                 &kernels,
                 mass,
-                &params,
+                &fluid.params,
                 &self.passes,
             );
-            t.forces = t0.elapsed();
+            let others: Vec<FluidNeighbour> =
+                others.iter().filter(|o| o.has_density).copied().collect();
+            coupling_force_pass(
+                &mut fluid.particles,
+                &kernels,
+                &fluid.params,
+                &others,
+                &self.passes,
+            );
+            self.last.forces = t0.elapsed();
+            self.total.forces += self.last.forces;
+        } else {
+            fluid
+                .particles
+                .acceleration
+                .iter_mut()
+                .for_each(|a| *a = Vec3::ZERO);
         }
         if models.needs_colour_field() {
             fluid.colour_field_valid = true;
@@ -161,21 +228,30 @@ impl Solver {
                 .for_each(|n| *n = Vec3::ZERO);
             fluid.colour_field_valid = false;
         }
+    }
 
-        // 4. Integrate: gravity and fields, leap-frog, container.
+    /// Stage 4: gravity and external fields, leap-frog integration, container collisions.
+    /// Ends the step.
+    pub fn integrate(
+        &mut self,
+        fluid: &mut Fluid,
+        container: &BoxContainer,
+        fields: &[ForceField],
+    ) {
         let t0 = Instant::now();
-        let gravity = if models.gravity {
+        let params = &fluid.params;
+        let gravity = if params.models.gravity {
             params.gravity
         } else {
             Vec3::ZERO
         };
-        let dt = params.dt;
+        let (dt, parallel) = (params.dt, params.parallel);
         // Leap-frog (kick-drift): v(t+dt/2) = v(t−dt/2) + a(t) dt, x(t+dt) = x(t) + v(t+dt/2) dt.
         // The first step starts the half-step velocity from v(0) with a half kick.
         let kick = if fluid.primed { dt } else { 0.5 * dt };
         let p = &mut fluid.particles;
         let integrate = |(((x, v), vh), a): (((&mut Vec3, &mut Vec3), &mut Vec3), &mut Vec3)| {
-            let mut acc = if runs_forces { *a } else { Vec3::ZERO } + gravity;
+            let mut acc = *a + gravity;
             for f in fields {
                 acc += f.acceleration(*x);
             }
@@ -187,7 +263,7 @@ impl Solver {
             *v = *vh + acc * (0.5 * dt);
             container.resolve(x, v, vh);
         };
-        if params.parallel {
+        if parallel {
             p.position
                 .par_iter_mut()
                 .zip(p.velocity.par_iter_mut())
@@ -203,13 +279,51 @@ impl Solver {
                 .zip(p.acceleration.iter_mut())
                 .for_each(integrate);
         }
-        t.integrate = t0.elapsed();
-
+        self.last.integrate = t0.elapsed();
+        self.total.integrate += self.last.integrate;
+        self.density_done = false;
         fluid.primed = true;
         fluid.time += dt as f64;
         fluid.steps += 1;
-        self.last = t;
-        self.total.add(&t);
-        Ok(())
     }
+}
+
+/// Runs `f` on each fluid of `slots` in turn, with what the other fluids lend it
+/// ([`Solver::neighbour`]).
+pub fn for_each_with_others(
+    slots: &mut [(&mut Fluid, &mut Solver)],
+    mut f: impl FnMut(&mut Fluid, &mut Solver, &[FluidNeighbour]),
+) {
+    for i in 0..slots.len() {
+        let (left, rest) = slots.split_at_mut(i);
+        let Some(((fluid, solver), right)) = rest.split_first_mut() else {
+            break;
+        };
+        let others: Vec<FluidNeighbour> = left
+            .iter()
+            .chain(right.iter())
+            .filter_map(|(fl, so)| so.neighbour(fl))
+            .collect();
+        f(fluid, solver, &others);
+    }
+}
+
+/// Advances several fluids that share `container` and `fields` by one step each, stage by
+/// stage, so that their particles interact (density, pressure and viscosity across fluids).
+/// Each fluid steps by its own dt.
+pub fn step_coupled(
+    slots: &mut [(&mut Fluid, &mut Solver)],
+    container: &BoxContainer,
+    fields: &[ForceField],
+) -> Result<(), StepError> {
+    validate_inputs(container, fields)?;
+    for (fluid, solver) in slots.iter_mut() {
+        solver.neighbours(fluid);
+    }
+    for_each_with_others(slots, |f, s, o| s.density(f, container, o));
+    for_each_with_others(slots, |f, s, o| s.forces(f, o));
+    for (fluid, solver) in slots.iter_mut() {
+        solver.integrate(fluid, container, fields);
+    }
+    Ok(())
 }

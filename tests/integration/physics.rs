@@ -431,3 +431,93 @@ fn surface_particles_are_the_outer_layers() {
         }
     }
 }
+
+/// Two blocks of water without gravity, `a` moving at 1 m/s towards `b` at rest.
+fn colliding_blocks(gap: f32) -> (Fluid, Fluid, BoxContainer) {
+    let mut p = FluidParams::water();
+    p.models.gravity = false;
+    p.parallel = false;
+    let a = Fluid::block(
+        p.clone(),
+        Vec3::new(-0.2, -0.08, -0.08),
+        Vec3::new(0.0, 0.08, 0.08),
+        Vec3::X,
+    )
+    .unwrap();
+    let b = Fluid::block(
+        p,
+        Vec3::new(gap, -0.08, -0.08),
+        Vec3::new(gap + 0.2, 0.08, 0.08),
+        Vec3::ZERO,
+    )
+    .unwrap();
+    let c = BoxContainer::new(Vec3::splat(-1.0), Vec3::splat(1.0), 0.0).unwrap();
+    (a, b, c)
+}
+
+fn momentum(f: &Fluid) -> DVec3 {
+    let m = f.particle_mass() as f64;
+    f.particles.velocity.iter().map(|v| v.as_dvec3() * m).sum()
+}
+
+#[test]
+fn two_fluids_in_one_world_push_each_other_and_conserve_momentum() {
+    let (mut a, mut b, c) = colliding_blocks(0.02);
+    let (mut sa, mut sb) = (Solver::new(), Solver::new());
+    let p0 = momentum(&a) + momentum(&b);
+    for _ in 0..200 {
+        tidepool::sph::step_coupled(&mut [(&mut a, &mut sa), (&mut b, &mut sb)], &c, &[]).unwrap();
+    }
+    let (pa, pb) = (momentum(&a), momentum(&b));
+    // b was at rest: all its momentum came from a, through the cross-fluid pressure.
+    assert!(
+        pb.x > 0.2 * p0.x,
+        "fluid b gained only {:.4} of a's {:.4} kg m/s",
+        pb.x,
+        p0.x
+    );
+    let drift = (pa + pb - p0).length() / p0.length();
+    assert!(drift < 1e-4, "total momentum drifted by {drift:.2e} of p0");
+}
+
+#[test]
+fn two_fluids_of_the_same_water_move_as_one_fluid() {
+    // The same particles as one fluid, or split into two coupled fluids: identical physics
+    // (sums in another order only), so the positions agree to round-off amplified by 150 steps.
+    let (mut a, mut b, c) = colliding_blocks(0.0);
+    // The colour field is each fluid's own (two fluids have an interface where one has none).
+    for f in [&mut a, &mut b] {
+        let mut p = f.params().clone();
+        p.models.surface_tension = false;
+        p.models.track_surface = false;
+        f.set_params(p).unwrap();
+    }
+    let mut positions = a.particles.position.clone();
+    positions.extend_from_slice(&b.particles.position);
+    let mut velocities = a.particles.velocity.clone();
+    velocities.extend_from_slice(&b.particles.velocity);
+    let mut one = Fluid::new(a.params().clone(), positions, Vec3::ZERO).unwrap();
+    one.particles.velocity.copy_from_slice(&velocities);
+    one.particles.velocity_half.copy_from_slice(&velocities);
+    let na = a.len() as u32;
+    let (mut sa, mut sb, mut so) = (Solver::new(), Solver::new(), Solver::new());
+    for _ in 0..150 {
+        tidepool::sph::step_coupled(&mut [(&mut a, &mut sa), (&mut b, &mut sb)], &c, &[]).unwrap();
+        so.step(&mut one, &c, &[]).unwrap();
+    }
+    let mut by_id = vec![Vec3::ZERO; one.len()];
+    for (id, x) in one.particles.id.iter().zip(&one.particles.position) {
+        by_id[*id as usize] = *x;
+    }
+    let mut worst = 0.0_f32;
+    for (id, x) in a.particles.id.iter().zip(&a.particles.position) {
+        worst = worst.max((by_id[*id as usize] - *x).length());
+    }
+    for (id, x) in b.particles.id.iter().zip(&b.particles.position) {
+        worst = worst.max((by_id[(*id + na) as usize] - *x).length());
+    }
+    assert!(
+        worst < 1e-4,
+        "split fluids differ from the single fluid by up to {worst:.2e} m after 0.15 s"
+    );
+}
