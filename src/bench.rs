@@ -21,6 +21,8 @@ pub struct BenchRow {
     pub timings: StageTimings,
     /// Mean density error at the end, per cent (a sanity check that the run was physical).
     pub density_error_mean_pct: f64,
+    /// Wall-clock time of the timed steps, scheduling included (runs through the plugin).
+    pub wall: Option<Duration>,
 }
 
 impl BenchRow {
@@ -98,17 +100,87 @@ pub fn run(n: usize, config: BenchConfig) -> Result<BenchRow, Box<dyn std::error
             / s.fluid.len().max(1) as f64,
         timings: solver.total,
         density_error_mean_pct: stats.density_error_mean_pct,
+        wall: None,
+    })
+}
+
+/// The dam break of [`scenario::dam_break`] as a scene: a column of about `n` particles.
+pub fn dam_break_scene(n: usize) -> crate::scene::Scene {
+    use crate::scene::{BlockSpec, ContainerSpec, FluidSpec, Scene};
+    let s = FluidParams::water().spacing;
+    let nx = ((n.max(2) as f32 / 2.0).cbrt().round() as usize).max(1);
+    let w = nx as f32 * s;
+    Scene {
+        name: format!("dam break, {n} particles"),
+        container: ContainerSpec {
+            min: [0.0; 3],
+            max: [4.0 * w, 2.5 * w, w],
+            restitution: 0.0,
+        },
+        fluids: vec![FluidSpec {
+            name: "water".into(),
+            blocks: vec![BlockSpec {
+                min: [0.0; 3],
+                max: [w, 2.0 * w, w],
+                velocity: [0.0; 3],
+            }],
+            ..Default::default()
+        }],
+        ..Default::default()
+    }
+}
+
+/// Runs `scene` through the plugin in a headless app ([`crate::headless::app`]): `warmup`
+/// untimed SPH steps, then at least `steps` timed ones (whole ticks of the schedule). The
+/// stage times come from the plugin's report; `wall` includes the scheduling.
+#[cfg(feature = "bevy")]
+pub fn run_scene(
+    scene: &crate::scene::Scene,
+    warmup: usize,
+    steps: usize,
+) -> Result<BenchRow, String> {
+    use crate::plugin::{FluidClock, FluidReport};
+    let mut app = crate::headless::app(scene, crate::headless::DEFAULT_TICK)?;
+    let steps_done = |app: &bevy::app::App| app.world().resource::<FluidClock>().steps;
+    while steps_done(&app) < warmup as u64 {
+        app.update();
+    }
+    let r0 = app.world().resource::<FluidReport>().clone();
+    let t0 = web_time::Instant::now();
+    while steps_done(&app) < (warmup + steps) as u64 {
+        app.update();
+    }
+    let wall = t0.elapsed();
+    let r1 = app.world().resource::<FluidReport>().clone();
+    let ms = |a: f64, b: f64| Duration::from_secs_f64(((a - b) / 1e3).max(0.0));
+    Ok(BenchRow {
+        particles: r1.particles,
+        steps: (r1.steps - r0.steps) as usize,
+        neighbours_per_particle: r1.neighbours_per_particle,
+        timings: StageTimings {
+            neighbours: ms(r1.total.neighbours, r0.total.neighbours),
+            density: ms(r1.total.density, r0.total.density),
+            forces: ms(r1.total.forces, r0.total.forces),
+            integrate: ms(r1.total.integrate, r0.total.integrate),
+        },
+        density_error_mean_pct: r1.density_error_mean_pct,
+        wall: Some(wall),
     })
 }
 
 /// The rows as a Markdown table (million particle-steps per second per stage).
 pub fn markdown(rows: &[BenchRow]) -> String {
     let mut s = String::new();
-    s.push_str("| particles | neighbours/particle | step Mp·steps/s | steps/s | ns per particle-step | neighbours | density | forces | integrate | density error % |\n");
-    s.push_str("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    let with_wall = rows.iter().any(|r| r.wall.is_some());
+    s.push_str("| particles | neighbours/particle | step Mp·steps/s | steps/s | ns per particle-step | neighbours | density | forces | integrate | density error % |");
+    s.push_str(if with_wall {
+        " wall Mp·steps/s |\n|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n"
+    } else {
+        "\n|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n"
+    });
     for r in rows {
         let t = &r.timings;
-        let _ = writeln!(
+        let _ = write!(
             s,
             "| {} | {:.1} | {:.2} | {:.1} | {:.0} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",
             r.particles,
@@ -122,6 +194,13 @@ pub fn markdown(rows: &[BenchRow]) -> String {
             r.rate(t.integrate) / 1e6,
             r.density_error_mean_pct,
         );
+        match r.wall {
+            Some(w) => {
+                let _ = writeln!(s, " {:.2} |", r.rate(w) / 1e6);
+            }
+            None if with_wall => s.push_str(" |\n"),
+            None => s.push('\n'),
+        }
     }
     s
 }

@@ -1,15 +1,26 @@
 //! # tidepool
 //!
 //! An interactive fluid + rigid-body sandbox: Smoothed Particle Hydrodynamics after Müller,
-//! Charypar & Gross 2003, with a Bevy plugin (to come) on top of an engine-free core.
+//! Charypar & Gross 2003, with a Bevy plugin on top of an engine-free core.
 //!
 //! - [`sph`]: the solver core — kernels, neighbour grid, forces, leap-frog step, box container,
-//!   force fields, diagnostics. No Bevy import.
+//!   force fields, emitters, diagnostics. No Bevy import.
+//! - [`scene`]: RON scene files — schema, checks with file/line/field errors, `--set`
+//!   overrides, and the SPH objects a scene describes. No Bevy import.
+//! - `plugin` (feature `bevy`, on by default): [`plugin::FluidPlugin`], the SPH stages as
+//!   Bevy systems, scenes as assets, rapier bodies, diagnostics.
+//! - `headless` (feature `bevy`): windowless runs of a scene in a Bevy app, CSV frames and the
+//!   JSON summary behind `tidepool run`.
 //! - [`bench`]: the particle-steps-per-second benchmark behind `tidepool bench`.
 
 #![warn(missing_docs)]
 
 pub mod bench;
+#[cfg(feature = "bevy")]
+pub mod headless;
+#[cfg(feature = "bevy")]
+pub mod plugin;
+pub mod scene;
 pub mod sph;
 
 /// The types most users need.

@@ -38,6 +38,9 @@ pub(crate) fn fill<T: Send>(parallel: bool, out: &mut [T], f: impl Fn(usize) -> 
 /// `ρ0 D` (see [`BoxContainer::wall_terms`]), then pressure
 /// `p_i = k (ρ_i − ρ0)` (eq. 12), clamped at zero if the parameters say so. The wall terms
 /// and the packed neighbour data (x, p/ρ), (v, 1/ρ) go into `scratch` for [`force_pass`].
+/// The particles of `others` (other fluids of the same world) count in the density too.
+// Eight distinct borrows of the fluid, its solver and the world; a struct would only rename them.
+#[allow(clippy::too_many_arguments)]
 pub fn density_pass(
     particles: &mut ParticleSet,
     grid: &NeighbourGrid,

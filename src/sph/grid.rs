@@ -147,7 +147,7 @@ impl NeighbourGrid {
     /// overlapping the ball are visited). Particles come in a fixed order for a given grid.
     /// Used by the coupling between fluids, whose smoothing radii may differ.
     pub fn for_each_within(&self, p: Vec3, r: f32, mut f: impl FnMut(usize, f32)) {
-        if self.table.is_empty() || !(r > 0.0) || !p.is_finite() {
+        if self.table.is_empty() || r.is_nan() || r <= 0.0 || !p.is_finite() {
             return;
         }
         let inv_cell = 1.0 / (self.h as f64 * (1.0 + 1e-6));
@@ -167,8 +167,10 @@ impl NeighbourGrid {
                     let Some(c) = lookup(&self.table, mask, cell_key([x, y, z], morton)) else {
                         continue;
                     };
-                    for k in self.cell_start[c] as usize..self.cell_start[c + 1] as usize {
-                        let d2 = (pa - positions[k]).length_squared();
+                    let start = self.cell_start[c] as usize;
+                    let end = self.cell_start[c + 1] as usize;
+                    for (k, x) in (start..end).zip(&positions[start..end]) {
+                        let d2 = (pa - *x).length_squared();
                         if d2 < r2 {
                             let j = match self.ordering {
                                 CellOrdering::Unsorted => self.order[k] as usize,

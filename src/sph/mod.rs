@@ -18,6 +18,7 @@
 
 pub mod boundary;
 pub mod diagnostics;
+pub mod emitter;
 pub mod fields;
 pub mod fluid;
 pub mod forces;
@@ -30,6 +31,7 @@ pub mod step;
 
 pub use boundary::BoxContainer;
 pub use diagnostics::FluidStats;
+pub use emitter::Emitter;
 pub use fields::{FieldKind, ForceField};
 pub use fluid::{Fluid, FluidError};
 pub use forces::FluidNeighbour;

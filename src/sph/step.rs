@@ -113,7 +113,8 @@ impl Solver {
         self.neighbours(fluid);
         self.density(fluid, container, &[]);
         self.forces(fluid, &[]);
-        self.integrate(fluid, container, fields);
+        let dt = fluid.params().dt;
+        self.integrate(fluid, container, fields, dt);
         Ok(())
     }
 
@@ -230,13 +231,15 @@ impl Solver {
         }
     }
 
-    /// Stage 4: gravity and external fields, leap-frog integration, container collisions.
-    /// Ends the step.
+    /// Stage 4: gravity and external fields, leap-frog integration over `dt` (normally the
+    /// parameters' dt; fluids that interact step together with a common one), container
+    /// collisions. Ends the step.
     pub fn integrate(
         &mut self,
         fluid: &mut Fluid,
         container: &BoxContainer,
         fields: &[ForceField],
+        dt: f32,
     ) {
         let t0 = Instant::now();
         let params = &fluid.params;
@@ -245,7 +248,7 @@ impl Solver {
         } else {
             Vec3::ZERO
         };
-        let (dt, parallel) = (params.dt, params.parallel);
+        let parallel = params.parallel;
         // Leap-frog (kick-drift): v(t+dt/2) = v(t−dt/2) + a(t) dt, x(t+dt) = x(t) + v(t+dt/2) dt.
         // The first step starts the half-step velocity from v(0) with a half kick.
         let kick = if fluid.primed { dt } else { 0.5 * dt };
@@ -310,20 +313,24 @@ pub fn for_each_with_others(
 
 /// Advances several fluids that share `container` and `fields` by one step each, stage by
 /// stage, so that their particles interact (density, pressure and viscosity across fluids).
-/// Each fluid steps by its own dt.
+/// They step together by the smallest of their dt.
 pub fn step_coupled(
     slots: &mut [(&mut Fluid, &mut Solver)],
     container: &BoxContainer,
     fields: &[ForceField],
 ) -> Result<(), StepError> {
     validate_inputs(container, fields)?;
+    let dt = slots
+        .iter()
+        .map(|(f, _)| f.params().dt)
+        .fold(f32::INFINITY, f32::min);
     for (fluid, solver) in slots.iter_mut() {
         solver.neighbours(fluid);
     }
     for_each_with_others(slots, |f, s, o| s.density(f, container, o));
     for_each_with_others(slots, |f, s, o| s.forces(f, o));
     for (fluid, solver) in slots.iter_mut() {
-        solver.integrate(fluid, container, fields);
+        solver.integrate(fluid, container, fields, dt);
     }
     Ok(())
 }

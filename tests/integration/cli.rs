@@ -1,10 +1,13 @@
-//! The `tidepool` binary: headless runs print a parseable JSON summary with physical numbers.
+//! The `tidepool` binary: `run` writes the frames and summary it promises, `check` refuses
+//! malformed scenes with their line numbers, every error is one line.
 
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn tidepool(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_tidepool"))
         .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
         .expect("the tidepool binary runs")
 }
@@ -24,16 +27,120 @@ fn field(json: &str, key: &str) -> f64 {
         .unwrap_or_else(|_| panic!("`{key}` is not a number in {json}"))
 }
 
+fn out_dir(name: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn read_csv(path: &Path) -> (String, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut lines = text.lines();
+    let header = lines.next().unwrap_or_default().to_string();
+    let rows = lines
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect();
+    (header, rows)
+}
+
 #[test]
-fn run_prints_a_physical_summary() {
+fn run_writes_frames_with_the_promised_headers_and_rows() {
+    for (scene, particles, bodies) in [
+        ("assets/scenes/dam_break.ron", 2000, 0),
+        ("assets/scenes/crate.ron", 4800, 3),
+        ("assets/scenes/drop.ron", 3341, 0),
+    ] {
+        let dir = out_dir(Path::new(scene).file_stem().unwrap().to_str().unwrap());
+        let out = tidepool(&[
+            "run",
+            scene,
+            "--seconds",
+            "0.25",
+            "--every",
+            "0.1",
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
+        assert!(
+            out.status.success(),
+            "{scene}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let json = String::from_utf8(out.stdout).unwrap();
+        assert_eq!(json.lines().count(), 1, "one JSON line: {json}");
+        assert_eq!(field(&json, "particles"), particles as f64, "{scene}");
+        assert!(
+            (field(&json, "sim_seconds") - 0.25).abs() <= 0.0006,
+            "{json}"
+        );
+        assert_eq!(field(&json, "steps"), 250.0, "{json}");
+        assert_eq!(field(&json, "particles_outside"), 0.0, "{json}");
+        assert_eq!(field(&json, "nan_count"), 0.0, "{json}");
+        assert!(field(&json, "particle_steps_per_second") > 0.0);
+        assert!(field(&json, "density_error_mean_pct") < 15.0, "{json}");
+        assert!(field(&json, "density_error_max_pct") >= field(&json, "density_error_mean_pct"));
+
+        // Frames at t = 0, 0.1, 0.2 and the end (0.25).
+        let (h, frames) = read_csv(&dir.join("frames.csv"));
+        assert_eq!(h, "k,t");
+        let times: Vec<f64> = frames.iter().map(|r| r[1].parse().unwrap()).collect();
+        assert_eq!(times.len(), 4, "{scene}: frames at {times:?}");
+        for (t, want) in times.iter().zip([0.0, 0.1, 0.2, 0.25]) {
+            assert!(
+                (t - want).abs() < 0.01,
+                "{scene}: frame at {t}, expected {want}"
+            );
+        }
+        assert_eq!(field(&json, "frames"), 4.0);
+        for k in 0..4 {
+            let (h, rows) = read_csv(&dir.join(format!("particles_{k:05}.csv")));
+            assert_eq!(h, "x,y,z,vx,vy,vz,density,pressure,surface");
+            assert_eq!(
+                rows.len(),
+                particles,
+                "{scene} frame {k}: one row per particle"
+            );
+            for r in &rows {
+                assert_eq!(r.len(), 9);
+                let y: f32 = r[1].parse().unwrap();
+                let rho: f32 = r[6].parse().unwrap();
+                assert!(y.is_finite() && rho > 0.0, "{scene} frame {k}: row {r:?}");
+                assert!(r[8] == "0" || r[8] == "1");
+            }
+            let (h, rows) = read_csv(&dir.join(format!("bodies_{k:05}.csv")));
+            assert_eq!(h, "name,x,y,z,qx,qy,qz,qw,vx,vy,vz,wx,wy,wz");
+            assert_eq!(rows.len(), bodies, "{scene} frame {k}: one row per body");
+            for r in &rows {
+                assert_eq!(r.len(), 14);
+                let q: Vec<f32> = r[4..8].iter().map(|v| v.parse().unwrap()).collect();
+                let norm = q.iter().map(|v| v * v).sum::<f32>().sqrt();
+                assert!((norm - 1.0).abs() < 1e-4, "unit quaternion: {r:?}");
+            }
+        }
+        if bodies > 0 {
+            // The dropped crate fell under gravity during the run (rapier steps with us).
+            let y0: f32 = read_csv(&dir.join("bodies_00000.csv")).1[0][2]
+                .parse()
+                .unwrap();
+            let y3: f32 = read_csv(&dir.join("bodies_00003.csv")).1[0][2]
+                .parse()
+                .unwrap();
+            assert!(y0 - y3 > 0.1, "crate fell from {y0} to {y3}");
+        }
+    }
+}
+
+#[test]
+fn set_overrides_reach_the_run() {
     let out = tidepool(&[
         "run",
-        "--scenario",
-        "dam-break",
-        "--particles",
-        "1500",
+        "assets/scenes/dam_break.ron",
         "--seconds",
-        "0.2",
+        "0.05",
+        "--set",
+        "solver.dt=0.0005",
+        "--set",
+        "fluids[0].blocks[0].max=(0.2, 0.2, 0.2)",
     ]);
     assert!(
         out.status.success(),
@@ -41,27 +148,86 @@ fn run_prints_a_physical_summary() {
         String::from_utf8_lossy(&out.stderr)
     );
     let json = String::from_utf8(out.stdout).unwrap();
-    assert_eq!(field(&json, "steps"), 200.0);
-    assert!((field(&json, "sim_seconds") - 0.2).abs() < 1e-3);
-    assert_eq!(field(&json, "particles_outside"), 0.0);
-    assert_eq!(field(&json, "nan_count"), 0.0);
-    assert!(field(&json, "particles") >= 1400.0);
-    // A collapsing column 0.2 s in: moving, but far from exploding.
-    let v = field(&json, "max_speed");
-    assert!(v > 0.5 && v < 5.0, "max speed {v} m/s");
-    assert!(field(&json, "density_error_mean_pct") < 10.0);
+    assert_eq!(field(&json, "steps"), 100.0, "dt 0.5 ms over 0.05 s");
+    assert_eq!(field(&json, "particles"), 1000.0, "half the column");
 }
 
 #[test]
-fn bad_arguments_fail_with_a_reason() {
+fn check_accepts_the_shipped_scenes_and_refuses_malformed_ones_by_line() {
+    for s in std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes")).unwrap()
+    {
+        let p = s.unwrap().path();
+        let out = tidepool(&["check", p.to_str().unwrap()]);
+        assert!(
+            out.status.success(),
+            "{}: {}",
+            p.display(),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(String::from_utf8_lossy(&out.stdout).starts_with("ok: "));
+    }
+    for (file, line) in [
+        ("tests/scenes/bad/03_negative_spacing.ron", 4),
+        ("tests/scenes/bad/04_block_outside.ron", 5),
+        ("tests/scenes/bad/21_duplicate_body_names.ron", 6),
+    ] {
+        let out = tidepool(&["check", file]);
+        assert_eq!(out.status.code(), Some(1), "{file}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.starts_with(&format!("error: {file}:{line}:")),
+            "{file}: expected line {line}, got {err}"
+        );
+    }
+}
+
+#[test]
+fn every_subcommand_has_help_and_errors_are_one_line() {
+    for cmd in ["run", "check", "bench", "play"] {
+        let out = tidepool(&[cmd, "--help"]);
+        assert!(out.status.success(), "{cmd} --help");
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            text.starts_with(&format!("tidepool {cmd}")),
+            "{cmd}: {text}"
+        );
+    }
     for args in [
-        &["run", "--seconds", "abc"][..],
-        &["run", "--seconds", "-1"],
-        &["run", "--scenario", "nope"],
-        &["run", "--bogus"],
-        &["run", "--particles", "0"],
-        &["run", "--particles", "100000000"],
+        &["run", "assets/scenes/dam_break.ron", "--seconds", "abc"][..],
+        &["run", "assets/scenes/dam_break.ron", "--seconds", "-1"],
+        &["run", "assets/scenes/dam_break.ron"],
+        &["run", "assets/scenes/nope.ron", "--seconds", "1"],
+        &[
+            "run",
+            "tests/scenes/bad/06_absurd_count.ron",
+            "--seconds",
+            "1",
+        ],
+        &[
+            "run",
+            "assets/scenes/dam_break.ron",
+            "--seconds",
+            "1",
+            "--set",
+            "fluids[0].spacing=-1",
+        ],
+        &[
+            "run",
+            "assets/scenes/dam_break.ron",
+            "--seconds",
+            "1",
+            "--every",
+            "0",
+        ],
+        &["run", "assets/scenes/dam_break.ron", "--bogus"],
+        &[
+            "check",
+            "tests/scenes/bad/07_syntax_missing_paren.ron",
+            "--bogus",
+        ],
         &["bench", "--ordering", "spiral"],
+        &["bench", "--particles", "0"],
+        &["play", "assets/scenes/dam_break.ron"],
         &["frobnicate"],
     ] {
         let out = tidepool(args);

@@ -1,5 +1,10 @@
-//! The one integration-test binary (one link step): physics of the SPH core and the command
-//! line. Every test asserts a physical quantity with a tolerance.
+//! The one integration-test binary (one link step): physics of the SPH core, scene files, the
+//! Bevy plugin in headless apps, and the command line. Every test asserts a physical quantity
+//! or an exact contract (row counts, line numbers) with a message.
 
+#[cfg(feature = "bevy")]
 mod cli;
 mod physics;
+#[cfg(feature = "bevy")]
+mod plugin;
+mod scenes;

@@ -1,0 +1,300 @@
+//! Headless runs of a scene: a Bevy `App` with `MinimalPlugins` and the sandbox's own plugins
+//! ([`SandboxPlugins`]), no window and no GPU, stepped tick by tick under
+//! `TimeUpdateStrategy::ManualDuration` (so two runs are identical). Used by `tidepool run`,
+//! `tidepool bench` and the tests; writes the CSV frames and the JSON summary.
+
+use crate::plugin::{FluidClock, FluidReport, FluidState, SandboxPlugins, SceneBody, spawn_scene};
+use crate::scene::Scene;
+use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
+use bevy_rapier3d::prelude::Velocity;
+use std::fmt::Write as _;
+use std::io::{BufWriter, IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+use web_time::Instant;
+
+/// The tick of headless runs: 60 Hz, as the window's fixed schedule.
+pub const DEFAULT_TICK: f64 = 1.0 / 60.0;
+
+/// A headless app with `MinimalPlugins`, `TransformPlugin` and [`SandboxPlugins`], ticking
+/// by exactly `tick` seconds per `update()`, with `scene` spawned.
+pub fn app(scene: &Scene, tick: f64) -> Result<App, String> {
+    let mut app = App::new();
+    let tick = Duration::from_secs_f64(tick);
+    app.add_plugins((MinimalPlugins, TransformPlugin, SandboxPlugins))
+        .insert_resource(TimeUpdateStrategy::ManualDuration(tick))
+        .insert_resource(Time::<Fixed>::from_duration(tick));
+    app.finish();
+    app.cleanup();
+    spawn_scene(app.world_mut(), scene)?;
+    Ok(app)
+}
+
+/// What `tidepool run` does besides stepping.
+#[derive(Clone, Debug, Default)]
+pub struct RunOptions {
+    /// Simulated seconds to run.
+    pub seconds: f64,
+    /// Folder for the CSV frames (`None`: no files).
+    pub out: Option<PathBuf>,
+    /// Simulated seconds between frames (default 0.1).
+    pub every: Option<f64>,
+    /// Draw a progress bar on stderr (only if it is a terminal).
+    pub progress: bool,
+}
+
+/// The summary `tidepool run` prints as JSON.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Summary {
+    /// The scene's name.
+    pub scene: String,
+    /// Fluid entities.
+    pub fluids: usize,
+    /// Rigid bodies from the scene.
+    pub bodies: usize,
+    /// Particles at the end.
+    pub particles: usize,
+    /// SPH steps taken.
+    pub steps: u64,
+    /// Simulated seconds.
+    pub sim_seconds: f64,
+    /// Wall-clock seconds of the stepping.
+    pub wall_seconds: f64,
+    /// Particle-steps per wall-clock second.
+    pub particle_steps_per_second: f64,
+    /// Mean |ρ − ρ0|/ρ0 at the end, per cent.
+    pub density_error_mean_pct: f64,
+    /// Largest |ρ − ρ0|/ρ0 at the end, per cent.
+    pub density_error_max_pct: f64,
+    /// Particles outside the container at the end.
+    pub particles_outside: usize,
+    /// Non-finite particles at the end.
+    pub nan_count: usize,
+    /// Frames written.
+    pub frames: usize,
+    /// Stage times over the run in milliseconds: neighbours, density, forces, integrate.
+    pub stage_ms: [f64; 4],
+}
+
+impl Summary {
+    /// One JSON object on one line.
+    pub fn to_json(&self) -> String {
+        let mut name = String::new();
+        for c in self.scene.chars() {
+            match c {
+                '"' => name.push_str("\\\""),
+                '\\' => name.push_str("\\\\"),
+                c if (c as u32) < 0x20 => {
+                    let _ = write!(name, "\\u{:04x}", c as u32);
+                }
+                c => name.push(c),
+            }
+        }
+        format!(
+            "{{\"scene\":\"{name}\",\"fluids\":{},\"bodies\":{},\"particles\":{},\"steps\":{},\"sim_seconds\":{:.6},\"wall_seconds\":{:.3},\"particle_steps_per_second\":{:.0},\"density_error_mean_pct\":{:.4},\"density_error_max_pct\":{:.4},\"particles_outside\":{},\"nan_count\":{},\"frames\":{},\"stage_ms\":{{\"neighbours\":{:.1},\"density\":{:.1},\"forces\":{:.1},\"integrate\":{:.1}}}}}",
+            self.fluids,
+            self.bodies,
+            self.particles,
+            self.steps,
+            self.sim_seconds,
+            self.wall_seconds,
+            self.particle_steps_per_second,
+            self.density_error_mean_pct,
+            self.density_error_max_pct,
+            self.particles_outside,
+            self.nan_count,
+            self.frames,
+            self.stage_ms[0],
+            self.stage_ms[1],
+            self.stage_ms[2],
+            self.stage_ms[3],
+        )
+    }
+}
+
+/// Writes `particles_KKKKK.csv` for all fluids of the world.
+pub fn write_particles(world: &mut World, path: &Path) -> std::io::Result<usize> {
+    let mut w = BufWriter::new(std::fs::File::create(path)?);
+    writeln!(w, "x,y,z,vx,vy,vz,density,pressure,surface")?;
+    let mut rows = 0;
+    for s in world.query::<&FluidState>().iter(world) {
+        let p = &s.0.particles;
+        for i in 0..p.len() {
+            let (x, v) = (p.position[i], p.velocity[i]);
+            writeln!(
+                w,
+                "{},{},{},{},{},{},{},{},{}",
+                x.x, x.y, x.z, v.x, v.y, v.z, p.density[i], p.pressure[i], p.surface[i] as u8
+            )?;
+            rows += 1;
+        }
+    }
+    w.flush()?;
+    Ok(rows)
+}
+
+/// Writes `bodies_KKKKK.csv` for the scene's rigid bodies.
+pub fn write_bodies(world: &mut World, path: &Path) -> std::io::Result<usize> {
+    let mut w = BufWriter::new(std::fs::File::create(path)?);
+    writeln!(w, "name,x,y,z,qx,qy,qz,qw,vx,vy,vz,wx,wy,wz")?;
+    let mut rows = 0;
+    for (b, t, v) in world
+        .query::<(&SceneBody, &Transform, Option<&Velocity>)>()
+        .iter(world)
+    {
+        let (x, q) = (t.translation, t.rotation);
+        let (lv, av) = v.map_or((Vec3::ZERO, Vec3::ZERO), |v| (v.linear, v.angular));
+        // Names are the scene's: quote them if they hold a comma or quote.
+        let name = if b.name.contains([',', '"', '\n']) {
+            format!("\"{}\"", b.name.replace('"', "\"\""))
+        } else {
+            b.name.clone()
+        };
+        writeln!(
+            w,
+            "{name},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            x.x, x.y, x.z, q.x, q.y, q.z, q.w, lv.x, lv.y, lv.z, av.x, av.y, av.z
+        )?;
+        rows += 1;
+    }
+    w.flush()?;
+    Ok(rows)
+}
+
+struct Frames {
+    dir: PathBuf,
+    index: Option<BufWriter<std::fs::File>>,
+    count: usize,
+    last_time: Option<f64>,
+}
+
+impl Frames {
+    fn write(&mut self, world: &mut World, t: f64) -> Result<(), String> {
+        if self.last_time == Some(t) {
+            return Ok(());
+        }
+        let k = self.count;
+        let err =
+            |e: std::io::Error| format!("cannot write frame {k} to {}: {e}", self.dir.display());
+        write_particles(world, &self.dir.join(format!("particles_{k:05}.csv"))).map_err(err)?;
+        write_bodies(world, &self.dir.join(format!("bodies_{k:05}.csv"))).map_err(err)?;
+        if let Some(w) = &mut self.index {
+            writeln!(w, "{k},{t:.6}")
+                .and_then(|_| w.flush())
+                .map_err(err)?;
+        }
+        self.count += 1;
+        self.last_time = Some(t);
+        Ok(())
+    }
+}
+
+/// Runs `scene` headless for `options.seconds` simulated seconds.
+pub fn run(scene: &Scene, options: &RunOptions) -> Result<Summary, String> {
+    let every = options.every.unwrap_or(0.1);
+    if !(every.is_finite() && every > 0.0) {
+        return Err(format!(
+            "--every must be a number of seconds > 0, got {every}"
+        ));
+    }
+    if !(options.seconds.is_finite() && options.seconds >= 0.0) {
+        return Err(format!(
+            "--seconds must be a finite number >= 0, got {}",
+            options.seconds
+        ));
+    }
+    let tick = DEFAULT_TICK.min(every);
+    let mut app = app(scene, tick)?;
+    let mut frames = match &options.out {
+        Some(dir) => {
+            std::fs::create_dir_all(dir)
+                .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+            let index = std::fs::File::create(dir.join("frames.csv"))
+                .map_err(|e| format!("cannot write {}: {e}", dir.join("frames.csv").display()))?;
+            let mut index = BufWriter::new(index);
+            writeln!(index, "k,t").map_err(|e| e.to_string())?;
+            Some(Frames {
+                dir: dir.clone(),
+                index: Some(index),
+                count: 0,
+                last_time: None,
+            })
+        }
+        None => None,
+    };
+    if let Some(f) = &mut frames {
+        f.write(app.world_mut(), 0.0)?;
+    }
+    let mut next_frame = every;
+    let start = Instant::now();
+    let mut last_progress = start;
+    let draw = options.progress && std::io::stderr().is_terminal();
+    // A tick never overshoots by more than half a step, so stop within half a tick.
+    while app.world().resource::<FluidClock>().target + 0.5 * tick < options.seconds {
+        app.update();
+        let t = app.world().resource::<FluidClock>().time;
+        if let Some(f) = &mut frames
+            && t + 1e-9 >= next_frame
+        {
+            f.write(app.world_mut(), t)?;
+            while next_frame <= t + 1e-9 {
+                next_frame += every;
+            }
+        }
+        if draw && last_progress.elapsed().as_secs_f64() > 0.25 {
+            last_progress = Instant::now();
+            progress(&app, t, options.seconds, start.elapsed().as_secs_f64());
+        }
+    }
+    let wall = start.elapsed().as_secs_f64();
+    if draw {
+        eprintln!();
+    }
+    let t = app.world().resource::<FluidClock>().time;
+    if let Some(f) = &mut frames {
+        f.write(app.world_mut(), t)?;
+    }
+    let world = app.world_mut();
+    let bodies = world.query::<&SceneBody>().iter(world).count();
+    let r = world.resource::<FluidReport>().clone();
+    Ok(Summary {
+        scene: scene.name.clone(),
+        fluids: r.fluids,
+        bodies,
+        particles: r.particles,
+        steps: r.steps,
+        sim_seconds: t,
+        wall_seconds: wall,
+        particle_steps_per_second: r.particle_steps as f64 / wall.max(1e-9),
+        density_error_mean_pct: r.density_error_mean_pct,
+        density_error_max_pct: r.density_error_max_pct,
+        particles_outside: r.particles_outside,
+        nan_count: r.nan_count,
+        frames: frames.map_or(0, |f| f.count),
+        stage_ms: [
+            r.total.neighbours,
+            r.total.density,
+            r.total.forces,
+            r.total.integrate,
+        ],
+    })
+}
+
+fn progress(app: &App, t: f64, end: f64, wall: f64) {
+    let r = app.world().resource::<FluidReport>();
+    let frac = (t / end.max(1e-12)).clamp(0.0, 1.0);
+    let width = 30;
+    let filled = (frac * width as f64).round() as usize;
+    let steps_per_s = r.steps as f64 / wall.max(1e-9);
+    let eta = if frac > 0.0 {
+        wall * (1.0 - frac) / frac
+    } else {
+        f64::NAN
+    };
+    eprint!(
+        "\r[{}{}] t = {t:.3}/{end:.3} s  {steps_per_s:.0} steps/s  ETA {eta:.0} s   ",
+        "#".repeat(filled),
+        ".".repeat(width - filled)
+    );
+}

@@ -1,0 +1,223 @@
+//! The Bevy layer: [`FluidPlugin`] runs the SPH core's stages as systems, [`FluidScenePlugin`]
+//! loads scene files as assets and spawns them (fluids, rapier bodies, emitters, force
+//! fields), and [`SandboxPlugins`] is the set the game and the headless command line share.
+//!
+//! A fluid is one entity: its particle arrays live in its [`FluidState`] component (one array
+//! per field, in cell order), its workspace in [`FluidWorkspace`], its editable parameters in
+//! [`FluidSettings`]. Each tick of the plugin's schedule (`FixedUpdate` unless configured)
+//! runs, in order:
+//!
+//! 1. [`FluidSystems::Settings`]: edited settings are checked and applied (or refused, with the
+//!    message in [`FluidStatus`], keeping the last good ones);
+//! 2. [`FluidSystems::Step`]: as many SPH steps as fit in the tick (substeps of the fluids'
+//!    common dt), each running the [`FluidSubstep`] schedule, whose sets are chained:
+//!    [`FluidSystems::Emit`] → [`FluidSystems::Neighbours`] → [`FluidSystems::Density`] →
+//!    [`FluidSystems::Forces`] (pressure, viscosity, surface tension and surface flags, in one
+//!    neighbour loop) → [`FluidSystems::Coupling`] (rigid bodies) →
+//!    [`FluidSystems::Integrate`];
+//! 3. [`FluidSystems::Diagnostics`]: [`FluidReport`] and the Bevy diagnostics.
+//!
+//! A stage that no fluid needs does not run (run conditions on [`FluidModelsInUse`]); inside a
+//! stage, a model a fluid does not use costs nothing (the core compiles one pass per model set).
+//! Fluids of one world interact: the stages run for every fluid before the next stage starts.
+
+mod components;
+mod scene;
+mod systems;
+
+pub use components::*;
+pub use scene::*;
+pub use systems::{FluidModelsInUse, FluidReport, FluidStageRuns, StageMillis};
+
+use bevy::app::{PluginGroup, PluginGroupBuilder};
+use bevy::diagnostic::{Diagnostic, DiagnosticPath, RegisterDiagnostic};
+use bevy::ecs::intern::Interned;
+use bevy::ecs::schedule::{ScheduleLabel, SystemSet};
+use bevy::prelude::*;
+
+/// The types a user of the plugin needs.
+pub mod prelude {
+    pub use super::{
+        FluidContainer, FluidEmitter, FluidForceField, FluidPlugin, FluidReport, FluidScenePlugin,
+        FluidSettings, FluidState, FluidStatus, FluidSubstep, FluidSystems, FluidWorkspace,
+        SandboxPlugins, SceneBody, SceneMember, spawn_fluid, spawn_scene,
+    };
+    pub use crate::sph::{BoxContainer, FieldKind, FluidParams, ForceField};
+}
+
+/// The plugin's system sets. `Settings`, `Step` and `Diagnostics` run, chained, in the
+/// plugin's schedule (`FixedUpdate` by default); the stages `Emit` … `Integrate` run, chained,
+/// in [`FluidSubstep`], once per SPH step.
+#[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum FluidSystems {
+    /// Checks and applies edited [`FluidSettings`].
+    Settings,
+    /// Runs the SPH steps of this tick.
+    Step,
+    /// Updates [`FluidReport`] and the Bevy diagnostics.
+    Diagnostics,
+    /// Emitters add particles (only if there are emitters).
+    Emit,
+    /// Sort into cell order, grid, neighbour lists (section 5 of the paper).
+    Neighbours,
+    /// Density and pressure (eqs. 3, 12), across fluids.
+    Density,
+    /// Pressure, viscosity, surface tension (eqs. 10, 14, 19) and surface flags.
+    Forces,
+    /// Forces between fluid and rigid bodies (empty until the rapier coupling).
+    Coupling,
+    /// Gravity, force fields, leap-frog integration, container.
+    Integrate,
+}
+
+/// The schedule that holds one SPH step's stages; [`FluidSystems::Step`] runs it as many
+/// times per tick as the fluids' dt fits into the tick.
+#[derive(ScheduleLabel, Debug, Clone, PartialEq, Eq, Hash)]
+pub struct FluidSubstep;
+
+/// Diagnostic paths ([`bevy::diagnostic::DiagnosticsStore`]).
+pub mod diagnostic_paths {
+    use bevy::diagnostic::DiagnosticPath;
+    /// Particles in all fluids.
+    pub const PARTICLES: DiagnosticPath = DiagnosticPath::const_new("tidepool/particles");
+    /// Mean neighbours per particle.
+    pub const NEIGHBOURS: DiagnosticPath =
+        DiagnosticPath::const_new("tidepool/neighbours_per_particle");
+    /// Mean |ρ − ρ0|/ρ0 in per cent.
+    pub const DENSITY_ERROR_MEAN: DiagnosticPath =
+        DiagnosticPath::const_new("tidepool/density_error_mean_pct");
+    /// Largest |ρ − ρ0|/ρ0 in per cent.
+    pub const DENSITY_ERROR_MAX: DiagnosticPath =
+        DiagnosticPath::const_new("tidepool/density_error_max_pct");
+    /// The common time step in seconds.
+    pub const DT: DiagnosticPath = DiagnosticPath::const_new("tidepool/dt");
+    /// SPH steps taken in all.
+    pub const STEPS: DiagnosticPath = DiagnosticPath::const_new("tidepool/steps");
+    /// SPH steps in the last tick.
+    pub const SUBSTEPS: DiagnosticPath = DiagnosticPath::const_new("tidepool/substeps");
+    /// Milliseconds per tick in the neighbour stage.
+    pub const NEIGHBOURS_MS: DiagnosticPath =
+        DiagnosticPath::const_new("tidepool/stage/neighbours_ms");
+    /// Milliseconds per tick in the density stage.
+    pub const DENSITY_MS: DiagnosticPath = DiagnosticPath::const_new("tidepool/stage/density_ms");
+    /// Milliseconds per tick in the force stage.
+    pub const FORCES_MS: DiagnosticPath = DiagnosticPath::const_new("tidepool/stage/forces_ms");
+    /// Milliseconds per tick in the integration stage.
+    pub const INTEGRATE_MS: DiagnosticPath =
+        DiagnosticPath::const_new("tidepool/stage/integrate_ms");
+    /// All of them.
+    pub const ALL: [DiagnosticPath; 11] = [
+        PARTICLES,
+        NEIGHBOURS,
+        DENSITY_ERROR_MEAN,
+        DENSITY_ERROR_MAX,
+        DT,
+        STEPS,
+        SUBSTEPS,
+        NEIGHBOURS_MS,
+        DENSITY_MS,
+        FORCES_MS,
+        INTEGRATE_MS,
+    ];
+}
+
+/// Runs the SPH core on the fluid entities of a world.
+pub struct FluidPlugin {
+    schedule: Interned<dyn ScheduleLabel>,
+    /// The most SPH steps one tick may run (a tick longer than that many dt is cut short, so a
+    /// stalled frame cannot snowball). Default 1000.
+    pub max_substeps: u32,
+}
+
+impl Default for FluidPlugin {
+    fn default() -> Self {
+        Self {
+            schedule: FixedUpdate.intern(),
+            max_substeps: 1000,
+        }
+    }
+}
+
+impl FluidPlugin {
+    /// Runs the plugin's systems in `schedule` instead of `FixedUpdate` (for instance `Update`
+    /// to step by the frame time).
+    pub fn in_schedule(mut self, schedule: impl ScheduleLabel) -> Self {
+        self.schedule = schedule.intern();
+        self
+    }
+}
+
+impl Plugin for FluidPlugin {
+    fn build(&self, app: &mut App) {
+        app.init_resource::<FluidClock>()
+            .init_resource::<FluidReport>()
+            .init_resource::<FluidModelsInUse>()
+            .init_resource::<FluidStageRuns>()
+            .insert_resource(systems::MaxSubsteps(self.max_substeps));
+        for path in diagnostic_paths::ALL {
+            app.register_diagnostic(Diagnostic::new(path as DiagnosticPath));
+        }
+        app.configure_sets(
+            self.schedule,
+            (
+                FluidSystems::Settings,
+                FluidSystems::Step,
+                FluidSystems::Diagnostics,
+            )
+                .chain(),
+        )
+        .add_systems(
+            self.schedule,
+            (
+                systems::apply_settings.in_set(FluidSystems::Settings),
+                systems::run_substeps.in_set(FluidSystems::Step),
+                systems::report.in_set(FluidSystems::Diagnostics),
+            ),
+        );
+
+        app.init_schedule(FluidSubstep);
+        app.configure_sets(
+            FluidSubstep,
+            (
+                FluidSystems::Emit,
+                FluidSystems::Neighbours,
+                FluidSystems::Density,
+                FluidSystems::Forces,
+                FluidSystems::Coupling,
+                FluidSystems::Integrate,
+            )
+                .chain(),
+        )
+        .add_systems(
+            FluidSubstep,
+            (
+                systems::emit
+                    .in_set(FluidSystems::Emit)
+                    .run_if(systems::uses_emitters),
+                systems::neighbours
+                    .in_set(FluidSystems::Neighbours)
+                    .run_if(systems::uses_density),
+                systems::density
+                    .in_set(FluidSystems::Density)
+                    .run_if(systems::uses_density),
+                systems::forces
+                    .in_set(FluidSystems::Forces)
+                    .run_if(systems::uses_forces),
+                systems::integrate.in_set(FluidSystems::Integrate),
+            ),
+        );
+    }
+}
+
+/// The plugins the sandbox uses with or without a window: rapier (stepped in `FixedUpdate`),
+/// [`FluidPlugin`] and [`FluidScenePlugin`].
+pub struct SandboxPlugins;
+
+impl PluginGroup for SandboxPlugins {
+    fn build(self) -> PluginGroupBuilder {
+        PluginGroupBuilder::start::<Self>()
+            .add(bevy_rapier3d::plugin::RapierPhysicsPlugin::<()>::default().in_fixed_schedule())
+            .add(FluidPlugin::default())
+            .add(FluidScenePlugin)
+    }
+}

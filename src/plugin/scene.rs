@@ -1,0 +1,246 @@
+//! Scenes in a Bevy world: the asset loader for scene files, and spawning a scene's fluids,
+//! rapier bodies (with the container's walls as fixed colliders), emitters and force fields.
+
+use super::components::*;
+use crate::scene::{self, Scene, SceneErrors, ShapeSpec};
+use crate::sph::for_each_with_others;
+use bevy::asset::io::Reader;
+use bevy::asset::{AssetLoader, LoadContext};
+use bevy::prelude::*;
+use bevy_rapier3d::prelude::{
+    Collider, ColliderMassProperties, Friction, Restitution, RigidBody, Velocity,
+};
+
+/// A checked scene file, loaded through the asset server.
+#[derive(Asset, TypePath, Clone, Debug)]
+pub struct SceneAsset(pub Scene);
+
+/// Why a scene file did not load.
+#[derive(Debug)]
+pub enum SceneLoadError {
+    /// The file could not be read.
+    Io(std::io::Error),
+    /// The file is not a valid scene (file, line, field, what was expected).
+    Scene(SceneErrors),
+}
+
+impl std::fmt::Display for SceneLoadError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SceneLoadError::Io(e) => write!(f, "cannot read the scene: {e}"),
+            SceneLoadError::Scene(e) => e.fmt(f),
+        }
+    }
+}
+
+impl std::error::Error for SceneLoadError {}
+
+/// Loads `.ron` scene files as [`SceneAsset`]s with the checks of [`scene::load_str`].
+#[derive(Default, TypePath)]
+pub struct SceneLoader;
+
+impl AssetLoader for SceneLoader {
+    type Asset = SceneAsset;
+    type Settings = ();
+    type Error = SceneLoadError;
+
+    async fn load(
+        &self,
+        reader: &mut dyn Reader,
+        _settings: &(),
+        ctx: &mut LoadContext<'_>,
+    ) -> Result<SceneAsset, SceneLoadError> {
+        let mut bytes = Vec::new();
+        reader
+            .read_to_end(&mut bytes)
+            .await
+            .map_err(SceneLoadError::Io)?;
+        let text = String::from_utf8_lossy(&bytes);
+        let name = ctx.path().to_string();
+        scene::load_str(&text, &name, &[])
+            .map(SceneAsset)
+            .map_err(SceneLoadError::Scene)
+    }
+
+    fn extensions(&self) -> &[&str] {
+        &["ron"]
+    }
+}
+
+/// Put on an entity to have the scene of this handle spawned when it loads, and spawned anew
+/// whenever the file changes (hot reload). A file that fails to load keeps the running scene.
+#[derive(Component, Clone, Debug)]
+pub struct FluidSceneRoot(pub Handle<SceneAsset>);
+
+/// The scene in the world, as last spawned.
+#[derive(Resource, Clone, Debug)]
+pub struct ActiveScene(pub Scene);
+
+/// Registers the scene asset and its loader (when an `AssetPlugin` is present) and spawns
+/// scenes named by [`FluidSceneRoot`].
+pub struct FluidScenePlugin;
+
+impl Plugin for FluidScenePlugin {
+    fn build(&self, app: &mut App) {
+        if app.is_plugin_added::<AssetPlugin>() {
+            app.init_asset::<SceneAsset>()
+                .register_asset_loader(SceneLoader)
+                .add_systems(Update, spawn_loaded_scenes);
+        }
+    }
+}
+
+fn spawn_loaded_scenes(
+    mut commands: Commands,
+    mut events: MessageReader<AssetEvent<SceneAsset>>,
+    roots: Query<&FluidSceneRoot>,
+    assets: Res<Assets<SceneAsset>>,
+) {
+    for ev in events.read() {
+        let id = match ev {
+            AssetEvent::LoadedWithDependencies { id } | AssetEvent::Modified { id } => *id,
+            _ => continue,
+        };
+        if !roots.iter().any(|r| r.0.id() == id) {
+            continue;
+        }
+        if let Some(s) = assets.get(id) {
+            let s = s.0.clone();
+            commands.queue(move |world: &mut World| {
+                if let Err(e) = spawn_scene(world, &s) {
+                    // Cannot happen for a checked scene; keep the world as it is.
+                    bevy::log::error!("scene not spawned: {e}");
+                }
+            });
+        }
+    }
+}
+
+fn v3(a: [f32; 3]) -> Vec3 {
+    Vec3::from_array(a)
+}
+
+/// Replaces whatever a previous scene spawned ([`SceneMember`]s) with `scene`: fluid
+/// entities, rigid bodies, the container's walls, emitters and force fields. Resets the fluid
+/// clock. `scene` must have passed [`scene::validate`] (files loaded by [`scene::load_file`] or
+/// the asset loader have).
+pub fn spawn_scene(world: &mut World, scene: &Scene) -> Result<(), String> {
+    let built = scene::build(scene)?;
+    let old: Vec<Entity> = world
+        .query_filtered::<Entity, With<SceneMember>>()
+        .iter(world)
+        .collect();
+    for e in old {
+        world.despawn(e);
+    }
+    if let Some(mut clock) = world.get_resource_mut::<FluidClock>() {
+        let paused = clock.paused;
+        *clock = FluidClock {
+            paused,
+            ..Default::default()
+        };
+    }
+    let container = built.container;
+    let mut fluid_entities = Vec::new();
+    {
+        let mut commands = world.commands();
+        for (name, fluid) in built.fluids {
+            let e = spawn_fluid(&mut commands, name, fluid, container);
+            commands.entity(e).insert(SceneMember);
+            fluid_entities.push(e);
+        }
+        for fe in built.emitters {
+            commands.spawn((
+                Name::new("emitter"),
+                SceneMember,
+                FluidEmitter {
+                    fluid: fluid_entities[fe.fluid],
+                    emitter: fe.emitter,
+                },
+            ));
+        }
+        for f in built.fields {
+            commands.spawn((Name::new("force field"), SceneMember, FluidForceField(f)));
+        }
+        for (i, b) in scene.bodies.iter().enumerate() {
+            let name = scene::body_name(scene, i);
+            let collider = match b.shape {
+                ShapeSpec::Cuboid { half_extents: e } => Collider::cuboid(e[0], e[1], e[2]),
+                ShapeSpec::Ball { radius } => Collider::ball(radius),
+                ShapeSpec::Capsule {
+                    half_height,
+                    radius,
+                } => Collider::capsule_y(half_height, radius),
+                ShapeSpec::Cylinder {
+                    half_height,
+                    radius,
+                } => Collider::cylinder(half_height, radius),
+            };
+            let mass = match (b.mass, b.density) {
+                (Some(m), _) => ColliderMassProperties::Mass(m),
+                (None, d) => ColliderMassProperties::Density(d.unwrap_or(500.0)),
+            };
+            let r = b.rotation_degrees.map(f32::to_radians);
+            let transform = Transform::from_translation(v3(b.position))
+                .with_rotation(Quat::from_euler(EulerRot::XYZ, r[0], r[1], r[2]));
+            commands.spawn((
+                Name::new(name.clone()),
+                SceneMember,
+                SceneBody { name },
+                if b.fixed {
+                    RigidBody::Fixed
+                } else {
+                    RigidBody::Dynamic
+                },
+                collider,
+                mass,
+                Velocity {
+                    linear: v3(b.linear_velocity),
+                    angular: v3(b.angular_velocity),
+                },
+                Friction {
+                    coefficient: b.friction,
+                    ..Default::default()
+                },
+                Restitution {
+                    coefficient: b.restitution,
+                    ..Default::default()
+                },
+                transform,
+            ));
+        }
+        // The container's six walls, 10 cm thick, as fixed colliders for the bodies.
+        let (min, max) = (container.min, container.max);
+        let (centre, half) = ((min + max) * 0.5, (max - min) * 0.5);
+        let t = 0.05;
+        for axis in 0..3 {
+            for side in [-1.0f32, 1.0] {
+                let mut offset = Vec3::ZERO;
+                offset[axis] = side * (half[axis] + t);
+                let mut h = half + Vec3::splat(2.0 * t);
+                h[axis] = t;
+                commands.spawn((
+                    Name::new("container wall"),
+                    SceneMember,
+                    RigidBody::Fixed,
+                    Collider::cuboid(h.x, h.y, h.z),
+                    Transform::from_translation(centre + offset),
+                ));
+            }
+        }
+    }
+    world.flush();
+    // Densities and pressures at t = 0, so the first frame a user sees (or exports) is the
+    // real state; the first step recomputes them anyway.
+    let mut q = world.query::<(&mut FluidState, &mut FluidWorkspace)>();
+    let mut slots: Vec<_> = q
+        .iter_mut(world)
+        .map(|(s, w)| (&mut s.into_inner().0, &mut w.into_inner().0))
+        .collect();
+    for (f, s) in slots.iter_mut() {
+        s.neighbours(f);
+    }
+    for_each_with_others(&mut slots, |f, s, o| s.density(f, &container, o));
+    world.insert_resource(ActiveScene(scene.clone()));
+    Ok(())
+}

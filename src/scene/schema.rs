@@ -1,0 +1,421 @@
+//! The scene file schema: what a RON file under `assets/scenes/` may say. Every field has a
+//! default, so a scene says only what it needs; unknown fields are errors. docs/scenes.md
+//! documents each field with an example.
+
+use serde::Deserialize;
+
+/// A vector in metres (or m/s, m/s², a direction), written `(x, y, z)`; y is up.
+pub type V3 = [f32; 3];
+
+/// A whole scene.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Scene {
+    /// Shown in the window title and the run summary. Default: empty.
+    pub name: String,
+    /// Free text. Default: empty.
+    pub description: String,
+    /// The box that holds the fluid and the bodies.
+    pub container: ContainerSpec,
+    /// Gravity in m/s². Default (0, −9.81, 0).
+    pub gravity: V3,
+    /// SPH parameters shared by all fluids (a fluid may override some).
+    pub solver: SolverSpec,
+    /// Bodies of fluid. Default: none.
+    pub fluids: Vec<FluidSpec>,
+    /// Rigid bodies. Default: none.
+    pub bodies: Vec<BodySpec>,
+    /// Sources that pour particles into a fluid. Default: none.
+    pub emitters: Vec<EmitterSpec>,
+    /// External force fields acting on the fluid. Default: none.
+    pub fields: Vec<FieldSpec>,
+    /// Where the sandbox camera starts. Default: none (framed on the container).
+    pub camera: Option<CameraSpec>,
+}
+
+impl Default for Scene {
+    fn default() -> Self {
+        Self {
+            name: String::new(),
+            description: String::new(),
+            container: ContainerSpec::default(),
+            gravity: [0.0, -9.81, 0.0],
+            solver: SolverSpec::default(),
+            fluids: Vec::new(),
+            bodies: Vec::new(),
+            emitters: Vec::new(),
+            fields: Vec::new(),
+            camera: None,
+        }
+    }
+}
+
+/// An axis-aligned box container with closed walls.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ContainerSpec {
+    /// Lower corner in metres. Default (0, 0, 0).
+    pub min: V3,
+    /// Upper corner in metres. Default (1, 1, 1).
+    pub max: V3,
+    /// Fraction of the normal velocity kept when a particle hits a wall, 0..=1. Default 0.
+    pub restitution: f32,
+}
+
+impl Default for ContainerSpec {
+    fn default() -> Self {
+        Self {
+            min: [0.0; 3],
+            max: [1.0; 3],
+            restitution: 0.0,
+        }
+    }
+}
+
+/// Cell ordering of the neighbour grid (see `sph::CellOrdering`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Deserialize)]
+pub enum OrderingSpec {
+    /// Z-order (Morton) curve. The default.
+    #[default]
+    ZOrder,
+    /// Row-major cells.
+    RowMajor,
+    /// Arrays left unsorted (baseline for measurements).
+    Unsorted,
+}
+
+/// Which models act (see `sph::Models`). All on by default.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ModelsSpec {
+    /// Pressure (eqs. 10, 12).
+    pub pressure: bool,
+    /// Viscosity (eq. 14).
+    pub viscosity: bool,
+    /// Colour-field surface tension (eqs. 15-19).
+    pub surface_tension: bool,
+    /// Surface particle flags (|n| > l) even without surface tension.
+    pub track_surface: bool,
+    /// Gravity.
+    pub gravity: bool,
+}
+
+impl Default for ModelsSpec {
+    fn default() -> Self {
+        Self {
+            pressure: true,
+            viscosity: true,
+            surface_tension: true,
+            track_surface: true,
+            gravity: true,
+        }
+    }
+}
+
+/// SPH parameters (Müller et al. 2003); the defaults are `FluidParams::water()`.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SolverSpec {
+    /// Time step in seconds. Default: 0.05 s/m × spacing (0.001 s at 2 cm, CFL 0.35).
+    pub dt: Option<f32>,
+    /// Particle spacing in metres. Default 0.02.
+    pub spacing: f32,
+    /// Smoothing radius h in metres. Default: 2 × spacing.
+    pub smoothing_radius: Option<f32>,
+    /// Rest density ρ0 in kg/m³. Default 998.29.
+    pub rest_density: f32,
+    /// Gas constant k in m²/s². Default 400.
+    pub gas_constant: f32,
+    /// Viscosity μ in Pa·s. Default 2.
+    pub viscosity: f32,
+    /// Surface tension σ in N/m. Default 0.0728.
+    pub surface_tension: f32,
+    /// Surface threshold l in 1/m. Default 7.065.
+    pub surface_threshold: f32,
+    /// Clamp negative pressure to zero. Default true.
+    pub clamp_negative_pressure: bool,
+    /// Which models act.
+    pub models: ModelsSpec,
+    /// Grid cell ordering. Default ZOrder.
+    pub ordering: OrderingSpec,
+    /// Run the passes on all cores. Default true.
+    pub parallel: bool,
+}
+
+impl Default for SolverSpec {
+    fn default() -> Self {
+        let w = crate::sph::FluidParams::water();
+        Self {
+            dt: None,
+            spacing: w.spacing,
+            smoothing_radius: None,
+            rest_density: w.rest_density,
+            gas_constant: w.gas_constant,
+            viscosity: w.viscosity,
+            surface_tension: w.surface_tension,
+            surface_threshold: w.surface_threshold,
+            clamp_negative_pressure: w.clamp_negative_pressure,
+            models: ModelsSpec::default(),
+            ordering: OrderingSpec::default(),
+            parallel: w.parallel,
+        }
+    }
+}
+
+/// One body of fluid: blocks of particles on a lattice, and the parameters it overrides.
+#[derive(Clone, Debug, PartialEq, Default, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FluidSpec {
+    /// Name. Default "fluid<i>".
+    pub name: String,
+    /// Boxes filled with particles. Default: none (an emitter may fill the fluid).
+    pub blocks: Vec<BlockSpec>,
+    /// Particle spacing in metres. Default: `solver.spacing`.
+    pub spacing: Option<f32>,
+    /// Instead of a spacing: about this many particles over all blocks (the spacing is then
+    /// (total block volume / particles)^(1/3)).
+    pub particles: Option<u64>,
+    /// Rest density override in kg/m³. Default: `solver.rest_density`.
+    pub rest_density: Option<f32>,
+    /// Viscosity override in Pa·s. Default: `solver.viscosity`.
+    pub viscosity: Option<f32>,
+    /// Gas constant override in m²/s². Default: `solver.gas_constant`.
+    pub gas_constant: Option<f32>,
+    /// Surface tension override in N/m. Default: `solver.surface_tension`.
+    pub surface_tension: Option<f32>,
+}
+
+/// A box of fluid.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BlockSpec {
+    /// Lower corner in metres. Default (0, 0, 0).
+    pub min: V3,
+    /// Upper corner in metres. Default (0.1, 0.1, 0.1).
+    pub max: V3,
+    /// Initial velocity in m/s. Default (0, 0, 0).
+    pub velocity: V3,
+}
+
+impl Default for BlockSpec {
+    fn default() -> Self {
+        Self {
+            min: [0.0; 3],
+            max: [0.1; 3],
+            velocity: [0.0; 3],
+        }
+    }
+}
+
+/// The shape of a rigid body, in its own frame (centred on its position).
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+pub enum ShapeSpec {
+    /// A box with these half extents in metres.
+    Cuboid {
+        /// Half extents (x, y, z) in metres.
+        half_extents: V3,
+    },
+    /// A sphere.
+    Ball {
+        /// Radius in metres.
+        radius: f32,
+    },
+    /// A capsule along y.
+    Capsule {
+        /// Half the length of the cylindrical part, in metres.
+        half_height: f32,
+        /// Radius in metres.
+        radius: f32,
+    },
+    /// A cylinder along y.
+    Cylinder {
+        /// Half the height in metres.
+        half_height: f32,
+        /// Radius in metres.
+        radius: f32,
+    },
+}
+
+impl Default for ShapeSpec {
+    fn default() -> Self {
+        ShapeSpec::Cuboid {
+            half_extents: [0.05; 3],
+        }
+    }
+}
+
+impl ShapeSpec {
+    /// Volume in m³.
+    pub fn volume(&self) -> f32 {
+        use std::f32::consts::PI;
+        match *self {
+            ShapeSpec::Cuboid { half_extents: e } => 8.0 * e[0] * e[1] * e[2],
+            ShapeSpec::Ball { radius } => 4.0 / 3.0 * PI * radius.powi(3),
+            ShapeSpec::Capsule {
+                half_height,
+                radius,
+            } => PI * radius * radius * (2.0 * half_height + 4.0 / 3.0 * radius),
+            ShapeSpec::Cylinder {
+                half_height,
+                radius,
+            } => PI * radius * radius * 2.0 * half_height,
+        }
+    }
+}
+
+/// A rigid body.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BodySpec {
+    /// Name, used in `bodies_*.csv`; unique. Default "body<i>".
+    pub name: String,
+    /// Shape. Default a 10 cm cube.
+    pub shape: ShapeSpec,
+    /// Density in kg/m³ (give this or `mass`). Default 500 if neither is given.
+    pub density: Option<f32>,
+    /// Mass in kg (give this or `density`).
+    pub mass: Option<f32>,
+    /// Centre in metres. Default (0.5, 0.5, 0.5).
+    pub position: V3,
+    /// Orientation as rotations about x, then y, then z, in degrees. Default (0, 0, 0).
+    pub rotation_degrees: V3,
+    /// Linear velocity in m/s. Default (0, 0, 0).
+    pub linear_velocity: V3,
+    /// Angular velocity in rad/s. Default (0, 0, 0).
+    pub angular_velocity: V3,
+    /// Fixed (static) instead of dynamic. Default false.
+    pub fixed: bool,
+    /// Coulomb friction coefficient. Default 0.5.
+    pub friction: f32,
+    /// Restitution of contacts between bodies, 0..=1. Default 0.1.
+    pub restitution: f32,
+}
+
+impl Default for BodySpec {
+    fn default() -> Self {
+        Self {
+            name: String::new(),
+            shape: ShapeSpec::default(),
+            density: None,
+            mass: None,
+            position: [0.5; 3],
+            rotation_degrees: [0.0; 3],
+            linear_velocity: [0.0; 3],
+            angular_velocity: [0.0; 3],
+            fixed: false,
+            friction: 0.5,
+            restitution: 0.1,
+        }
+    }
+}
+
+/// A circular nozzle that pours particles of one fluid.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EmitterSpec {
+    /// Index into `fluids` of the fluid that receives the particles. Default 0.
+    pub fluid: usize,
+    /// Centre of the nozzle in metres. Default (0.5, 0.8, 0.5).
+    pub position: V3,
+    /// Direction of the jet (normalised on load). Default (0, −1, 0).
+    pub direction: V3,
+    /// Jet speed in m/s. Default 1.
+    pub speed: f32,
+    /// Particles per second. Default: the rate at which the emitted layers keep the fluid's
+    /// spacing (π r² speed / spacing³); at most twice that is accepted.
+    pub rate: Option<f32>,
+    /// Nozzle radius in metres. Default 0.04.
+    pub radius: f32,
+    /// Start time in seconds. Default 0.
+    pub start: f32,
+    /// Stop time in seconds. Default: never.
+    pub stop: Option<f32>,
+    /// The most particles this emitter adds in all. Default 100 000.
+    pub max_particles: u64,
+}
+
+impl Default for EmitterSpec {
+    fn default() -> Self {
+        Self {
+            fluid: 0,
+            position: [0.5, 0.8, 0.5],
+            direction: [0.0, -1.0, 0.0],
+            speed: 1.0,
+            rate: None,
+            radius: 0.04,
+            start: 0.0,
+            stop: None,
+            max_particles: 100_000,
+        }
+    }
+}
+
+/// The kind of a force field (see `sph::FieldKind`).
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+pub enum FieldKindSpec {
+    /// Pushes away from the centre (pulls in with a negative strength).
+    Radial,
+    /// Spins about an axis through the centre.
+    Swirl {
+        /// Axis direction.
+        axis: V3,
+    },
+    /// Pushes along one direction.
+    Directional {
+        /// Direction.
+        direction: V3,
+    },
+}
+
+/// A force field: an acceleration inside a sphere, falling off linearly to its rim.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FieldSpec {
+    /// Kind. Default Radial.
+    pub kind: FieldKindSpec,
+    /// Centre in metres. Default (0.5, 0.5, 0.5).
+    pub position: V3,
+    /// Radius in metres. Default 0.2.
+    pub radius: f32,
+    /// Acceleration at the centre in m/s². Default 10.
+    pub strength: f32,
+    /// Start time in seconds. Default 0.
+    pub start: f32,
+    /// Stop time in seconds. Default: never.
+    pub stop: Option<f32>,
+}
+
+impl Default for FieldSpec {
+    fn default() -> Self {
+        Self {
+            kind: FieldKindSpec::Radial,
+            position: [0.5; 3],
+            radius: 0.2,
+            strength: 10.0,
+            start: 0.0,
+            stop: None,
+        }
+    }
+}
+
+/// The camera's starting pose.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CameraSpec {
+    /// Eye position in metres. Default (0.5, 1.2, 2.2).
+    pub position: V3,
+    /// Point looked at. Default (0.5, 0.3, 0.5).
+    pub look_at: V3,
+    /// Vertical field of view in degrees. Default 45.
+    pub fov_degrees: f32,
+}
+
+impl Default for CameraSpec {
+    fn default() -> Self {
+        Self {
+            position: [0.5, 1.2, 2.2],
+            look_at: [0.5, 0.3, 0.5],
+            fov_degrees: 45.0,
+        }
+    }
+}

@@ -1,0 +1,407 @@
+//! The Bevy plugin in headless apps (`MinimalPlugins`, `TimeUpdateStrategy::ManualDuration`):
+//! determinism, stage order, no ambiguities, run conditions, particle conservation, fluids
+//! that interact, live settings, substeps, diagnostics, scenes through the asset server.
+
+use bevy::asset::AssetPlugin;
+use bevy::diagnostic::DiagnosticsStore;
+use bevy::ecs::schedule::{LogLevel, ScheduleBuildSettings, ScheduleLabel};
+use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
+use std::path::Path;
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+use tidepool::headless;
+use tidepool::plugin::prelude::*;
+use tidepool::plugin::{FluidClock, FluidSceneRoot, FluidStageRuns, SceneAsset, diagnostic_paths};
+use tidepool::scene::{self, Scene};
+use tidepool::sph::Fluid;
+
+const TICK: f64 = 1.0 / 60.0;
+
+fn scene(name: &str) -> Scene {
+    scene::load_file(
+        &Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("assets/scenes")
+            .join(name),
+        &[],
+    )
+    .unwrap()
+}
+
+/// All particles of all fluids as (fluid index, id, position, velocity), sorted by id.
+fn state(app: &mut App) -> Vec<(usize, u32, Vec3, Vec3)> {
+    let world = app.world_mut();
+    let mut out = Vec::new();
+    for (k, s) in world.query::<&FluidState>().iter(world).enumerate() {
+        let p = &s.0.particles;
+        for i in 0..p.len() {
+            out.push((k, p.id[i], p.position[i], p.velocity[i]));
+        }
+    }
+    out.sort_by_key(|e| (e.0, e.1));
+    out
+}
+
+fn run_ticks(app: &mut App, n: usize) {
+    for _ in 0..n {
+        app.update();
+    }
+}
+
+#[test]
+fn two_runs_of_a_scene_are_identical() {
+    let s = scene("two_fluids.ron");
+    let mut a = headless::app(&s, TICK).unwrap();
+    let mut b = headless::app(&s, TICK).unwrap();
+    run_ticks(&mut a, 12);
+    run_ticks(&mut b, 12);
+    let (sa, sb) = (state(&mut a), state(&mut b));
+    assert_eq!(sa.len(), 2500);
+    let moved = sa.iter().filter(|e| e.3.length() > 0.05).count();
+    assert!(
+        moved > 100,
+        "only {moved} particles move: the test would prove nothing"
+    );
+    let differ = sa.iter().zip(&sb).filter(|(x, y)| x != y).count();
+    assert_eq!(
+        differ, 0,
+        "{differ} particles differ between two identical runs"
+    );
+}
+
+#[test]
+fn substeps_follow_the_fixed_schedule() {
+    let mut app = headless::app(&scene("resting_tank.ron"), TICK).unwrap();
+    run_ticks(&mut app, 61);
+    let clock = *app.world().resource::<FluidClock>();
+    // dt = 1 ms, tick = 1/60 s: 16 or 17 steps a tick; the fluid's time follows the schedule.
+    assert!(
+        (16..=17).contains(&clock.substeps),
+        "{} substeps in a tick",
+        clock.substeps
+    );
+    assert!(
+        (clock.time - clock.target).abs() <= 0.5 * clock.dt as f64 + 1e-9,
+        "fluid time {} vs schedule time {}",
+        clock.time,
+        clock.target
+    );
+    assert!(
+        (clock.target - 1.0).abs() < 1.5 * TICK,
+        "target {}",
+        clock.target
+    );
+    let world = app.world_mut();
+    let f = world.query::<&FluidState>().single(world).unwrap();
+    assert_eq!(f.0.steps(), clock.steps, "every substep stepped the fluid");
+}
+
+/// Records which stage ran, in order.
+#[derive(Resource, Clone, Default)]
+struct Log(Arc<Mutex<Vec<FluidSystems>>>);
+
+#[test]
+fn stages_run_in_the_declared_order() {
+    let mut app = headless::app(&scene("tap.ron"), TICK).unwrap();
+    let log = Log::default();
+    app.insert_resource(log.clone());
+    let order = [
+        FluidSystems::Emit,
+        FluidSystems::Neighbours,
+        FluidSystems::Density,
+        FluidSystems::Forces,
+        FluidSystems::Coupling,
+        FluidSystems::Integrate,
+    ];
+    for set in order {
+        app.add_systems(
+            FluidSubstep,
+            (move |log: Res<Log>| log.0.lock().unwrap().push(set)).in_set(set),
+        );
+    }
+    run_ticks(&mut app, 3);
+    let got = log.0.lock().unwrap().clone();
+    let steps = app.world().resource::<FluidClock>().steps as usize;
+    assert!(steps > 0);
+    assert_eq!(
+        got.len(),
+        order.len() * steps,
+        "one probe per stage per step"
+    );
+    for (k, chunk) in got.chunks(order.len()).enumerate() {
+        assert_eq!(chunk, order, "step {k}: stages out of order");
+    }
+}
+
+#[test]
+fn the_plugin_has_no_system_order_ambiguities() {
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, FluidPlugin::default()));
+    for label in [FixedUpdate.intern(), FluidSubstep.intern()] {
+        app.edit_schedule(label, |s| {
+            s.set_build_settings(ScheduleBuildSettings {
+                ambiguity_detection: LogLevel::Error,
+                ..Default::default()
+            });
+        });
+    }
+    app.finish();
+    app.cleanup();
+    for label in [FixedUpdate.intern(), FluidSubstep.intern()] {
+        app.world_mut().schedule_scope(label, |world, s| {
+            if let Err(e) = s.initialize(world) {
+                panic!("{label:?}: {}", e.to_string(s.graph(), world));
+            }
+        });
+    }
+}
+
+#[test]
+fn a_model_no_fluid_uses_runs_no_system() {
+    // Pair forces and colour field off, no emitter: only gravity acts, and the neighbour,
+    // density, force and emitter stages never run.
+    let s = scene::load_file(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/dam_break.ron"),
+        &[
+            "solver.models.pressure=false".into(),
+            "solver.models.viscosity=false".into(),
+            "solver.models.surface_tension=false".into(),
+            "solver.models.track_surface=false".into(),
+            "container.max=(0.8, 5, 0.2)".into(),
+        ],
+    )
+    .unwrap();
+    let mut app = headless::app(&s, TICK).unwrap();
+    let before = state(&mut app);
+    run_ticks(&mut app, 13);
+    let runs = *app.world().resource::<FluidStageRuns>();
+    let steps = app.world().resource::<FluidClock>().steps;
+    let t = app.world().resource::<FluidClock>().time;
+    assert_eq!(runs.integrate, steps);
+    assert_eq!(
+        (runs.emit, runs.neighbours, runs.density, runs.forces),
+        (0, 0, 0, 0),
+        "stages of unused models ran: {runs:?}"
+    );
+    // Free fall: every particle dropped by ½ g t² (leap-frog is exact for constant g, up to
+    // the half kick of the first step) unless it reached the floor.
+    let after = state(&mut app);
+    let drop = 0.5 * 9.81 * t * t;
+    for (b, a) in before.iter().zip(&after) {
+        let fell = (b.2.y - a.2.y) as f64;
+        if a.2.y > 1e-3 {
+            assert!(
+                (fell - drop).abs() < 0.02 * drop,
+                "fell {fell} m, free fall {drop} m"
+            );
+        }
+    }
+}
+
+#[test]
+fn emitters_run_only_when_present_and_particles_are_never_lost() {
+    let mut app = headless::app(&scene("tap.ron"), TICK).unwrap();
+    run_ticks(&mut app, 31);
+    let runs = *app.world().resource::<FluidStageRuns>();
+    assert!(runs.emit > 0, "the emitter stage ran");
+    let world = app.world_mut();
+    let emitted: u64 = world
+        .query::<&FluidEmitter>()
+        .iter(world)
+        .map(|e| e.emitter.emitted)
+        .sum();
+    let (rate, start) = world
+        .query::<&FluidEmitter>()
+        .iter(world)
+        .map(|e| (e.emitter.rate as f64, e.emitter.start))
+        .next()
+        .unwrap();
+    let t = world.resource::<FluidClock>().time;
+    let expected = rate * (t - start);
+    let f = world.query::<&FluidState>().single(world).unwrap();
+    let layer = 9.0; // lattice points within r − s/2 = 1.5 spacings of the axis
+    assert!(
+        (emitted as f64 - expected).abs() <= layer,
+        "{emitted} particles emitted in {t:.3} s at {rate:.0}/s (expected {expected:.0})"
+    );
+    assert_eq!(f.0.len() as u64, emitted, "particles = emitted");
+    let mut ids = f.0.particles.id.clone();
+    ids.sort_unstable();
+    assert!(
+        ids.iter().enumerate().all(|(k, &id)| id == k as u32),
+        "ids 0..n, none lost"
+    );
+
+    let mut app = headless::app(&scene("resting_tank.ron"), TICK).unwrap();
+    run_ticks(&mut app, 30);
+    let n = state(&mut app).len();
+    assert_eq!(n, 8000, "resting tank keeps its particles");
+    assert_eq!(app.world().resource::<FluidStageRuns>().emit, 0);
+}
+
+#[test]
+fn two_fluid_entities_push_each_other() {
+    let mut p = tidepool::sph::FluidParams::water();
+    p.models.gravity = false;
+    let block = |min: Vec3, max: Vec3, v: Vec3| Fluid::block(p.clone(), min, max, v).unwrap();
+    let container = BoxContainer::new(Vec3::splat(-1.0), Vec3::splat(1.0), 0.0).unwrap();
+    let mut app = headless::app(&Scene::default(), TICK).unwrap();
+    {
+        let mut commands = app.world_mut().commands();
+        spawn_fluid(
+            &mut commands,
+            "a",
+            block(
+                Vec3::new(-0.2, -0.08, -0.08),
+                Vec3::new(0.0, 0.08, 0.08),
+                Vec3::X,
+            ),
+            container,
+        );
+        spawn_fluid(
+            &mut commands,
+            "b",
+            block(
+                Vec3::new(0.02, -0.08, -0.08),
+                Vec3::new(0.22, 0.08, 0.08),
+                Vec3::ZERO,
+            ),
+            container,
+        );
+    }
+    app.world_mut().flush();
+    let momentum = |app: &mut App| -> Vec<f64> {
+        let world = app.world_mut();
+        world
+            .query::<&FluidState>()
+            .iter(world)
+            .map(|s| {
+                let m = s.0.particle_mass() as f64;
+                s.0.particles.velocity.iter().map(|v| v.x as f64 * m).sum()
+            })
+            .collect()
+    };
+    let p0 = momentum(&mut app);
+    run_ticks(&mut app, 13);
+    let p1 = momentum(&mut app);
+    assert_eq!(p0[1], 0.0);
+    assert!(
+        p1[1] > 0.2 * p0[0],
+        "b gained {} of a's {} kg m/s",
+        p1[1],
+        p0[0]
+    );
+    let total = (p1[0] + p1[1] - p0[0]).abs() / p0[0];
+    assert!(total < 1e-4, "momentum drifted by {total:.2e}");
+}
+
+#[test]
+fn settings_apply_next_step_and_invalid_ones_are_refused() {
+    let mut app = headless::app(&scene("resting_tank.ron"), TICK).unwrap();
+    run_ticks(&mut app, 2);
+    let world = app.world_mut();
+    let (mut settings, _) = world
+        .query::<(&mut FluidSettings, &FluidStatus)>()
+        .single_mut(world)
+        .unwrap();
+    settings.0.viscosity = 3.0;
+    run_ticks(&mut app, 1);
+    let world = app.world_mut();
+    let (state, status) = world
+        .query::<(&FluidState, &FluidStatus)>()
+        .single(world)
+        .unwrap();
+    assert_eq!(state.0.params().viscosity, 3.0);
+    assert_eq!(status.rejected, None);
+
+    let mut settings = world
+        .query::<&mut FluidSettings>()
+        .single_mut(world)
+        .unwrap();
+    settings.0.dt = -1.0;
+    run_ticks(&mut app, 2);
+    let world = app.world_mut();
+    let (state, status) = world
+        .query::<(&FluidState, &FluidStatus)>()
+        .single(world)
+        .unwrap();
+    assert_eq!(state.0.params().dt, 0.001, "the last good dt stays");
+    let msg = status.rejected.clone().unwrap_or_default();
+    assert!(msg.contains("dt"), "refusal names the field: {msg}");
+    let clock = *app.world().resource::<FluidClock>();
+    assert!(
+        (16..=17).contains(&clock.substeps),
+        "still stepping at 1 ms"
+    );
+}
+
+#[test]
+fn diagnostics_report_particles_and_density_error() {
+    let mut app = headless::app(&scene("resting_tank.ron"), TICK).unwrap();
+    run_ticks(&mut app, 30);
+    let report = app
+        .world()
+        .resource::<tidepool::plugin::FluidReport>()
+        .clone();
+    assert_eq!(report.particles, 8000);
+    assert!(report.neighbours_per_particle > 20.0 && report.neighbours_per_particle < 40.0);
+    assert!(
+        report.density_error_mean_pct < 5.0,
+        "mean density error {} %",
+        report.density_error_mean_pct
+    );
+    assert!(report.last_tick.total() > 0.0, "stage times measured");
+    let store = app.world().resource::<DiagnosticsStore>();
+    let particles = store
+        .get(&diagnostic_paths::PARTICLES)
+        .and_then(|d| d.value())
+        .unwrap();
+    assert_eq!(particles, 8000.0);
+    let err = store
+        .get(&diagnostic_paths::DENSITY_ERROR_MEAN)
+        .and_then(|d| d.value())
+        .unwrap();
+    assert!((err - report.density_error_mean_pct).abs() < 1e-9);
+}
+
+#[test]
+fn scene_files_load_through_the_asset_server() {
+    let mut app = App::new();
+    app.add_plugins((
+        MinimalPlugins,
+        TransformPlugin,
+        AssetPlugin {
+            file_path: Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("assets")
+                .display()
+                .to_string(),
+            ..Default::default()
+        },
+        SandboxPlugins,
+    ))
+    .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(
+        TICK,
+    )));
+    app.finish();
+    app.cleanup();
+    let handle: Handle<SceneAsset> = app
+        .world()
+        .resource::<AssetServer>()
+        .load("scenes/drop.ron");
+    app.world_mut().spawn(FluidSceneRoot(handle));
+    let mut particles = 0;
+    for _ in 0..500 {
+        app.update();
+        let world = app.world_mut();
+        particles = world
+            .query::<&FluidState>()
+            .iter(world)
+            .map(|s| s.0.len())
+            .sum();
+        if particles > 0 {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    assert_eq!(particles, 3341, "the drop scene spawned from its asset");
+}
