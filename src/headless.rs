@@ -40,7 +40,7 @@ pub struct RunOptions {
     pub out: Option<PathBuf>,
     /// Simulated seconds between frames (default 0.1).
     pub every: Option<f64>,
-    /// Draw a progress bar on stderr (only if it is a terminal).
+    /// Draw a progress bar on stderr (simulated time, steps/s, ETA), if it is a terminal.
     pub progress: bool,
 }
 

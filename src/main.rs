@@ -11,7 +11,7 @@ use tidepool::sph::CellOrdering;
 const USAGE: &str = "tidepool — SPH fluid + rigid-body sandbox (Müller et al. 2003)
 
 USAGE:
-    tidepool run SCENE.ron --seconds S [--out DIR] [--every T] [--set PATH=VALUE]... [--threads N] [--progress]
+    tidepool run SCENE.ron --seconds S [--out DIR] [--every T] [--set PATH=VALUE]... [--threads N] [--quiet]
         Runs a scene headless (no window, no GPU) and prints a JSON summary on stdout.
     tidepool check SCENE.ron [--set PATH=VALUE]...
         Checks a scene file: every problem with file:line:column, field and what was expected.
@@ -40,7 +40,7 @@ OPTIONS:
     --set PATH=VALUE    override a scene field, e.g. --set solver.dt=0.002 or
                         --set fluids[0].spacing=0.01 (VALUE is RON); checked like the file
     --threads N         worker threads for the SPH passes (default: all cores)
-    --progress          progress bar on stderr (when it is a terminal)
+    --quiet             no progress bar (it is drawn on stderr only when that is a terminal)
 
 EXAMPLE:
     tidepool run assets/scenes/dam_break.ron --seconds 2 --out frames --every 0.05";
@@ -145,7 +145,10 @@ fn run(args: &[String]) -> Outcome {
     let mut a = Args { rest: args };
     let mut file = None::<PathBuf>;
     let mut seconds = None::<f64>;
-    let mut options = RunOptions::default();
+    let mut options = RunOptions {
+        progress: true,
+        ..Default::default()
+    };
     let mut sets = Vec::new();
     while let Some(arg) = a.next() {
         match arg {
@@ -154,7 +157,7 @@ fn run(args: &[String]) -> Outcome {
             "--every" => options.every = Some(a.value(arg)?),
             "--set" => sets.push(a.value::<String>(arg)?),
             "--threads" => threads(a.value(arg)?)?,
-            "--progress" => options.progress = true,
+            "--quiet" | "-q" => options.progress = false,
             "--help" | "-h" => {
                 println!("{RUN_HELP}");
                 return Ok(ExitCode::SUCCESS);
