@@ -405,3 +405,75 @@ fn scene_files_load_through_the_asset_server() {
     }
     assert_eq!(particles, 3341, "the drop scene spawned from its asset");
 }
+
+#[test]
+fn a_changed_scene_file_is_spawned_anew_and_a_broken_one_keeps_the_running_scene() {
+    let root = Path::new(env!("CARGO_TARGET_TMPDIR")).join("hot_reload");
+    let _ = std::fs::remove_dir_all(&root);
+    std::fs::create_dir_all(root.join("scenes")).unwrap();
+    let file = root.join("scenes/pool.ron");
+    let pool = |x: f32| {
+        format!("Scene(fluids: [(blocks: [(min: (0, 0, 0), max: ({x}, 0.1, 0.1))])])\n")
+    };
+    std::fs::write(&file, pool(0.1)).unwrap();
+
+    let mut app = App::new();
+    app.add_plugins((
+        MinimalPlugins,
+        TransformPlugin,
+        AssetPlugin {
+            file_path: root.display().to_string(),
+            watch_for_changes_override: Some(true),
+            ..Default::default()
+        },
+        SandboxPlugins,
+    ))
+    .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(TICK)));
+    app.finish();
+    app.cleanup();
+    let handle: Handle<SceneAsset> = app
+        .world()
+        .resource::<AssetServer>()
+        .load("scenes/pool.ron");
+    app.world_mut().spawn(FluidSceneRoot(handle.clone()));
+    let particles = |app: &mut App| -> usize {
+        let world = app.world_mut();
+        world
+            .query::<&FluidState>()
+            .iter(world)
+            .map(|s| s.0.len())
+            .sum()
+    };
+    // Updates until `done` holds (the watcher debounces file events for a few hundred ms).
+    let wait = |app: &mut App, done: &dyn Fn(&mut App) -> bool| {
+        for _ in 0..1000 {
+            app.update();
+            if done(app) {
+                return true;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        false
+    };
+    assert!(wait(&mut app, &|a| particles(a) == 125), "first load: 5³ particles");
+    std::fs::write(&file, pool(0.2)).unwrap();
+    assert!(
+        wait(&mut app, &|a| particles(a) == 250),
+        "the edited file (twice as wide) was not spawned anew: {} particles",
+        particles(&mut app)
+    );
+    std::fs::write(&file, "Scene(fluids: [(spacing: -1)])\n").unwrap();
+    let failed = wait(&mut app, &|a| {
+        matches!(
+            a.world().resource::<AssetServer>().load_state(&handle),
+            bevy::asset::LoadState::Failed(_)
+        )
+    });
+    assert!(failed, "the broken file was reported as a failed load");
+    let state = app.world().resource::<AssetServer>().load_state(&handle);
+    if let bevy::asset::LoadState::Failed(e) = state {
+        assert!(e.to_string().contains("pool.ron:1:"), "error names the line: {e}");
+    }
+    run_ticks(&mut app, 5);
+    assert_eq!(particles(&mut app), 250, "the running scene stays");
+}
