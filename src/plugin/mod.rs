@@ -9,23 +9,29 @@
 //!
 //! 1. [`FluidSystems::Settings`]: edited settings are checked and applied (or refused, with the
 //!    message in [`FluidStatus`], keeping the last good ones);
-//! 2. [`FluidSystems::Step`]: as many SPH steps as fit in the tick (substeps of the fluids'
+//! 2. [`FluidSystems::Bodies`]: the rapier bodies' state for this tick (see [`coupling`]);
+//! 3. [`FluidSystems::Step`]: as many SPH steps as fit in the tick (substeps of the fluids'
 //!    common dt), each running the [`FluidSubstep`] schedule, whose sets are chained:
-//!    [`FluidSystems::Emit`] → [`FluidSystems::Neighbours`] → [`FluidSystems::Density`] →
-//!    [`FluidSystems::Forces`] (pressure, viscosity, surface tension and surface flags, in one
-//!    neighbour loop) → [`FluidSystems::Coupling`] (rigid bodies) →
-//!    [`FluidSystems::Integrate`];
-//! 3. [`FluidSystems::Diagnostics`]: [`FluidReport`] and the Bevy diagnostics.
+//!    [`FluidSystems::Emit`] → [`FluidSystems::Pose`] (bodies to the solvers) →
+//!    [`FluidSystems::Neighbours`] → [`FluidSystems::Density`] → [`FluidSystems::Forces`]
+//!    (pressure, viscosity, surface tension and surface flags, in one neighbour loop) →
+//!    [`FluidSystems::Integrate`] → [`FluidSystems::Coupling`] (forces to the bodies);
+//! 4. [`FluidSystems::Apply`]: the fluids' impulses to the dynamic bodies, before rapier steps;
+//! 5. [`FluidSystems::Diagnostics`]: [`FluidReport`] and the Bevy diagnostics.
 //!
 //! A stage that no fluid needs does not run (run conditions on [`FluidModelsInUse`]); inside a
 //! stage, a model a fluid does not use costs nothing (the core compiles one pass per model set).
 //! Fluids of one world interact: the stages run for every fluid before the next stage starts.
 
 mod components;
+mod coupling;
 mod scene;
 mod systems;
 
 pub use components::*;
+pub use coupling::{
+    BodyKind, CoupledBodies, FluidBoundary, IgnoreBodies, NoFluidContact, shape_of,
+};
 pub use scene::*;
 pub use systems::{FluidModelsInUse, FluidReport, FluidStageRuns, StageMillis};
 
@@ -37,6 +43,7 @@ use bevy::prelude::*;
 
 /// The types a user of the plugin needs.
 pub mod prelude {
+    pub use super::{FluidBoundary, IgnoreBodies, NoFluidContact};
     pub use super::{
         FluidContainer, FluidEmitter, FluidForceField, FluidPlugin, FluidReport, FluidScenePlugin,
         FluidSettings, FluidState, FluidStatus, FluidSubstep, FluidSystems, FluidWorkspace,
@@ -45,29 +52,40 @@ pub mod prelude {
     pub use crate::sph::{BoxContainer, FieldKind, FluidParams, ForceField};
 }
 
-/// The plugin's system sets. `Settings`, `Step` and `Diagnostics` run, chained, in the
-/// plugin's schedule (`FixedUpdate` by default); the stages `Emit` … `Integrate` run, chained,
-/// in [`FluidSubstep`], once per SPH step.
+/// The plugin's system sets. `Settings`, `Bodies`, `Step`, `Apply` and `Diagnostics` run,
+/// chained, in the plugin's schedule (`FixedUpdate` by default, before rapier's
+/// `PhysicsSet::SyncBackend`); the stages `Emit` … `Coupling` run, chained, in
+/// [`FluidSubstep`], once per SPH step.
 #[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum FluidSystems {
     /// Checks and applies edited [`FluidSettings`].
     Settings,
+    /// Reads the rapier bodies' state for this tick ([`FluidBoundary`]; only if there are
+    /// colliders).
+    Bodies,
     /// Runs the SPH steps of this tick.
     Step,
+    /// Gives the dynamic bodies the tick's impulses from the fluids (only if there are
+    /// coupled colliders).
+    Apply,
     /// Updates [`FluidReport`] and the Bevy diagnostics.
     Diagnostics,
     /// Emitters add particles (only if there are emitters).
     Emit,
+    /// The bodies, posed for this step, go to each fluid's solver (only if there are coupled
+    /// colliders).
+    Pose,
     /// Sort into cell order, grid, neighbour lists (section 5 of the paper).
     Neighbours,
     /// Density and pressure (eqs. 3, 12), across fluids.
     Density,
     /// Pressure, viscosity, surface tension (eqs. 10, 14, 19) and surface flags.
     Forces,
-    /// Forces between fluid and rigid bodies (empty until the rapier coupling).
-    Coupling,
-    /// Gravity, force fields, leap-frog integration, container.
+    /// Gravity, force fields, leap-frog integration, container, bodies' safety net.
     Integrate,
+    /// The forces the fluid exerted on the bodies in this step go to the bodies (only if
+    /// there are coupled colliders).
+    Coupling,
 }
 
 /// The schedule that holds one SPH step's stages; [`FluidSystems::Step`] runs it as many
@@ -153,6 +171,7 @@ impl Plugin for FluidPlugin {
             .init_resource::<FluidReport>()
             .init_resource::<FluidModelsInUse>()
             .init_resource::<FluidStageRuns>()
+            .init_resource::<CoupledBodies>()
             .insert_resource(systems::MaxSubsteps(self.max_substeps));
         for path in diagnostic_paths::ALL {
             app.register_diagnostic(Diagnostic::new(path as DiagnosticPath));
@@ -161,16 +180,25 @@ impl Plugin for FluidPlugin {
             self.schedule,
             (
                 FluidSystems::Settings,
+                FluidSystems::Bodies,
                 FluidSystems::Step,
+                FluidSystems::Apply,
                 FluidSystems::Diagnostics,
             )
-                .chain(),
+                .chain()
+                .before(bevy_rapier3d::plugin::PhysicsSet::SyncBackend),
         )
         .add_systems(
             self.schedule,
             (
                 systems::apply_settings.in_set(FluidSystems::Settings),
+                coupling::read_bodies
+                    .in_set(FluidSystems::Bodies)
+                    .run_if(coupling::has_colliders),
                 systems::run_substeps.in_set(FluidSystems::Step),
+                coupling::apply_impulses
+                    .in_set(FluidSystems::Apply)
+                    .run_if(coupling::has_boundaries),
                 systems::report.in_set(FluidSystems::Diagnostics),
             ),
         );
@@ -180,11 +208,12 @@ impl Plugin for FluidPlugin {
             FluidSubstep,
             (
                 FluidSystems::Emit,
+                FluidSystems::Pose,
                 FluidSystems::Neighbours,
                 FluidSystems::Density,
                 FluidSystems::Forces,
-                FluidSystems::Coupling,
                 FluidSystems::Integrate,
+                FluidSystems::Coupling,
             )
                 .chain(),
         )
@@ -204,6 +233,11 @@ impl Plugin for FluidPlugin {
                     .in_set(FluidSystems::Forces)
                     .run_if(systems::uses_forces),
                 systems::integrate.in_set(FluidSystems::Integrate),
+                // Always: a body that left (or opted out) must leave the solvers too.
+                coupling::pose_bodies.in_set(FluidSystems::Pose),
+                coupling::take_forces
+                    .in_set(FluidSystems::Coupling)
+                    .run_if(coupling::has_boundaries),
             ),
         );
     }

@@ -2,6 +2,7 @@
 //! rapier bodies (with the container's walls as fixed colliders), emitters and force fields.
 
 use super::components::*;
+use super::coupling::NoFluidContact;
 use crate::scene::{self, Scene, SceneErrors, ShapeSpec};
 use crate::sph::for_each_with_others;
 use bevy::asset::io::Reader;
@@ -141,10 +142,72 @@ pub fn spawn_scene(world: &mut World, scene: &Scene) -> Result<(), String> {
         };
     }
     let container = built.container;
+    let mut fluids = built.fluids;
+    // The bodies' room: lattice points inside a body (or within half a spacing of it) are
+    // not created, so that no particle starts inside a body.
+    let shapes: Vec<(crate::sph::Shape, Vec3, Quat)> = scene
+        .bodies
+        .iter()
+        .map(|b| {
+            let r = b.rotation_degrees.map(f32::to_radians);
+            let shape = match b.shape {
+                ShapeSpec::Cuboid { half_extents: e } => crate::sph::Shape::Cuboid {
+                    half_extents: v3(e),
+                },
+                ShapeSpec::Ball { radius } => crate::sph::Shape::Ball { radius },
+                ShapeSpec::Capsule {
+                    half_height,
+                    radius,
+                } => crate::sph::Shape::Capsule {
+                    half_height,
+                    radius,
+                },
+                ShapeSpec::Cylinder {
+                    half_height,
+                    radius,
+                } => crate::sph::Shape::Cylinder {
+                    half_height,
+                    radius,
+                },
+            };
+            (
+                shape,
+                v3(b.position),
+                Quat::from_euler(EulerRot::XYZ, r[0], r[1], r[2]),
+            )
+        })
+        .collect();
+    for (name, fluid) in &mut fluids {
+        let margin = 0.5 * fluid.params().spacing;
+        let before = fluid.len();
+        let offsets = [
+            Vec3::ZERO,
+            Vec3::X * margin,
+            -Vec3::X * margin,
+            Vec3::Y * margin,
+            -Vec3::Y * margin,
+            Vec3::Z * margin,
+            -Vec3::Z * margin,
+        ];
+        fluid.retain_particles(|p| {
+            !shapes.iter().any(|(shape, t, q)| {
+                let local = q.inverse() * (p - *t);
+                offsets
+                    .iter()
+                    .any(|o| shape.penetration(local + *o).is_some())
+            })
+        });
+        if fluid.len() < before {
+            info!(
+                "fluid {name}: {} lattice points inside bodies were left out",
+                before - fluid.len()
+            );
+        }
+    }
     let mut fluid_entities = Vec::new();
     {
         let mut commands = world.commands();
-        for (name, fluid) in built.fluids {
+        for (name, fluid) in fluids {
             let e = spawn_fluid(&mut commands, name, fluid, container);
             commands.entity(e).insert(SceneMember);
             fluid_entities.push(e);
@@ -222,6 +285,8 @@ pub fn spawn_scene(world: &mut World, scene: &Scene) -> Result<(), String> {
                 commands.spawn((
                     Name::new("container wall"),
                     SceneMember,
+                    // The fluid has its own walls (the box container).
+                    NoFluidContact,
                     RigidBody::Fixed,
                     Collider::cuboid(h.x, h.y, h.z),
                     Transform::from_translation(centre + offset),

@@ -20,7 +20,8 @@
 //! at 0.3-1 m/s whatever the viscosity; summing single-wall terms instead of the table
 //! overcounts edges (+25 %) and corners (+71 %) and jets particles along the edges.
 //!
-//! Boundary particles on rigid-body colliders come with the coupling to rapier.
+//! Rigid bodies are boundaries too, through particles sampled on their surfaces: see
+//! [`super::rigid`].
 
 use super::kernel::Kernels;
 use glam::Vec3;
@@ -134,6 +135,11 @@ pub struct WallTerms {
     pub density_gradient: Vec3,
     /// `∇²D` in 1/m²: the walls' part of ∇²c_S.
     pub density_laplacian: f32,
+    /// `Σ_b V_b v_b ∇²W_visc` over rigid-body boundary samples, in 1/s (zero for the box
+    /// walls, which are free-slip): with `viscous_weight` it gives the bodies' viscous force.
+    pub viscous_velocity: Vec3,
+    /// `Σ_b V_b ∇²W_visc` over rigid-body boundary samples, in 1/m².
+    pub viscous_weight: f32,
 }
 
 /// Nodes per axis of the wall table over distances 0..h.
@@ -262,6 +268,7 @@ impl BoxContainer {
             density_fraction: v[0],
             density_gradient: Vec3::new(v[1], v[2], v[3]) * side * inv_h,
             density_laplacian: v[4] * inv_h * inv_h,
+            ..WallTerms::default()
         })
     }
 }

@@ -132,6 +132,39 @@ impl Fluid {
         self.mass
     }
 
+    /// Keeps only the particles whose position satisfies `keep` (all arrays alike, in
+    /// order); returns how many were removed. For building a fluid (room for bodies), not
+    /// for a running simulation, which never loses particles.
+    pub fn retain_particles(&mut self, keep: impl Fn(Vec3) -> bool) -> usize {
+        let p = &mut self.particles;
+        let mask: Vec<bool> = p.position.iter().map(|x| keep(*x)).collect();
+        let removed = mask.iter().filter(|k| !**k).count();
+        if removed == 0 {
+            return 0;
+        }
+        fn filter<T: Copy>(v: &mut Vec<T>, mask: &[bool]) {
+            let mut k = 0;
+            v.retain(|_| {
+                k += 1;
+                mask[k - 1]
+            });
+        }
+        filter(&mut p.id, &mask);
+        filter(&mut p.position, &mask);
+        filter(&mut p.velocity, &mask);
+        filter(&mut p.velocity_half, &mask);
+        filter(&mut p.acceleration, &mask);
+        filter(&mut p.density, &mask);
+        filter(&mut p.pressure, &mask);
+        filter(&mut p.normal, &mask);
+        filter(&mut p.surface, &mask);
+        // Ids stay 0..n.
+        for (i, id) in p.id.iter_mut().enumerate() {
+            *id = i as u32;
+        }
+        removed
+    }
+
     /// Simulated time in seconds.
     pub fn time(&self) -> f64 {
         self.time

@@ -14,6 +14,7 @@ use super::grid::NeighbourGrid;
 use super::kernel::Kernels;
 use super::params::FluidParams;
 use super::particles::ParticleSet;
+use super::rigid::BoundarySet;
 use glam::{Vec3, Vec3A, Vec4};
 use rayon::prelude::*;
 
@@ -38,8 +39,9 @@ pub(crate) fn fill<T: Send>(parallel: bool, out: &mut [T], f: impl Fn(usize) -> 
 /// `ρ0 D` (see [`BoxContainer::wall_terms`]), then pressure
 /// `p_i = k (ρ_i − ρ0)` (eq. 12), clamped at zero if the parameters say so. The wall terms
 /// and the packed neighbour data (x, p/ρ), (v, 1/ρ) go into `scratch` for [`force_pass`].
-/// The particles of `others` (other fluids of the same world) count in the density too.
-// Eight distinct borrows of the fluid, its solver and the world; a struct would only rename them.
+/// The particles of `others` (other fluids of the same world) count in the density too, and
+/// the boundary samples of `bodies` add their share to the wall terms ([`super::rigid`]).
+// Nine distinct borrows of the fluid, its solver and the world; a struct would only rename them.
 #[allow(clippy::too_many_arguments)]
 pub fn density_pass(
     particles: &mut ParticleSet,
@@ -48,6 +50,7 @@ pub fn density_pass(
     mass: f32,
     params: &FluidParams,
     container: &BoxContainer,
+    bodies: &BoundarySet,
     others: &[FluidNeighbour],
     scratch: &mut PassScratch,
 ) {
@@ -58,9 +61,10 @@ pub fn density_pass(
     let n = particles.len();
     scratch.walls.resize(n, WallTerms::default());
     fill(parallel, &mut scratch.walls, |i| {
-        container
-            .wall_terms(position[i].into(), kernels)
-            .unwrap_or_default()
+        let x = position[i].into();
+        let mut terms = container.wall_terms(x, kernels).unwrap_or_default();
+        bodies.add_terms(x, kernels, &mut terms);
+        terms
     });
     let walls = &scratch.walls;
     fill(parallel, &mut particles.density, |i| {
@@ -198,8 +202,8 @@ pub struct PassScratch {
     walls: Vec<WallTerms>,
     /// Per particle (x, y, z, p/ρ) and (vx, vy, vz, 1/ρ): what a neighbour contributes to the
     /// force sums, in two aligned loads.
-    position_pw: Vec<Vec4>,
-    velocity_w: Vec<Vec4>,
+    pub(crate) position_pw: Vec<Vec4>,
+    pub(crate) velocity_w: Vec<Vec4>,
 }
 
 /// What the force pass produces for one particle.
@@ -348,6 +352,9 @@ fn force_pass_with<const PRESSURE: bool, const VISCOSITY: bool, const COLOUR: bo
         }
         if VISCOSITY {
             a += a_viscosity * (mu * mass);
+            // Rigid-body samples as fluid particles of volume V_b moving with their body
+            // (eq. 14 with m_j/ρ_j = V_b): μ/ρ_i Σ_b V_b (v_b − v_i) ∇²W_visc. Zero elsewhere.
+            a += (wall.viscous_velocity - Vec3::from(vi) * wall.viscous_weight) * (mu * inv_rho_i);
         }
         let mut out = ForceOut::default();
         if COLOUR {

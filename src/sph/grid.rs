@@ -102,14 +102,22 @@ impl NeighbourGrid {
                 e.1 = k as u32;
             }
         }
-        self.build(&particles.position, parallel);
+        self.build(&particles.position, parallel, true);
     }
 
     /// Builds the grid and neighbour lists over `positions` as they are (no reordering), for
     /// radius `h`. Neighbour indices refer to `positions`.
     pub fn build_unsorted(&mut self, positions: &[Vec3], h: f32, parallel: bool) {
         self.sort(positions, h, CellOrdering::Unsorted, parallel);
-        self.build(positions, parallel);
+        self.build(positions, parallel, true);
+    }
+
+    /// Builds only the cells over `positions` as they are, for [`NeighbourGrid::for_each_within`]
+    /// queries with radius up to `h` (no neighbour lists: [`NeighbourGrid::neighbours`] must
+    /// not be called). Indices refer to `positions`. Used for the boundary particles of rigid bodies.
+    pub fn build_cells(&mut self, positions: &[Vec3], h: f32, parallel: bool) {
+        self.sort(positions, h, CellOrdering::Unsorted, parallel);
+        self.build(positions, parallel, false);
     }
 
     /// Neighbours of particle `i`: indices `j != i` with `|x_i − x_j|² < h²`, in a
@@ -211,7 +219,7 @@ impl NeighbourGrid {
     }
 
     /// Steps 3 and 4, over positions in either sorted order (reordered arrays) or original order.
-    fn build(&mut self, positions: &[Vec3], parallel: bool) {
+    fn build(&mut self, positions: &[Vec3], parallel: bool, lists: bool) {
         let n = positions.len();
         let inv_cell = 1.0 / (self.h as f64 * (1.0 + 1e-6));
 
@@ -314,7 +322,7 @@ impl NeighbourGrid {
         }
 
         // Neighbour lists, chunk by chunk.
-        let chunk_count = n.div_ceil(CHUNK);
+        let chunk_count = if lists { n.div_ceil(CHUNK) } else { 0 };
         self.chunks.resize_with(chunk_count, Default::default);
         self.chunks.truncate(chunk_count);
         let ctx = ListContext {

@@ -26,6 +26,7 @@ pub mod grid;
 pub mod kernel;
 pub mod params;
 pub mod particles;
+pub mod rigid;
 pub mod scenario;
 pub mod step;
 
@@ -39,6 +40,7 @@ pub use grid::NeighbourGrid;
 pub use kernel::Kernels;
 pub use params::{CellOrdering, FluidParams, Models, ParamError};
 pub use particles::ParticleSet;
+pub use rigid::{BodyForce, BodyMotion, BoundarySet, FreeBody, RigidBoundary, Shape, ShapeError};
 pub use step::{
     Solver, StageTimings, StepError, for_each_with_others, step_coupled, validate_inputs,
 };

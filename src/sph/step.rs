@@ -8,6 +8,7 @@ use super::fluid::Fluid;
 use super::forces::{FluidNeighbour, PassScratch, coupling_force_pass, density_pass, force_pass};
 use super::grid::NeighbourGrid;
 use super::particles::PermuteScratch;
+use super::rigid::BoundarySet;
 use glam::Vec3;
 use rayon::prelude::*;
 use std::fmt;
@@ -68,6 +69,7 @@ pub struct Solver {
     grid: NeighbourGrid,
     scratch: PermuteScratch,
     passes: PassScratch,
+    bodies: BoundarySet,
     /// Whether the density stage of the current step has run (the packed data are current).
     density_done: bool,
     /// Timings of the last step.
@@ -94,6 +96,17 @@ impl Solver {
     /// The neighbour grid of the last step.
     pub fn grid(&self) -> &NeighbourGrid {
         &self.grid
+    }
+
+    /// The rigid bodies the fluid sees (boundary samples), and after the force stage the forces
+    /// it exerted on them.
+    pub fn bodies(&self) -> &BoundarySet {
+        &self.bodies
+    }
+
+    /// The rigid bodies for the next step: clear and add them before its density stage.
+    pub fn bodies_mut(&mut self) -> &mut BoundarySet {
+        &mut self.bodies
     }
 
     /// Zeroes the summed timings.
@@ -168,6 +181,7 @@ impl Solver {
         }
         let t0 = Instant::now();
         let (kernels, mass) = (*fluid.kernels(), fluid.particle_mass());
+        self.bodies.prepare(kernels.h, fluid.params.parallel);
         density_pass(
             &mut fluid.particles,
             &self.grid,
@@ -175,6 +189,7 @@ impl Solver {
             mass,
             &fluid.params,
             container,
+            &self.bodies,
             others,
             &mut self.passes,
         );
@@ -183,8 +198,9 @@ impl Solver {
         self.total.density += self.last.density;
     }
 
-    /// Stage 3, internal forces (eqs. 10, 14, 19), and the pressure and viscosity forces of the
-    /// other fluids' particles.
+    /// Stage 3, internal forces (eqs. 10, 14, 19), the pressure and viscosity forces of the
+    /// other fluids' particles and of the rigid bodies' samples, and the opposite forces on
+    /// the bodies ([`BoundarySet::forces`]).
     pub fn forces(&mut self, fluid: &mut Fluid, others: &[FluidNeighbour]) {
         let models = fluid.params().models;
         let runs_forces = models.pressure || models.viscosity || models.needs_colour_field();
@@ -208,6 +224,15 @@ impl Solver {
                 &others,
                 &self.passes,
             );
+            if !self.bodies.is_empty() {
+                self.bodies.gather_forces(
+                    &self.grid,
+                    (&self.passes.position_pw, &self.passes.velocity_w),
+                    &kernels,
+                    mass,
+                    &fluid.params,
+                );
+            }
             self.last.forces = t0.elapsed();
             self.total.forces += self.last.forces;
         } else {
@@ -216,6 +241,7 @@ impl Solver {
                 .acceleration
                 .iter_mut()
                 .for_each(|a| *a = Vec3::ZERO);
+            self.bodies.zero_forces();
         }
         if models.needs_colour_field() {
             fluid.colour_field_valid = true;
@@ -233,7 +259,7 @@ impl Solver {
 
     /// Stage 4: gravity and external fields, leap-frog integration over `dt` (normally the
     /// parameters' dt; fluids that interact step together with a common one), container
-    /// collisions. Ends the step.
+    /// collisions, and the rigid bodies' safety net ([`BoundarySet::resolve`]). Ends the step.
     pub fn integrate(
         &mut self,
         fluid: &mut Fluid,
@@ -252,6 +278,7 @@ impl Solver {
         // Leap-frog (kick-drift): v(t+dt/2) = v(t−dt/2) + a(t) dt, x(t+dt) = x(t) + v(t+dt/2) dt.
         // The first step starts the half-step velocity from v(0) with a half kick.
         let kick = if fluid.primed { dt } else { 0.5 * dt };
+        let mass = fluid.particle_mass();
         let p = &mut fluid.particles;
         let integrate = |(((x, v), vh), a): (((&mut Vec3, &mut Vec3), &mut Vec3), &mut Vec3)| {
             let mut acc = *a + gravity;
@@ -282,6 +309,15 @@ impl Solver {
                 .zip(p.acceleration.iter_mut())
                 .for_each(integrate);
         }
+        self.bodies.resolve_particles(
+            &mut p.position,
+            &mut p.velocity,
+            &mut p.velocity_half,
+            mass,
+            dt,
+            container,
+            parallel,
+        );
         self.last.integrate = t0.elapsed();
         self.total.integrate += self.last.integrate;
         self.density_done = false;

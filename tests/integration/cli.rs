@@ -47,7 +47,9 @@ fn read_csv(path: &Path) -> (String, Vec<Vec<String>>) {
 fn run_writes_frames_with_the_promised_headers_and_rows() {
     for (scene, particles, bodies) in [
         ("assets/scenes/dam_break.ron", 2000, 0),
-        ("assets/scenes/crate.ron", 4800, 3),
+        // 4800 lattice points less the 32 the fixed post stands on (no particle starts
+        // inside a body).
+        ("assets/scenes/crate.ron", 4768, 3),
         ("assets/scenes/drop.ron", 3341, 0),
     ] {
         let dir = out_dir(Path::new(scene).file_stem().unwrap().to_str().unwrap());

@@ -4,7 +4,10 @@
 
 #[cfg(feature = "bevy")]
 mod cli;
+#[cfg(feature = "bevy")]
+mod coupling;
 mod physics;
 #[cfg(feature = "bevy")]
 mod plugin;
+mod rigid;
 mod scenes;

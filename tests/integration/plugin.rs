@@ -107,11 +107,12 @@ fn stages_run_in_the_declared_order() {
     app.insert_resource(log.clone());
     let order = [
         FluidSystems::Emit,
+        FluidSystems::Pose,
         FluidSystems::Neighbours,
         FluidSystems::Density,
         FluidSystems::Forces,
-        FluidSystems::Coupling,
         FluidSystems::Integrate,
+        FluidSystems::Coupling,
     ];
     for set in order {
         app.add_systems(
@@ -412,9 +413,8 @@ fn a_changed_scene_file_is_spawned_anew_and_a_broken_one_keeps_the_running_scene
     let _ = std::fs::remove_dir_all(&root);
     std::fs::create_dir_all(root.join("scenes")).unwrap();
     let file = root.join("scenes/pool.ron");
-    let pool = |x: f32| {
-        format!("Scene(fluids: [(blocks: [(min: (0, 0, 0), max: ({x}, 0.1, 0.1))])])\n")
-    };
+    let pool =
+        |x: f32| format!("Scene(fluids: [(blocks: [(min: (0, 0, 0), max: ({x}, 0.1, 0.1))])])\n");
     std::fs::write(&file, pool(0.1)).unwrap();
 
     let mut app = App::new();
@@ -428,7 +428,9 @@ fn a_changed_scene_file_is_spawned_anew_and_a_broken_one_keeps_the_running_scene
         },
         SandboxPlugins,
     ))
-    .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(TICK)));
+    .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(
+        TICK,
+    )));
     app.finish();
     app.cleanup();
     let handle: Handle<SceneAsset> = app
@@ -455,7 +457,10 @@ fn a_changed_scene_file_is_spawned_anew_and_a_broken_one_keeps_the_running_scene
         }
         false
     };
-    assert!(wait(&mut app, &|a| particles(a) == 125), "first load: 5³ particles");
+    assert!(
+        wait(&mut app, &|a| particles(a) == 125),
+        "first load: 5³ particles"
+    );
     std::fs::write(&file, pool(0.2)).unwrap();
     assert!(
         wait(&mut app, &|a| particles(a) == 250),
@@ -472,7 +477,10 @@ fn a_changed_scene_file_is_spawned_anew_and_a_broken_one_keeps_the_running_scene
     assert!(failed, "the broken file was reported as a failed load");
     let state = app.world().resource::<AssetServer>().load_state(&handle);
     if let bevy::asset::LoadState::Failed(e) = state {
-        assert!(e.to_string().contains("pool.ron:1:"), "error names the line: {e}");
+        assert!(
+            e.to_string().contains("pool.ron:1:"),
+            "error names the line: {e}"
+        );
     }
     run_ticks(&mut app, 5);
     assert_eq!(particles(&mut app), 250, "the running scene stays");

@@ -1,0 +1,408 @@
+//! Two-way coupling between the fluids and rapier (bevy_rapier3d) colliders.
+//!
+//! Every collider (static, kinematic or dynamic; ball, cuboid, capsule, cylinder, convex hull,
+//! triangle mesh) is a boundary of every fluid, through boundary samples on its surface (see
+//! [`crate::sph::rigid`]), unless the collider has [`NoFluidContact`] or the fluid has
+//! [`IgnoreBodies`]. Per tick of the fixed schedule:
+//!
+//! 1. [`FluidSystems::Bodies`](super::FluidSystems::Bodies) (before the SPH steps): each
+//!    coupled collider gets a [`FluidBoundary`] (samples built once per fluid), and its motion
+//!    for the tick is read from rapier (pose, velocity, mass properties).
+//! 2. In each SPH substep, [`FluidSystems::Pose`](super::FluidSystems::Pose) hands the bodies
+//!    to each fluid's solver, and after the integration
+//!    [`FluidSystems::Coupling`](super::FluidSystems::Coupling) takes the forces the fluid
+//!    exerted (equal and opposite to the particles'), adds their impulse to the body's tally
+//!    and advances the body's predicted motion by them (and gravity), so within a tick a body
+//!    answers the fluid at the fluid's dt.
+//! 3. After the steps, [`FluidSystems::Apply`](super::FluidSystems::Apply) gives each dynamic
+//!    body the tick's impulse and angular impulse (`ExternalImpulse`), before rapier steps:
+//!    rapier then moves it with exactly the momentum the fluid lost.
+//!
+//! With no collider in the world none of these systems runs.
+
+use super::components::{FluidState, FluidWorkspace};
+use crate::sph::{BodyMotion, RigidBoundary, Shape};
+use bevy::prelude::*;
+use bevy_rapier3d::geometry::ColliderView;
+use bevy_rapier3d::prelude::{Collider, ExternalImpulse, ReadMassProperties, RigidBody, Velocity};
+use std::collections::HashMap;
+
+/// On a collider entity: the fluids ignore this collider.
+#[derive(Component, Clone, Copy, Debug, Default)]
+pub struct NoFluidContact;
+
+/// On a fluid entity: this fluid sees no rigid bodies.
+#[derive(Component, Clone, Copy, Debug, Default)]
+pub struct IgnoreBodies;
+
+/// How a collider takes part in the coupling.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BodyKind {
+    /// A dynamic rigid body: the fluid's forces move it.
+    Dynamic,
+    /// A kinematic body or a static collider: it moves the fluid, nothing moves it.
+    Driven,
+}
+
+/// The coupling state of one collider: its boundary samples per fluid, its motion in the
+/// current tick and what the fluid did to it.
+#[derive(Component, Clone, Debug)]
+pub struct FluidBoundary {
+    /// The shape, converted from the collider (`None` if it cannot be a boundary, see
+    /// `error`).
+    shape: Option<Shape>,
+    /// Samples per fluid entity (each fluid's kernel gives its own volumes).
+    samples: Vec<(Entity, RigidBoundary)>,
+    /// Why the collider is not a boundary (an unsupported shape, too many samples).
+    pub error: Option<String>,
+    /// Dynamic or driven.
+    pub kind: BodyKind,
+    /// The body's motion as the fluid sees it now (predicted within the tick).
+    pub motion: BodyMotion,
+    /// Mass in kg (dynamic bodies).
+    pub mass: f32,
+    /// Principal moments of inertia and their frame, in the body frame.
+    inertia: Vec3,
+    inertia_frame: Quat,
+    /// Impulse (N·s) and angular impulse about the centre of mass (N·m·s) the fluids gave in
+    /// this tick.
+    pub impulse: Vec3,
+    /// See `impulse`.
+    pub angular_impulse: Vec3,
+    /// Mean force (N) and torque (N·m) of the fluids over the last tick that had steps.
+    pub force: Vec3,
+    /// See `force`.
+    pub torque: Vec3,
+    /// Simulated seconds of fluid steps in this tick.
+    elapsed: f32,
+}
+
+/// The bodies each fluid was given in the current substep, in the order of its
+/// [`crate::sph::BoundarySet`].
+#[derive(Resource, Clone, Debug, Default)]
+pub struct CoupledBodies(pub HashMap<Entity, Vec<Entity>>);
+
+/// The core shape of a collider, or why it has none.
+pub fn shape_of(collider: &Collider) -> Result<Shape, String> {
+    let scale = collider.scale();
+    if (scale - Vec3::ONE).abs().max_element() > 1e-6 {
+        return Err(format!(
+            "a scaled collider (scale {scale}) is not a fluid boundary yet"
+        ));
+    }
+    Ok(match collider.as_typed_shape() {
+        ColliderView::Ball(b) => Shape::Ball { radius: b.radius() },
+        ColliderView::Cuboid(c) => Shape::Cuboid {
+            half_extents: c.half_extents(),
+        },
+        ColliderView::Capsule(c) => {
+            let seg = c.segment();
+            let (a, b) = (seg.a(), seg.b());
+            if a.x != 0.0 || a.z != 0.0 || b.x != 0.0 || b.z != 0.0 || a.y != -b.y {
+                return Err(
+                    "only capsules along y about the origin (capsule_y) are fluid \
+                     boundaries"
+                        .into(),
+                );
+            }
+            Shape::Capsule {
+                half_height: c.half_height(),
+                radius: c.radius(),
+            }
+        }
+        ColliderView::Cylinder(c) => Shape::Cylinder {
+            half_height: c.half_height(),
+            radius: c.radius(),
+        },
+        ColliderView::TriMesh(m) => Shape::TriMesh {
+            vertices: m.vertices().collect(),
+            triangles: m.indices().to_vec(),
+        },
+        ColliderView::ConvexPolyhedron(_) => {
+            let Some(hull) = collider.raw.as_convex_polyhedron() else {
+                return Err("a convex polyhedron without its data".into());
+            };
+            let (vertices, triangles) = hull.to_trimesh();
+            Shape::TriMesh {
+                vertices,
+                triangles,
+            }
+        }
+        other => {
+            let name = format!("{other:?}");
+            let name = name.split('(').next().unwrap_or("this shape").to_owned();
+            return Err(format!("a {name} collider is not a fluid boundary yet"));
+        }
+    })
+}
+
+/// Whether any collider is coupled (the run condition of the coupling systems).
+pub(crate) fn has_boundaries(q: Query<(), With<FluidBoundary>>) -> bool {
+    !q.is_empty()
+}
+
+/// Whether any collider could be coupled.
+pub(crate) fn has_colliders(q: Query<(), (With<Collider>, Without<NoFluidContact>)>) -> bool {
+    !q.is_empty()
+}
+
+type BodyQuery<'a> = (
+    Entity,
+    &'a Collider,
+    Option<&'a RigidBody>,
+    &'a Transform,
+    &'a GlobalTransform,
+    Option<&'a Velocity>,
+    Option<&'a ReadMassProperties>,
+    Option<&'a mut FluidBoundary>,
+);
+
+/// [`super::FluidSystems::Bodies`]: gives new colliders their [`FluidBoundary`] and reads
+/// every coupled body's state from rapier for this tick.
+pub(crate) fn read_bodies(
+    mut commands: Commands,
+    mut colliders: Query<BodyQuery, Without<NoFluidContact>>,
+    fluids: Query<(Entity, &FluidState), Without<IgnoreBodies>>,
+) {
+    for (entity, collider, body, transform, global, velocity, mass, boundary) in &mut colliders {
+        let kind = match body {
+            Some(RigidBody::Dynamic) => BodyKind::Dynamic,
+            _ => BodyKind::Driven,
+        };
+        // Bodies are moved by rapier's writeback (Transform, this tick); a bare collider is
+        // placed by its global transform.
+        let (translation, rotation) = if body.is_some() {
+            (transform.translation, transform.rotation)
+        } else {
+            let (_, r, t) = global.to_scale_rotation_translation();
+            (t, r)
+        };
+        let (v, w) = velocity.map_or((Vec3::ZERO, Vec3::ZERO), |v| (v.linear, v.angular));
+        let props = mass.map(|m| *m.get());
+        let local_com = props.map_or(Vec3::ZERO, |p| p.local_center_of_mass);
+        let motion = BodyMotion {
+            translation,
+            rotation,
+            linear_velocity: v,
+            angular_velocity: w,
+            center_of_mass: translation + rotation * local_com,
+        };
+        let (m, inertia, frame) = props.map_or((0.0, Vec3::ZERO, Quat::IDENTITY), |p| {
+            (p.mass, p.principal_inertia, p.principal_inertia_local_frame)
+        });
+        // Until rapier has computed its mass, a dynamic body is driven.
+        let kind = if kind == BodyKind::Dynamic
+            && m.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
+        {
+            BodyKind::Driven
+        } else {
+            kind
+        };
+        match boundary {
+            Some(mut b) => {
+                b.kind = kind;
+                b.motion = motion;
+                b.mass = m;
+                b.inertia = inertia;
+                b.inertia_frame = frame;
+                b.impulse = Vec3::ZERO;
+                b.angular_impulse = Vec3::ZERO;
+                b.elapsed = 0.0;
+                let b = &mut *b;
+                ensure_samples(b, &fluids, entity);
+            }
+            None => {
+                let (shape, error) = match shape_of(collider) {
+                    Ok(s) => (Some(s), None),
+                    Err(e) => {
+                        warn!("collider {entity}: {e}; the fluid ignores it");
+                        (None, Some(e))
+                    }
+                };
+                let mut b = FluidBoundary {
+                    shape,
+                    samples: Vec::new(),
+                    error,
+                    kind,
+                    motion,
+                    mass: m,
+                    inertia,
+                    inertia_frame: frame,
+                    impulse: Vec3::ZERO,
+                    angular_impulse: Vec3::ZERO,
+                    force: Vec3::ZERO,
+                    torque: Vec3::ZERO,
+                    elapsed: 0.0,
+                };
+                ensure_samples(&mut b, &fluids, entity);
+                let mut e = commands.entity(entity);
+                e.insert(b);
+                if kind == BodyKind::Dynamic || body == Some(&RigidBody::Dynamic) {
+                    if velocity.is_none() {
+                        e.insert(Velocity::zero());
+                    }
+                    e.insert_if_new(ExternalImpulse::default());
+                }
+            }
+        }
+    }
+}
+
+/// Samples the boundary for every fluid that has none yet (drops those of removed fluids).
+fn ensure_samples(
+    b: &mut FluidBoundary,
+    fluids: &Query<(Entity, &FluidState), Without<IgnoreBodies>>,
+    entity: Entity,
+) {
+    let Some(shape) = &b.shape else { return };
+    b.samples.retain(|(f, _)| fluids.contains(*f));
+    for (fe, state) in fluids {
+        if b.samples.iter().any(|(f, _)| *f == fe) {
+            continue;
+        }
+        match RigidBoundary::new(shape.clone(), state.0.params()) {
+            Ok(rb) => b.samples.push((fe, rb)),
+            Err(e) => {
+                if b.error.is_none() {
+                    warn!("collider {entity}: {e}; the fluid ignores it");
+                    b.error = Some(e.to_string());
+                }
+            }
+        }
+    }
+}
+
+/// [`super::FluidSystems::Pose`]: each fluid's solver gets the bodies, posed for this substep.
+pub(crate) fn pose_bodies(
+    mut fluids: Query<(Entity, &mut FluidWorkspace, Option<&IgnoreBodies>)>,
+    bodies: Query<(Entity, &FluidBoundary)>,
+    mut coupled: ResMut<CoupledBodies>,
+) {
+    for (fe, mut w, ignore) in &mut fluids {
+        let set = w.0.bodies_mut();
+        set.clear();
+        let order = coupled.0.entry(fe).or_default();
+        order.clear();
+        if ignore.is_some() {
+            continue;
+        }
+        for (be, b) in &bodies {
+            if let Some((_, rb)) = b.samples.iter().find(|(f, _)| *f == fe) {
+                set.add(rb, b.motion);
+                order.push(be);
+            }
+        }
+    }
+    coupled.0.retain(|f, _| fluids.contains(*f));
+}
+
+/// [`super::FluidSystems::Coupling`]: the forces the fluids exerted in this substep go into
+/// each body's impulse, and advance its predicted motion (semi-implicit Euler, as rapier).
+pub(crate) fn take_forces(
+    fluids: Query<(Entity, &FluidWorkspace)>,
+    mut bodies: Query<(Entity, &mut FluidBoundary)>,
+    coupled: Res<CoupledBodies>,
+    clock: Res<super::FluidClock>,
+    gravity: Query<&bevy_rapier3d::plugin::RapierConfiguration>,
+    containers: Query<&super::FluidContainer>,
+) {
+    let dt = clock.dt;
+    // The box the fluids live in (its walls are rapier colliders too, in scenes).
+    let walls = containers
+        .iter()
+        .fold(None, |acc: Option<(Vec3, Vec3)>, c| {
+            let (lo, hi) = (c.0.min, c.0.max);
+            Some(acc.map_or((lo, hi), |(a, b)| (a.min(lo), b.max(hi))))
+        });
+    let g = gravity.iter().next().map_or(Vec3::ZERO, |c| c.gravity);
+    let mut totals: HashMap<Entity, (Vec3, Vec3)> = HashMap::new();
+    for (fe, w) in &fluids {
+        let Some(order) = coupled.0.get(&fe) else {
+            continue;
+        };
+        for (be, f) in order.iter().zip(w.0.bodies().forces()) {
+            let t = totals.entry(*be).or_default();
+            t.0 += f.force;
+            t.1 += f.torque;
+        }
+    }
+    // Every body in entity order, so that runs repeat exactly.
+    let mut all: Vec<Entity> = bodies.iter().map(|b| b.0).collect();
+    all.sort_unstable();
+    for be in all {
+        let Ok((_, mut b)) = bodies.get_mut(be) else {
+            continue;
+        };
+        let (force, torque) = totals.get(&be).copied().unwrap_or_default();
+        if totals.contains_key(&be) {
+            b.elapsed += dt;
+            b.impulse += force * dt;
+            b.angular_impulse += torque * dt;
+        }
+        let (kind, mass, inertia, frame) = (b.kind, b.mass, b.inertia, b.inertia_frame);
+        let m = &mut b.motion;
+        if kind == BodyKind::Dynamic {
+            m.linear_velocity += (force / mass + g) * dt;
+            // ω += I⁻¹ τ dt, world inertia R diag(I) Rᵀ (R: rotation × principal frame).
+            let r = m.rotation * frame;
+            let local = r.inverse() * torque;
+            let inv = Vec3::select(inertia.cmpgt(Vec3::ZERO), inertia.recip(), Vec3::ZERO);
+            m.angular_velocity += r * (local * inv) * dt;
+        }
+        if m.linear_velocity == Vec3::ZERO && m.angular_velocity == Vec3::ZERO {
+            continue;
+        }
+        // Driven bodies move on with their velocity too (kinematic, velocity-based).
+        let step = m.linear_velocity * dt;
+        let spin = Quat::from_scaled_axis(m.angular_velocity * dt);
+        let arm = m.translation - m.center_of_mass;
+        m.center_of_mass += step;
+        m.rotation = (spin * m.rotation).normalize();
+        m.translation = m.center_of_mass + spin * arm;
+        // The prediction knows no contacts; rapier will stop a dynamic body at the container's
+        // walls, so the prediction does too (else the fluid would see the body in the wall
+        // and particles would be caught between the two).
+        let b = &mut *b;
+        if let (BodyKind::Dynamic, Some((lo, hi)), Some((_, rb))) = (kind, walls, b.samples.first())
+        {
+            let m = &mut b.motion;
+            let (mut below, mut above) = (Vec3::ZERO, Vec3::ZERO);
+            for p in rb.points() {
+                let x = m.translation + m.rotation * *p;
+                below = below.max(lo - x);
+                above = above.max(x - hi);
+            }
+            let shift = below.max(Vec3::ZERO) - above.max(Vec3::ZERO);
+            if shift != Vec3::ZERO {
+                m.translation += shift;
+                m.center_of_mass += shift;
+                for a in 0..3 {
+                    if shift[a] * m.linear_velocity[a] < 0.0 {
+                        m.linear_velocity[a] = 0.0;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// [`super::FluidSystems::Apply`]: each dynamic body gets the tick's impulses from the fluids
+/// (rapier applies them in its next step); the mean force and torque are kept for users.
+pub(crate) fn apply_impulses(
+    mut bodies: Query<(&mut FluidBoundary, Option<&mut ExternalImpulse>)>,
+) {
+    for (mut b, impulse) in &mut bodies {
+        if b.elapsed <= 0.0 {
+            continue;
+        }
+        let (j, l, t) = (b.impulse, b.angular_impulse, b.elapsed);
+        b.force = j / t;
+        b.torque = l / t;
+        if b.kind == BodyKind::Dynamic
+            && let Some(mut ext) = impulse
+        {
+            ext.impulse += j;
+            ext.torque_impulse += l;
+        }
+    }
+}

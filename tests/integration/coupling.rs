@@ -1,0 +1,217 @@
+//! Two-way coupling with rapier bodies in the headless app (the game's plugins): Archimedes,
+//! a body on the floor, a fast ball, opt-outs.
+
+use crate::rigid::{submerged_fraction, water_level};
+use bevy::prelude::*;
+use tidepool::headless;
+use tidepool::plugin::prelude::*;
+use tidepool::scene;
+use tidepool::sph::BodyMotion;
+
+const TICK: f64 = 1.0 / 60.0;
+
+/// A 60 × 60 cm pool 36 cm deep with `bodies` (RON), as a headless app.
+fn pool(bodies: &str, extra: &[&str]) -> App {
+    let text = format!(
+        "Scene(container: (min: (0, 0, 0), max: (0.6, 0.72, 0.6)),
+           fluids: [(blocks: [(min: (0, 0, 0), max: (0.6, 0.36, 0.6))])],
+           bodies: [{bodies}])"
+    );
+    let overrides: Vec<String> = extra.iter().map(|s| s.to_string()).collect();
+    let s = scene::load_str(&text, "pool.ron", &overrides).expect("valid scene");
+    headless::app(&s, TICK).expect("app")
+}
+
+fn body(app: &mut App, name: &str) -> (Transform, Vec3) {
+    let world = app.world_mut();
+    let mut q = world.query::<(&SceneBody, &Transform, &bevy_rapier3d::prelude::Velocity)>();
+    let (_, t, v) = q
+        .iter(world)
+        .find(|(b, _, _)| b.name == name)
+        .expect("the body");
+    (*t, v.linear)
+}
+
+fn fluid(app: &mut App) -> tidepool::sph::Fluid {
+    let world = app.world_mut();
+    world
+        .query::<&FluidState>()
+        .single(world)
+        .unwrap()
+        .0
+        .clone()
+}
+
+/// The submerged fraction of a 20 cm cube of `density` released a quarter submerged,
+/// averaged over the last 0.5 s of 3 s.
+fn floating_fraction(density: f32) -> f32 {
+    let mut app = pool(
+        &format!(
+            "(name: \"cube\", shape: Cuboid(half_extents: (0.1, 0.1, 0.1)), density: {density},
+              position: (0.3, 0.41, 0.3))"
+        ),
+        &[],
+    );
+    let ticks = (3.0 / TICK).round() as usize;
+    let (mut sum, mut n) = (0.0, 0);
+    for k in 0..ticks {
+        app.update();
+        if k >= ticks - (0.5 / TICK) as usize {
+            let (t, _) = body(&mut app, "cube");
+            let f = fluid(&mut app);
+            let level = water_level(&f, t.translation, 0.2);
+            let motion = BodyMotion::at_rest(t.translation, t.rotation);
+            sum += submerged_fraction(Vec3::splat(0.1), &motion, level);
+            n += 1;
+        }
+    }
+    sum / n as f32
+}
+
+#[test]
+fn a_cube_of_density_500_floats_half_submerged() {
+    let f = floating_fraction(500.0);
+    assert!(
+        (f - 0.5).abs() < 0.05,
+        "ρ = 500 kg/m³: submerged fraction {f:.3}, Archimedes 0.50 ± 0.05"
+    );
+}
+
+#[test]
+fn a_cube_of_density_250_floats_a_quarter_submerged() {
+    let f = floating_fraction(250.0);
+    assert!(
+        (f - 0.25).abs() < 0.05,
+        "ρ = 250 kg/m³: submerged fraction {f:.3}, Archimedes 0.25 ± 0.05"
+    );
+}
+
+#[test]
+fn a_cube_of_density_2000_sinks_and_rests_on_the_floor() {
+    let mut app = pool(
+        "(name: \"cube\", shape: Cuboid(half_extents: (0.1, 0.1, 0.1)), density: 2000,
+          position: (0.3, 0.3, 0.3))",
+        &[],
+    );
+    for _ in 0..(2.5 / TICK) as usize {
+        app.update();
+    }
+    let mut lowest_seen = f32::INFINITY;
+    let mut max_speed = 0.0_f32;
+    for _ in 0..(0.5 / TICK) as usize {
+        app.update();
+        let (t, v) = body(&mut app, "cube");
+        let lowest = (0..8)
+            .map(|c| {
+                let u = Vec3::new(
+                    if c & 1 == 0 { -0.1 } else { 0.1 },
+                    if c & 2 == 0 { -0.1 } else { 0.1 },
+                    if c & 4 == 0 { -0.1 } else { 0.1 },
+                );
+                (t.translation + t.rotation * u).y
+            })
+            .fold(f32::INFINITY, f32::min);
+        lowest_seen = lowest_seen.min(lowest);
+        max_speed = max_speed.max(v.length());
+        assert!(
+            lowest < 0.01,
+            "the cube's lowest corner is {lowest:.4} m above the floor: it does not rest on it"
+        );
+    }
+    assert!(
+        lowest_seen > -0.005,
+        "the cube was pushed {:.4} m into the floor",
+        -lowest_seen
+    );
+    assert!(
+        max_speed < 0.05,
+        "the sunk cube still moves at {max_speed:.3} m/s"
+    );
+}
+
+#[test]
+fn a_ball_thrown_at_20_m_per_s_leaves_no_particle_inside_or_outside() {
+    let mut app = pool(
+        "(name: \"ball\", shape: Ball(radius: 0.05), density: 2000,
+          position: (0.1, 0.55, 0.3), linear_velocity: (8, -18, 0))",
+        &[],
+    );
+    let n0 = fluid(&mut app).len();
+    let mut max_speed = 0.0_f32;
+    for k in 0..(1.0 / TICK) as usize {
+        app.update();
+        let (_, v) = body(&mut app, "ball");
+        max_speed = max_speed.max(v.length());
+        // The pose the fluid saw last (rapier may since have bounced the ball off the floor).
+        let world = app.world_mut();
+        let seen = world
+            .query::<(&SceneBody, &FluidBoundary)>()
+            .iter(world)
+            .find(|(b, _)| b.name == "ball")
+            .map(|(_, fb)| fb.motion);
+        let Some(seen) = seen else { continue };
+        let f = fluid(&mut app);
+        assert_eq!(f.len(), n0, "tick {k}: particle count changed");
+        let container =
+            tidepool::sph::BoxContainer::new(Vec3::ZERO, Vec3::new(0.6, 0.72, 0.6), 0.0).unwrap();
+        for p in &f.particles.position {
+            assert!(p.is_finite(), "tick {k}: a particle position is not finite");
+            assert!(
+                container.contains(*p),
+                "tick {k}: particle {p} outside the container"
+            );
+            // That pose is one fluid step (1 ms) past the one of the last step.
+            let d = (*p - seen.translation).length();
+            let slack = seen.linear_velocity.length() * 0.001 + 1e-3;
+            assert!(
+                d > 0.05 - slack,
+                "tick {k}: particle {p} inside the ball at {}",
+                seen.translation
+            );
+        }
+    }
+    assert!(
+        max_speed < 25.0,
+        "the ball reached {max_speed:.1} m/s: the fluid pushed energy into it"
+    );
+}
+
+#[test]
+fn a_collider_marked_no_fluid_contact_is_not_a_boundary() {
+    let mut app = pool(
+        "(name: \"cube\", shape: Cuboid(half_extents: (0.1, 0.1, 0.1)), density: 500,
+          position: (0.3, 0.41, 0.3))",
+        &[],
+    );
+    for _ in 0..3 {
+        app.update();
+    }
+    let world = app.world_mut();
+    let coupled = world
+        .query::<(&SceneBody, &FluidBoundary)>()
+        .iter(world)
+        .count();
+    assert_eq!(
+        coupled, 1,
+        "the cube is a boundary, the container walls are not"
+    );
+    let e = world
+        .query_filtered::<Entity, With<SceneBody>>()
+        .single(world)
+        .unwrap();
+    world
+        .entity_mut(e)
+        .insert(NoFluidContact)
+        .remove::<FluidBoundary>();
+    // Without the cube's support the water level falls back: the cube sinks through the fluid
+    // under gravity until rapier's floor stops it.
+    for _ in 0..60 {
+        app.update();
+    }
+    let (t, _) = body(&mut app, "cube");
+    assert!(
+        t.translation.y < 0.2,
+        "an opted-out cube of density 500 still floats at y = {:.3}",
+        t.translation.y
+    );
+}
