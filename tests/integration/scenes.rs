@@ -23,6 +23,9 @@ fn shipped_scenes_load_with_the_particle_counts_they_describe() {
         ("tap.ron", 0),
         ("two_fluids.ron", 20 * 5 * 10 + 10 * 15 * 10),
         ("crate.ron", 30 * 8 * 20),
+        // Lattice points; the spawn leaves out those inside bodies.
+        ("densities.ron", 45 * 15 * 20),
+        ("heavy_ball.ron", 50 * 12 * 20),
     ];
     for (name, n) in expect {
         let s = load(name, &[]).unwrap_or_else(|e| panic!("{name}: {e}"));
