@@ -286,10 +286,20 @@ pub(crate) fn pose_bodies(
         if ignore.is_some() {
             continue;
         }
-        for (be, b) in &bodies {
-            if let Some((_, rb)) = b.samples.iter().find(|(f, _)| *f == fe) {
-                set.add(rb, b.motion);
-                order.push(be);
+        // Dynamic bodies first: the safety net resolves in this order, so a particle caught
+        // between a moving body and a fixed wall ends on the wall's side.
+        for pass in [BodyKind::Dynamic, BodyKind::Driven] {
+            for (be, b) in &bodies {
+                if b.kind != pass {
+                    continue;
+                }
+                if let Some((_, rb)) = b.samples.iter().find(|(f, _)| *f == fe) {
+                    match pass {
+                        BodyKind::Dynamic => set.add(rb, b.motion),
+                        BodyKind::Driven => set.add_driven(rb, b.motion),
+                    };
+                    order.push(be);
+                }
             }
         }
     }
@@ -326,6 +336,12 @@ pub(crate) fn take_forces(
             t.1 += f.torque;
         }
     }
+    // The driven bodies' boundaries and poses, for the contact clamp below.
+    let driven: Vec<(RigidBoundary, BodyMotion)> = bodies
+        .iter()
+        .filter(|(_, b)| b.kind == BodyKind::Driven)
+        .filter_map(|(_, b)| b.samples.first().map(|(_, rb)| (rb.clone(), b.motion)))
+        .collect();
     // Every body in entity order, so that runs repeat exactly.
     let mut all: Vec<Entity> = bodies.iter().map(|b| b.0).collect();
     all.sort_unstable();
@@ -379,6 +395,29 @@ pub(crate) fn take_forces(
                 for a in 0..3 {
                     if shift[a] * m.linear_velocity[a] < 0.0 {
                         m.linear_velocity[a] = 0.0;
+                    }
+                }
+            }
+            // Likewise at fixed and kinematic colliders (a mesh tank's floor): the deepest
+            // sample inside one moves the body back out along its normal.
+            for (other, pose) in &driven {
+                let mut deepest: Option<(f32, Vec3)> = None;
+                for p in rb.points() {
+                    let x = m.translation + m.rotation * *p;
+                    let from = x - step;
+                    if let Some((q, n)) = other.penetration(pose, x, from) {
+                        let depth = (q - x).dot(n);
+                        if deepest.is_none_or(|(d, _)| depth > d) {
+                            deepest = Some((depth, n));
+                        }
+                    }
+                }
+                if let Some((depth, n)) = deepest {
+                    m.translation += n * depth;
+                    m.center_of_mass += n * depth;
+                    let vn = m.linear_velocity.dot(n);
+                    if vn < 0.0 {
+                        m.linear_velocity -= n * vn;
                     }
                 }
             }

@@ -9,7 +9,7 @@ use bevy::asset::io::Reader;
 use bevy::asset::{AssetLoader, LoadContext};
 use bevy::prelude::*;
 use bevy_rapier3d::prelude::{
-    Collider, ColliderMassProperties, Friction, Restitution, RigidBody, Velocity,
+    Ccd, Collider, ColliderMassProperties, Friction, Restitution, RigidBody, Velocity,
 };
 
 /// A checked scene file, loaded through the asset server.
@@ -143,42 +143,22 @@ pub fn spawn_scene(world: &mut World, scene: &Scene) -> Result<(), String> {
     }
     let container = built.container;
     let mut fluids = built.fluids;
-    // The bodies' room: lattice points inside a body (or within half a spacing of it) are
+    // The bodies' room: lattice points inside a body (or within 0.4 spacing of it) are
     // not created, so that no particle starts inside a body.
     let shapes: Vec<(crate::sph::Shape, Vec3, Quat)> = scene
         .bodies
         .iter()
-        .map(|b| {
+        .filter_map(|b| {
             let r = b.rotation_degrees.map(f32::to_radians);
-            let shape = match b.shape {
-                ShapeSpec::Cuboid { half_extents: e } => crate::sph::Shape::Cuboid {
-                    half_extents: v3(e),
-                },
-                ShapeSpec::Ball { radius } => crate::sph::Shape::Ball { radius },
-                ShapeSpec::Capsule {
-                    half_height,
-                    radius,
-                } => crate::sph::Shape::Capsule {
-                    half_height,
-                    radius,
-                },
-                ShapeSpec::Cylinder {
-                    half_height,
-                    radius,
-                } => crate::sph::Shape::Cylinder {
-                    half_height,
-                    radius,
-                },
-            };
-            (
-                shape,
+            Some((
+                b.shape.to_shape()?,
                 v3(b.position),
                 Quat::from_euler(EulerRot::XYZ, r[0], r[1], r[2]),
-            )
+            ))
         })
         .collect();
     for (name, fluid) in &mut fluids {
-        let margin = 0.5 * fluid.params().spacing;
+        let margin = 0.4 * fluid.params().spacing;
         let before = fluid.len();
         let offsets = [
             Vec3::ZERO,
@@ -192,9 +172,7 @@ pub fn spawn_scene(world: &mut World, scene: &Scene) -> Result<(), String> {
         fluid.retain_particles(|p| {
             !shapes.iter().any(|(shape, t, q)| {
                 let local = q.inverse() * (p - *t);
-                offsets
-                    .iter()
-                    .any(|o| shape.penetration(local + *o).is_some())
+                offsets.iter().any(|o| shape.contains(local + *o))
             })
         });
         if fluid.len() < before {
@@ -238,6 +216,17 @@ pub fn spawn_scene(world: &mut World, scene: &Scene) -> Result<(), String> {
                     half_height,
                     radius,
                 } => Collider::cylinder(half_height, radius),
+                ShapeSpec::Glass { .. } | ShapeSpec::HollowBox { .. } => {
+                    let Some(crate::sph::Shape::TriMesh {
+                        vertices,
+                        triangles,
+                    }) = b.shape.to_shape()
+                    else {
+                        return Err(format!("bodies[{i}].shape: invalid sizes"));
+                    };
+                    Collider::trimesh(vertices, triangles)
+                        .map_err(|e| format!("bodies[{i}].shape: {e}"))?
+                }
             };
             let mass = match (b.mass, b.density) {
                 (Some(m), _) => ColliderMassProperties::Mass(m),
@@ -270,6 +259,8 @@ pub fn spawn_scene(world: &mut World, scene: &Scene) -> Result<(), String> {
                     ..Default::default()
                 },
                 transform,
+                // Fast bodies (a ball thrown at 20 m/s) must not tunnel through thin walls.
+                Ccd::enabled(),
             ));
         }
         // The container's six walls, 10 cm thick, as fixed colliders for the bodies.

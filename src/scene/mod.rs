@@ -555,9 +555,31 @@ pub fn validate(scene: &Scene) -> Vec<Invalid> {
                 half_height,
                 radius,
             } => half_height > 0.0 && radius > 0.0 && half_height.is_finite() && radius.is_finite(),
+            ShapeSpec::Glass {
+                radius,
+                height,
+                wall,
+            } => {
+                [radius, height, wall]
+                    .iter()
+                    .all(|v| *v > 0.0 && v.is_finite())
+                    && wall < radius
+                    && wall < height
+            }
+            ShapeSpec::HollowBox {
+                inner_half_extents,
+                wall,
+            } => inner_half_extents
+                .iter()
+                .chain(std::iter::once(&wall))
+                .all(|v| *v > 0.0 && v.is_finite()),
         };
         if !dims_ok {
-            bad(format!("{at}.shape"), "expected finite sizes > 0 m".into());
+            bad(
+                format!("{at}.shape"),
+                "expected finite sizes > 0 m (a glass's wall thinner than its radius and height)"
+                    .into(),
+            );
         }
         match (b.density, b.mass) {
             (Some(_), Some(_)) => bad(

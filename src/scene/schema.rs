@@ -234,7 +234,28 @@ pub enum ShapeSpec {
         /// Radius in metres.
         radius: f32,
     },
+    /// A drinking glass along y, open at the top (a triangle-mesh collider of its walls and
+    /// base), centred at its position.
+    Glass {
+        /// Outer radius in metres.
+        radius: f32,
+        /// Height in metres.
+        height: f32,
+        /// Thickness of the wall and the base in metres.
+        wall: f32,
+    },
+    /// A sealed box-shaped tank (a triangle-mesh collider of its walls, lid included), centred
+    /// at its position.
+    HollowBox {
+        /// Half extents of the cavity in metres.
+        inner_half_extents: V3,
+        /// Thickness of every wall in metres.
+        wall: f32,
+    },
 }
+
+/// Segments around a [`ShapeSpec::Glass`].
+pub const GLASS_SEGMENTS: u32 = 48;
 
 impl Default for ShapeSpec {
     fn default() -> Self {
@@ -245,6 +266,41 @@ impl Default for ShapeSpec {
 }
 
 impl ShapeSpec {
+    /// The core's shape (meshes built here; `None` if the sizes are invalid).
+    pub fn to_shape(&self) -> Option<crate::sph::Shape> {
+        use crate::sph::Shape;
+        let v = |a: V3| glam::Vec3::from_array(a);
+        Some(match *self {
+            ShapeSpec::Cuboid { half_extents } => Shape::Cuboid {
+                half_extents: v(half_extents),
+            },
+            ShapeSpec::Ball { radius } => Shape::Ball { radius },
+            ShapeSpec::Capsule {
+                half_height,
+                radius,
+            } => Shape::Capsule {
+                half_height,
+                radius,
+            },
+            ShapeSpec::Cylinder {
+                half_height,
+                radius,
+            } => Shape::Cylinder {
+                half_height,
+                radius,
+            },
+            ShapeSpec::Glass {
+                radius,
+                height,
+                wall,
+            } => Shape::glass(radius, height, wall, GLASS_SEGMENTS).ok()?,
+            ShapeSpec::HollowBox {
+                inner_half_extents,
+                wall,
+            } => Shape::hollow_box(v(inner_half_extents), wall).ok()?,
+        })
+    }
+
     /// Volume in m³.
     pub fn volume(&self) -> f32 {
         use std::f32::consts::PI;
@@ -259,6 +315,15 @@ impl ShapeSpec {
                 half_height,
                 radius,
             } => PI * radius * radius * 2.0 * half_height,
+            ShapeSpec::Glass {
+                radius,
+                height,
+                wall,
+            } => PI * (radius * radius * height - (radius - wall).powi(2) * (height - wall)),
+            ShapeSpec::HollowBox {
+                inner_half_extents: e,
+                wall,
+            } => 8.0 * ((e[0] + wall) * (e[1] + wall) * (e[2] + wall) - e[0] * e[1] * e[2]),
         }
     }
 }

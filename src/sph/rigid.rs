@@ -32,6 +32,7 @@ use super::params::FluidParams;
 use glam::{Quat, Vec3, Vec3A, Vec4};
 use std::collections::HashMap;
 use std::fmt;
+use std::sync::Arc;
 
 use super::boundary::{BoxContainer, WallTerms};
 use super::grid::NeighbourGrid;
@@ -229,6 +230,132 @@ impl Shape {
         Ok((out.points, out.normals))
     }
 
+    /// A drinking glass centred at the origin: outer `radius`, `height` along y, walls and base
+    /// `wall` thick, open at the top; a closed triangle mesh of its material with `segments`
+    /// around (normals pointing out of the material: into the air and into the cavity).
+    pub fn glass(radius: f32, height: f32, wall: f32, segments: u32) -> Result<Self, ShapeError> {
+        positive("radius", radius)?;
+        positive("height", height)?;
+        positive("wall", wall)?;
+        if wall >= radius || wall >= height {
+            return Err(ShapeError(format!(
+                "the wall ({wall} m) must be thinner than the radius ({radius} m) and the height \
+                 ({height} m)"
+            )));
+        }
+        let n = segments.max(8);
+        let (y0, y1, inner) = (-0.5 * height, 0.5 * height, radius - wall);
+        // Profile rings, in order around the material: outer bottom, outer top (rim), inner
+        // top, inner bottom (the floor of the cavity).
+        let rings = [(radius, y0), (radius, y1), (inner, y1), (inner, y0 + wall)];
+        let mut vertices = Vec::new();
+        for (r, y) in rings {
+            for j in 0..n {
+                let phi = std::f32::consts::TAU * j as f32 / n as f32;
+                vertices.push(Vec3::new(r * phi.cos(), y, r * phi.sin()));
+            }
+        }
+        let (bottom, floor) = (4 * n, 4 * n + 1);
+        vertices.push(Vec3::new(0.0, y0, 0.0));
+        vertices.push(Vec3::new(0.0, y0 + wall, 0.0));
+        let mut triangles = Vec::new();
+        let at = |ring: u32, j: u32| ring * n + j % n;
+        for ring in 0..3 {
+            for j in 0..n {
+                let (a0, a1, b0, b1) = (
+                    at(ring, j),
+                    at(ring, j + 1),
+                    at(ring + 1, j),
+                    at(ring + 1, j + 1),
+                );
+                triangles.push([a0, b0, b1]);
+                triangles.push([a0, b1, a1]);
+            }
+        }
+        for j in 0..n {
+            triangles.push([bottom, at(0, j), at(0, j + 1)]);
+            triangles.push([floor, at(3, j + 1), at(3, j)]);
+        }
+        Ok(Shape::TriMesh {
+            vertices,
+            triangles,
+        })
+    }
+
+    /// A sealed box-shaped tank centred at the origin: a cavity of `inner_half_extents` inside
+    /// walls `wall` thick on every side (lid included), as a closed triangle mesh of the walls
+    /// (the outer surface facing out, the cavity's facing in).
+    pub fn hollow_box(inner_half_extents: Vec3, wall: f32) -> Result<Self, ShapeError> {
+        positive("wall", wall)?;
+        for (axis, v) in ["x", "y", "z"].iter().zip(inner_half_extents.to_array()) {
+            positive(&format!("inner half extent {axis}"), v)?;
+        }
+        let mut vertices = Vec::new();
+        let mut triangles = Vec::new();
+        for (h, outward) in [
+            (inner_half_extents + Vec3::splat(wall), true),
+            (inner_half_extents, false),
+        ] {
+            let base = vertices.len() as u32;
+            for k in 0..8 {
+                vertices.push(Vec3::new(
+                    if k & 1 == 0 { -h.x } else { h.x },
+                    if k & 2 == 0 { -h.y } else { h.y },
+                    if k & 4 == 0 { -h.z } else { h.z },
+                ));
+            }
+            // The six faces, wound counter-clockwise seen from outside the box.
+            let faces = [
+                [0, 4, 6, 2], // −x
+                [1, 3, 7, 5], // +x
+                [0, 1, 5, 4], // −y
+                [2, 6, 7, 3], // +y
+                [0, 2, 3, 1], // −z
+                [4, 5, 7, 6], // +z
+            ];
+            for [a, b, c, d] in faces {
+                let (a, b, c, d) = (base + a, base + b, base + c, base + d);
+                if outward {
+                    triangles.push([a, b, c]);
+                    triangles.push([a, c, d]);
+                } else {
+                    triangles.push([a, c, b]);
+                    triangles.push([a, d, c]);
+                }
+            }
+        }
+        Ok(Shape::TriMesh {
+            vertices,
+            triangles,
+        })
+    }
+
+    /// Whether the local point `p` lies inside the shape's material. Exact for primitives; for
+    /// meshes by the parity of a ray's crossings (the mesh must be closed). A slow oracle for
+    /// tests and scene building, not for the step.
+    pub fn contains(&self, p: Vec3) -> bool {
+        match self {
+            Shape::TriMesh {
+                vertices,
+                triangles,
+            } => {
+                // Three rays in directions no mesh is likely aligned with; a ray through an
+                // edge counts it twice, so the majority decides.
+                let rays = [
+                    Vec3::new(0.3113, 0.8414, 0.4416),
+                    Vec3::new(-0.6923, 0.2218, 0.6867),
+                    Vec3::new(0.1722, -0.5129, 0.8410),
+                ];
+                let odd = rays
+                    .iter()
+                    .filter(|d| crossings(vertices, triangles, p, d.normalize()) % 2 == 1)
+                    .count();
+                odd >= 2
+            }
+            shape => shape.penetration(p).is_some(),
+        }
+    }
+
     /// If the local point `p` lies inside the shape: the nearest point of the surface and the
     /// outward normal there. `None` outside, and always for meshes (their samples serve, see
     /// [`BoundarySet::resolve`]).
@@ -295,6 +422,35 @@ impl Shape {
             Shape::TriMesh { .. } => None,
         }
     }
+}
+
+/// How many triangles the ray from `p` along `dir` crosses (Möller & Trumbore 1997).
+fn crossings(vertices: &[Vec3], triangles: &[[u32; 3]], p: Vec3, dir: Vec3) -> usize {
+    let mut n = 0;
+    for t in triangles {
+        let [a, b, c] = t.map(|i| vertices[i as usize]);
+        let (e1, e2) = (b - a, c - a);
+        let q = dir.cross(e2);
+        let det = e1.dot(q);
+        if det.abs() < 1e-12 {
+            continue;
+        }
+        let inv = 1.0 / det;
+        let s = p - a;
+        let u = s.dot(q) * inv;
+        if !(0.0..=1.0).contains(&u) {
+            continue;
+        }
+        let r = s.cross(e1);
+        let v = dir.dot(r) * inv;
+        if v < 0.0 || u + v > 1.0 {
+            continue;
+        }
+        if e2.dot(r) * inv > 0.0 {
+            n += 1;
+        }
+    }
+    n
 }
 
 /// Samples being gathered.
@@ -453,11 +609,162 @@ fn trimesh(out: &mut Samples, vertices: &[Vec3], triangles: &[[u32; 3]], spacing
     }
 }
 
+/// Exact closest-point queries on a closed triangle mesh, for the safety net: triangles
+/// bucketed in a uniform grid, and the angle-weighted pseudo-normals of faces, edges and
+/// vertices, whose sign tells inside from outside at any closest feature (Bærentzen & Aanæs
+/// 2005, "Signed distance computation using the angle weighted pseudonormal").
+#[derive(Clone, Debug, PartialEq)]
+pub struct MeshQuery {
+    vertices: Vec<Vec3>,
+    triangles: Vec<[u32; 3]>,
+    face_normal: Vec<Vec3>,
+    edge_normal: HashMap<(u32, u32), Vec3>,
+    vertex_normal: Vec<Vec3>,
+    cell: f32,
+    cells: HashMap<[i32; 3], Vec<u32>>,
+}
+
+impl MeshQuery {
+    /// The query structure for a mesh; triangles within `cell` of a point are found by one
+    /// lookup.
+    pub fn new(vertices: &[Vec3], triangles: &[[u32; 3]], cell: f32) -> Self {
+        let mut face_normal = Vec::with_capacity(triangles.len());
+        let mut edge_normal: HashMap<(u32, u32), Vec3> = HashMap::new();
+        let mut vertex_normal = vec![Vec3::ZERO; vertices.len()];
+        let mut cells: HashMap<[i32; 3], Vec<u32>> = HashMap::new();
+        let key = |p: Vec3| (p / cell).floor().as_ivec3().to_array();
+        for (t, tri) in triangles.iter().enumerate() {
+            let [a, b, c] = tri.map(|i| vertices[i as usize]);
+            let n = (b - a).cross(c - a).normalize_or_zero();
+            face_normal.push(n);
+            for k in 0..3 {
+                let (i, j, l) = (tri[k], tri[(k + 1) % 3], tri[(k + 2) % 3]);
+                *edge_normal.entry((i.min(j), i.max(j))).or_default() += n;
+                let (p, q, r) = (
+                    vertices[i as usize],
+                    vertices[j as usize],
+                    vertices[l as usize],
+                );
+                let angle = (q - p)
+                    .normalize_or_zero()
+                    .dot((r - p).normalize_or_zero())
+                    .clamp(-1.0, 1.0)
+                    .acos();
+                vertex_normal[i as usize] += n * angle;
+            }
+            let (lo, hi) = (
+                a.min(b).min(c) - Vec3::splat(cell),
+                a.max(b).max(c) + Vec3::splat(cell),
+            );
+            let (lo, hi) = (key(lo), key(hi));
+            for z in lo[2]..=hi[2] {
+                for y in lo[1]..=hi[1] {
+                    for x in lo[0]..=hi[0] {
+                        cells.entry([x, y, z]).or_default().push(t as u32);
+                    }
+                }
+            }
+        }
+        Self {
+            vertices: vertices.to_vec(),
+            triangles: triangles.to_vec(),
+            face_normal,
+            edge_normal,
+            vertex_normal,
+            cell,
+            cells,
+        }
+    }
+
+    /// The point of the mesh nearest to `p` among the triangles within the cell size whose
+    /// plane `from` is not behind (so that the far side of a thin wall is never chosen), and
+    /// the pseudo-normal of its feature; `None` if no triangle qualifies.
+    pub fn closest(&self, p: Vec3, from: Vec3) -> Option<(Vec3, Vec3)> {
+        let list = self
+            .cells
+            .get(&(p / self.cell).floor().as_ivec3().to_array())?;
+        let tolerance = 1e-4 * self.cell;
+        let mut best: Option<(f32, Vec3, Vec3)> = None;
+        for &t in list {
+            let tri = self.triangles[t as usize];
+            let [a, b, c] = tri.map(|i| self.vertices[i as usize]);
+            let n = self.face_normal[t as usize];
+            if n == Vec3::ZERO || (from - a).dot(n) < -tolerance {
+                continue;
+            }
+            let (q, feature) = closest_on_triangle(p, a, b, c);
+            let d2 = (p - q).length_squared();
+            if best.is_some_and(|(b2, _, _)| b2 <= d2) {
+                continue;
+            }
+            let pseudo = match feature {
+                Feature::Face => n,
+                Feature::Edge(k) => {
+                    let (i, j) = (tri[k], tri[(k + 1) % 3]);
+                    self.edge_normal[&(i.min(j), i.max(j))]
+                }
+                Feature::Vertex(k) => self.vertex_normal[tri[k] as usize],
+            };
+            best = Some((d2, q, pseudo.normalize_or(n)));
+        }
+        best.map(|(_, q, n)| (q, n))
+    }
+}
+
+/// Where on a triangle the closest point lies.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Feature {
+    Face,
+    /// Edge k: from vertex k to vertex k + 1.
+    Edge(usize),
+    Vertex(usize),
+}
+
+/// The closest point of triangle abc to p, and its feature (Ericson 2005, "Real-Time
+/// Collision Detection", 5.1.5).
+fn closest_on_triangle(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> (Vec3, Feature) {
+    let (ab, ac, ap) = (b - a, c - a, p - a);
+    let (d1, d2) = (ab.dot(ap), ac.dot(ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return (a, Feature::Vertex(0));
+    }
+    let bp = p - b;
+    let (d3, d4) = (ab.dot(bp), ac.dot(bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return (b, Feature::Vertex(1));
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        let v = d1 / (d1 - d3);
+        return (a + ab * v, Feature::Edge(0));
+    }
+    let cp = p - c;
+    let (d5, d6) = (ab.dot(cp), ac.dot(cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return (c, Feature::Vertex(2));
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        let w = d2 / (d2 - d6);
+        return (a + ac * w, Feature::Edge(2));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        return (b + (c - b) * w, Feature::Edge(1));
+    }
+    let denom = 1.0 / (va + vb + vc);
+    let (v, w) = (vb * denom, vc * denom);
+    (a + ab * v + ac * w, Feature::Face)
+}
+
 /// One collider's boundary samples in its local frame, with their volumes for one fluid's
 /// kernel. Built once per collider and fluid; posed each step with [`BoundarySet::add`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct RigidBoundary {
-    shape: Shape,
+    shape: Arc<Shape>,
+    /// For meshes: the closest-point structure of the safety net.
+    mesh: Option<Arc<MeshQuery>>,
     points: Vec<Vec3>,
     normals: Vec<Vec3>,
     /// `V_b` in m³ (see the module documentation).
@@ -487,8 +794,16 @@ impl RigidBoundary {
                 gamma / sum // the sample itself is in the sum: never zero
             })
             .collect();
+        let mesh = match &shape {
+            Shape::TriMesh {
+                vertices,
+                triangles,
+            } => Some(Arc::new(MeshQuery::new(vertices, triangles, h))),
+            _ => None,
+        };
         Ok(Self {
-            shape,
+            shape: Arc::new(shape),
+            mesh,
             points,
             normals,
             volumes,
@@ -499,6 +814,29 @@ impl RigidBoundary {
     /// The shape.
     pub fn shape(&self) -> &Shape {
         &self.shape
+    }
+
+    /// If the world point `x` (which was at `from` a moment before) lies inside this body
+    /// posed by `motion`: the nearest surface point and the outward normal there. Exact for
+    /// primitives; meshes judged from `from`'s side (see [`MeshQuery::closest`]).
+    pub fn penetration(&self, motion: &BodyMotion, x: Vec3, from: Vec3) -> Option<(Vec3, Vec3)> {
+        let inv = motion.rotation.inverse();
+        let local = inv * (x - motion.translation);
+        let hit = match (&*self.shape, &self.mesh) {
+            (Shape::TriMesh { .. }, Some(mesh)) => {
+                let from = inv * (from - motion.translation);
+                mesh.closest(local, from)
+                    .filter(|(q, n)| (local - *q).dot(*n) < 0.0)
+            }
+            (Shape::TriMesh { .. }, None) => None,
+            (shape, _) => shape.penetration(local),
+        };
+        hit.map(|(q, n)| {
+            (
+                motion.translation + motion.rotation * q,
+                motion.rotation * n,
+            )
+        })
     }
 
     /// Sample positions in the local frame.
@@ -571,8 +909,11 @@ type Hit = Option<(u32, Vec3, Vec3)>;
 /// One body in a [`BoundarySet`].
 #[derive(Clone, Debug)]
 struct BodySlot {
-    shape: Shape,
+    shape: Arc<Shape>,
+    mesh: Option<Arc<MeshQuery>>,
     motion: BodyMotion,
+    /// Whether the fluid's force on it is gathered.
+    react: bool,
     /// Its samples: `start..end` of the set's arrays.
     start: usize,
     end: usize,
@@ -603,6 +944,7 @@ pub struct BoundarySet {
     max: Vec3,
     forces: Vec<BodyForce>,
     sample_force: Vec<Vec3>,
+    sample_react: Vec<bool>,
     /// Per particle: the body the safety net pushed it out of, where, and the impulse.
     hits: Vec<Hit>,
     /// Particles put back out of a body by the safety net, summed over steps.
@@ -649,6 +991,17 @@ impl BoundarySet {
     /// Adds a body with its boundary posed by `motion`; returns its index (as in
     /// [`BoundarySet::forces`]).
     pub fn add(&mut self, boundary: &RigidBoundary, motion: BodyMotion) -> usize {
+        self.add_body(boundary, motion, true)
+    }
+
+    /// Adds a body that moves the fluid but that nothing moves (a fixed or kinematic
+    /// collider): the fluid's force on it is not computed (its entry in
+    /// [`BoundarySet::forces`] stays zero), which saves a pass over its samples.
+    pub fn add_driven(&mut self, boundary: &RigidBoundary, motion: BodyMotion) -> usize {
+        self.add_body(boundary, motion, false)
+    }
+
+    fn add_body(&mut self, boundary: &RigidBoundary, motion: BodyMotion, react: bool) -> usize {
         let start = self.position.len();
         let (mut min, mut max) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
         for ((p, n), v) in boundary
@@ -667,6 +1020,8 @@ impl BoundarySet {
         }
         self.bodies.push(BodySlot {
             shape: boundary.shape.clone(),
+            mesh: boundary.mesh.clone(),
+            react,
             motion,
             start,
             end: self.position.len(),
@@ -760,7 +1115,17 @@ impl BoundarySet {
         let (rho0, mu) = (params.rest_density, params.viscosity);
         let (position, velocity, volume) = (&self.position, &self.velocity, &self.volume);
         self.sample_force.resize(position.len(), Vec3::ZERO);
+        // Samples of driven bodies get no force (nothing reads it).
+        let react = &mut self.sample_react;
+        react.clear();
+        for slot in &self.bodies {
+            react.extend(std::iter::repeat_n(slot.react, slot.end - slot.start));
+        }
+        let react = &*react;
         let per_sample = |b: usize| -> Vec3 {
+            if !react[b] {
+                return Vec3::ZERO;
+            }
             let xb = Vec3A::from(position[b]);
             let vb = Vec3A::from(velocity[b]);
             let mut f = Vec3A::ZERO;
@@ -828,7 +1193,7 @@ impl BoundarySet {
         let per_particle =
             |(((x, v), vh), hit): (((&mut Vec3, &mut Vec3), &mut Vec3), &mut Hit)| {
                 let before = *vh;
-                *hit = this.resolve(x, v, vh).map(|(k, point)| {
+                *hit = this.resolve(x, v, vh, dt).map(|(k, point)| {
                     // A body may have pushed it out through a container wall.
                     container.resolve(x, v, vh);
                     (k as u32, point, (*vh - before) * mass)
@@ -863,19 +1228,37 @@ impl BoundarySet {
 
     /// One particle through the safety net: the body it was last pushed out of, and where.
     #[inline]
-    fn resolve(&self, x: &mut Vec3, v: &mut Vec3, v_half: &mut Vec3) -> Option<(usize, Vec3)> {
+    fn resolve(
+        &self,
+        x: &mut Vec3,
+        v: &mut Vec3,
+        v_half: &mut Vec3,
+        dt: f32,
+    ) -> Option<(usize, Vec3)> {
         if !self.near(*x) {
             return None;
         }
         let mut moved = None;
+        // Where the particle was before this step (before any body moved it): meshes are
+        // judged from there, so that a thin wall is seen from the right side.
+        let before = *x - *v_half * dt;
         for (k, body) in self.bodies.iter().enumerate() {
             if !(x.cmpge(body.min).all() && x.cmple(body.max).all()) {
                 continue;
             }
             let m = &body.motion;
-            let hit = match &body.shape {
-                Shape::TriMesh { .. } => self.nearest_sample_behind(*x, k),
-                shape => {
+            let hit = match (&*body.shape, &body.mesh) {
+                (Shape::TriMesh { .. }, Some(mesh)) => {
+                    let inv = m.rotation.inverse();
+                    let local = inv * (*x - m.translation);
+                    let from = inv * (before - m.translation);
+                    mesh.closest(local, from).and_then(|(q, n)| {
+                        ((local - q).dot(n) < 0.0)
+                            .then(|| (m.translation + m.rotation * q, m.rotation * n))
+                    })
+                }
+                (Shape::TriMesh { .. }, None) => None,
+                (shape, _) => {
                     let local = m.rotation.inverse() * (*x - m.translation);
                     shape
                         .penetration(local)
@@ -895,24 +1278,6 @@ impl BoundarySet {
             }
         }
         moved
-    }
-
-    /// For meshes: if the sample of body `k` nearest to `x` (within h) has `x` behind its
-    /// tangent plane, the projection of `x` onto that plane and the sample's normal.
-    fn nearest_sample_behind(&self, x: Vec3, k: usize) -> Option<(Vec3, Vec3)> {
-        let body = &self.bodies[k];
-        let mut best = (f32::INFINITY, usize::MAX);
-        self.grid.for_each_within(x, self.grid_h, |b, r2| {
-            if (body.start..body.end).contains(&b) && r2 < best.0 {
-                best = (r2, b);
-            }
-        });
-        if best.1 == usize::MAX {
-            return None;
-        }
-        let (xb, n) = (self.position[best.1], self.normal[best.1]);
-        let depth = (x - xb).dot(n);
-        (depth < 0.0).then(|| (x - n * depth, n))
     }
 }
 

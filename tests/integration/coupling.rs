@@ -215,3 +215,177 @@ fn a_collider_marked_no_fluid_contact_is_not_a_boundary() {
         t.translation.y
     );
 }
+
+/// Whether `p` lies inside `shape`'s material deeper than 0.1 mm (on the surface is outside:
+/// the safety net puts particles there).
+fn deep_inside(shape: &tidepool::sph::Shape, p: Vec3) -> bool {
+    let e = 1e-4;
+    let axes = [Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z, -Vec3::Z];
+    let diagonals = (0..8).map(|c| {
+        Vec3::new(
+            if c & 1 == 0 { -1.0 } else { 1.0 },
+            if c & 2 == 0 { -1.0 } else { 1.0 },
+            if c & 4 == 0 { -1.0 } else { 1.0 },
+        )
+        .normalize()
+    });
+    shape.contains(p)
+        && axes
+            .into_iter()
+            .chain(diagonals)
+            .all(|o| shape.contains(p + o * e))
+}
+
+/// The motion the fluid last saw of the body `name`.
+fn seen(app: &mut App, name: &str) -> Option<BodyMotion> {
+    let world = app.world_mut();
+    world
+        .query::<(&SceneBody, &FluidBoundary)>()
+        .iter(world)
+        .find(|(b, _)| b.name == name)
+        .map(|(_, fb)| fb.motion)
+}
+
+#[test]
+fn a_ball_thrown_at_20_m_per_s_into_a_sealed_mesh_tank_leaks_nothing() {
+    // A tank of 5 mm walls (a triangle-mesh collider) holding water at 1 cm spacing, and a
+    // 7800 kg/m³ ball thrown in at 20 m/s; 2 s.
+    let text = "Scene(container: (min: (0, 0, 0), max: (0.4, 0.4, 0.4)),
+        solver: (spacing: 0.01),
+        fluids: [(blocks: [(min: (0.05, 0.05, 0.05), max: (0.35, 0.15, 0.35))])],
+        bodies: [
+          (name: \"tank\", shape: HollowBox(inner_half_extents: (0.15, 0.15, 0.15), wall: 0.005),
+           fixed: true, position: (0.2, 0.2, 0.2)),
+          (name: \"ball\", shape: Ball(radius: 0.03), density: 7800,
+           position: (0.12, 0.3, 0.2), linear_velocity: (10, -17.32, 0)),
+        ])";
+    let s = scene::load_str(text, "tank.ron", &[]).unwrap();
+    let tank = s.bodies[0].shape.to_shape().unwrap();
+    let mut app = headless::app(&s, TICK).unwrap();
+    let n0 = fluid(&mut app).len();
+    assert!(n0 > 8000, "{n0} particles");
+    let centre = Vec3::splat(0.2);
+    let mut max_speed = 0.0_f32;
+    for k in 0..(2.0 / TICK) as usize {
+        app.update();
+        let (_, v) = body(&mut app, "ball");
+        max_speed = max_speed.max(v.length());
+        let ball = seen(&mut app, "ball");
+        let f = fluid(&mut app);
+        assert_eq!(f.len(), n0, "tick {k}: particle count changed");
+        for p in &f.particles.position {
+            assert!(p.is_finite(), "tick {k}: a particle is not finite");
+            assert!(
+                !deep_inside(&tank, *p - centre),
+                "tick {k}: particle {p} inside the tank's wall"
+            );
+            assert!(
+                ((*p - centre).abs() - Vec3::splat(0.15)).max_element() <= 1e-4,
+                "tick {k}: particle {p} outside the tank"
+            );
+            if let Some(b) = ball {
+                let slack = b.linear_velocity.length() * 0.0005 + 1e-3;
+                assert!(
+                    (*p - b.translation).length() > 0.03 - slack,
+                    "tick {k}: particle {p} inside the ball at {}",
+                    b.translation
+                );
+            }
+        }
+    }
+    let (t, _) = body(&mut app, "ball");
+    assert!(
+        ((t.translation - centre).abs() - Vec3::splat(0.15 - 0.03)).max_element() < 2e-3,
+        "the ball left the tank: {}",
+        t.translation
+    );
+    assert!(max_speed < 21.0, "the ball sped up to {max_speed:.1} m/s");
+}
+
+#[test]
+fn water_rests_in_a_glass_with_walls_half_a_spacing_thick() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/glass.ron");
+    let s = scene::load_file(&path, &[]).unwrap();
+    let glass_body = s.bodies.iter().find(|b| b.name == "glass").unwrap();
+    let glass = glass_body.shape.to_shape().unwrap();
+    let centre = Vec3::from_array(glass_body.position);
+    let tidepool::scene::ShapeSpec::Glass {
+        radius,
+        height,
+        wall,
+    } = glass_body.shape
+    else {
+        panic!("the glass is a Glass");
+    };
+    let mut app = headless::app(&s, TICK).unwrap();
+    let n0 = fluid(&mut app).len();
+    for k in 0..(1.5 / TICK) as usize {
+        app.update();
+        let f = fluid(&mut app);
+        assert_eq!(f.len(), n0);
+        for p in &f.particles.position {
+            let l = *p - centre;
+            assert!(
+                !deep_inside(&glass, l),
+                "tick {k}: particle {p} inside the glass's wall"
+            );
+            let rho = (l.x * l.x + l.z * l.z).sqrt();
+            assert!(
+                rho < radius - wall + 1e-4 && l.y > -0.5 * height + wall - 1e-4,
+                "tick {k}: particle {p} outside the glass's cavity"
+            );
+        }
+    }
+    let f = fluid(&mut app);
+    let v_rms = (f
+        .particles
+        .velocity
+        .iter()
+        .map(|v| v.length_squared())
+        .sum::<f32>()
+        / f.len() as f32)
+        .sqrt();
+    assert!(
+        v_rms < 0.05,
+        "the water in the glass still moves: rms {v_rms:.3} m/s"
+    );
+}
+
+#[test]
+fn very_light_and_very_heavy_balls_thrown_fast_stay_bounded() {
+    for density in [50.0, 10000.0] {
+        let mut app = pool(
+            &format!(
+                "(name: \"ball\", shape: Ball(radius: 0.05), density: {density},
+                  position: (0.1, 0.55, 0.3), linear_velocity: (8, -18.3, 0))"
+            ),
+            &[],
+        );
+        let n0 = fluid(&mut app).len();
+        let mut max_speed = 0.0_f32;
+        let mut max_particle = 0.0_f32;
+        for _ in 0..(0.6 / TICK) as usize {
+            app.update();
+            let (t, v) = body(&mut app, "ball");
+            assert!(
+                t.translation.is_finite() && v.is_finite(),
+                "ρ = {density}: NaN body"
+            );
+            max_speed = max_speed.max(v.length());
+            let f = fluid(&mut app);
+            assert_eq!(f.len(), n0);
+            for u in &f.particles.velocity {
+                assert!(u.is_finite(), "ρ = {density}: NaN particle velocity");
+                max_particle = max_particle.max(u.length());
+            }
+        }
+        assert!(
+            max_speed < 21.0,
+            "ρ = {density} kg/m³: the ball reached {max_speed:.1} m/s (thrown at 20)"
+        );
+        assert!(
+            max_particle < 40.0,
+            "ρ = {density} kg/m³: particles reached {max_particle:.1} m/s"
+        );
+    }
+}

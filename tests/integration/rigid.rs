@@ -313,3 +313,86 @@ fn no_particle_ends_inside_a_ball_pushed_fast_through_the_water() {
         "particles reached {max_speed:.1} m/s behind a 10 m/s ball"
     );
 }
+
+#[test]
+fn mesh_containers_contain_their_walls_and_not_their_cavity() {
+    let tank = Shape::hollow_box(Vec3::splat(0.15), 0.005).unwrap();
+    let glass = Shape::glass(0.1, 0.16, 0.005, 48).unwrap();
+    let s = 0.01;
+    // A lattice over the cavity (as a fluid block fills it): none inside the material.
+    let mut wrong = Vec::new();
+    for i in 0..30 {
+        for j in 0..30 {
+            for k in 0..30 {
+                let p = Vec3::new(i as f32, j as f32, k as f32) * s - Vec3::splat(0.145);
+                if tank.contains(p) {
+                    wrong.push(p);
+                }
+            }
+        }
+    }
+    assert!(
+        wrong.is_empty(),
+        "{} cavity points inside the tank's walls, e.g. {:?}",
+        wrong.len(),
+        wrong.first()
+    );
+    for p in [
+        Vec3::new(0.1525, 0.0, 0.0),
+        Vec3::new(0.0, -0.1525, 0.03),
+        Vec3::new(0.01, 0.02, 0.1549),
+    ] {
+        assert!(tank.contains(p), "{p} is in the tank's wall");
+    }
+    for p in [
+        Vec3::new(0.16, 0.0, 0.0),
+        Vec3::splat(0.0),
+        Vec3::new(0.0, 0.2, 0.0),
+    ] {
+        assert!(!tank.contains(p), "{p} is not in the tank's wall");
+    }
+    // The glass: wall, base, cavity, air above and around.
+    assert!(glass.contains(Vec3::new(0.0975, 0.0, 0.0)), "in the wall");
+    assert!(glass.contains(Vec3::new(0.0, -0.0775, 0.0)), "in the base");
+    assert!(
+        !glass.contains(Vec3::new(0.05, -0.05, 0.02)),
+        "in the cavity"
+    );
+    assert!(!glass.contains(Vec3::new(0.0, 0.1, 0.0)), "above");
+    assert!(!glass.contains(Vec3::new(0.12, 0.0, 0.0)), "beside");
+}
+
+#[test]
+fn water_stays_in_a_sealed_mesh_tank_with_walls_half_a_spacing_thick() {
+    let params = FluidParams::water_with_spacing(0.01);
+    let container = BoxContainer::new(Vec3::ZERO, Vec3::splat(0.4), 0.0).unwrap();
+    let centre = Vec3::splat(0.2);
+    let tank = Shape::hollow_box(Vec3::splat(0.15), 0.005).unwrap();
+    let boundary = RigidBoundary::new(tank.clone(), &params).unwrap();
+    let mut fluid = Fluid::block(
+        params,
+        Vec3::splat(0.05),
+        Vec3::new(0.35, 0.15, 0.35),
+        Vec3::ZERO,
+    )
+    .unwrap();
+    let n0 = fluid.len();
+    let mut solver = Solver::new();
+    for k in 0..400 {
+        let bodies = solver.bodies_mut();
+        bodies.clear();
+        bodies.add(&boundary, BodyMotion::at_rest(centre, Quat::IDENTITY));
+        solver.step(&mut fluid, &container, &[]).unwrap();
+        let low = fluid
+            .particles
+            .position
+            .iter()
+            .fold(f32::INFINITY, |m, p| m.min(p.y));
+        assert!(
+            low >= 0.05 - 1e-4,
+            "step {k}: a particle fell through the tank's floor to y = {low:.4} (safety net acted {} times)",
+            solver.bodies().resolved
+        );
+    }
+    assert_eq!(fluid.len(), n0);
+}

@@ -26,6 +26,7 @@ fn shipped_scenes_load_with_the_particle_counts_they_describe() {
         // Lattice points; the spawn leaves out those inside bodies.
         ("densities.ron", 45 * 15 * 20),
         ("heavy_ball.ron", 50 * 12 * 20),
+        ("glass.ron", 13 * 12 * 13),
     ];
     for (name, n) in expect {
         let s = load(name, &[]).unwrap_or_else(|e| panic!("{name}: {e}"));
