@@ -24,7 +24,13 @@ use super::components::{FluidState, FluidWorkspace};
 use crate::sph::{BodyMotion, RigidBoundary, Shape};
 use bevy::prelude::*;
 use bevy_rapier3d::geometry::ColliderView;
-use bevy_rapier3d::prelude::{Collider, ExternalImpulse, ReadMassProperties, RigidBody, Velocity};
+use bevy_rapier3d::prelude::{
+    Collider, CollisionGroups, ExternalImpulse, Group, ReadMassProperties, RigidBody, Velocity,
+};
+
+/// The rapier collision group of the fluids: a collider whose `CollisionGroups` filter leaves
+/// it out is not a boundary (as it would not collide with a collider in this group).
+pub const FLUID_GROUP: Group = Group::GROUP_32;
 use std::collections::HashMap;
 
 /// On a collider entity: the fluids ignore this collider.
@@ -154,6 +160,7 @@ type BodyQuery<'a> = (
     &'a GlobalTransform,
     Option<&'a Velocity>,
     Option<&'a ReadMassProperties>,
+    Option<&'a CollisionGroups>,
     Option<&'a mut FluidBoundary>,
 );
 
@@ -164,7 +171,15 @@ pub(crate) fn read_bodies(
     mut colliders: Query<BodyQuery, Without<NoFluidContact>>,
     fluids: Query<(Entity, &FluidState), Without<IgnoreBodies>>,
 ) {
-    for (entity, collider, body, transform, global, velocity, mass, boundary) in &mut colliders {
+    for (entity, collider, body, transform, global, velocity, mass, groups, boundary) in
+        &mut colliders
+    {
+        if groups.is_some_and(|g| !g.filters.contains(FLUID_GROUP)) {
+            if boundary.is_some() {
+                commands.entity(entity).remove::<FluidBoundary>();
+            }
+            continue;
+        }
         let kind = match body {
             Some(RigidBody::Dynamic) => BodyKind::Dynamic,
             _ => BodyKind::Driven,
@@ -272,20 +287,36 @@ fn ensure_samples(
     }
 }
 
-/// [`super::FluidSystems::Pose`]: each fluid's solver gets the bodies, posed for this substep.
+/// [`super::FluidSystems::Pose`]: each fluid's solver gets the bodies near it, posed for this
+/// substep (a body whose samples are farther than the fluid's h plus a step's travel from
+/// every particle is left out: it costs the step nothing).
 pub(crate) fn pose_bodies(
-    mut fluids: Query<(Entity, &mut FluidWorkspace, Option<&IgnoreBodies>)>,
+    mut fluids: Query<(
+        Entity,
+        &FluidState,
+        &mut FluidWorkspace,
+        Option<&IgnoreBodies>,
+    )>,
     bodies: Query<(Entity, &FluidBoundary)>,
     mut coupled: ResMut<CoupledBodies>,
 ) {
-    for (fe, mut w, ignore) in &mut fluids {
+    for (fe, state, mut w, ignore) in &mut fluids {
         let set = w.0.bodies_mut();
         set.clear();
         let order = coupled.0.entry(fe).or_default();
         order.clear();
-        if ignore.is_some() {
+        if ignore.is_some() || state.0.is_empty() {
             continue;
         }
+        let p = &state.0.particles;
+        let (lo, hi) = p.position.iter().zip(&p.velocity_half).fold(
+            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+            |(lo, hi), (x, v)| {
+                let next = *x + *v * state.0.params().dt;
+                (lo.min(*x).min(next), hi.max(*x).max(next))
+            },
+        );
+        let h = state.0.kernels().h;
         // Dynamic bodies first: the safety net resolves in this order, so a particle caught
         // between a moving body and a fixed wall ends on the wall's side.
         for pass in [BodyKind::Dynamic, BodyKind::Driven] {
@@ -294,6 +325,10 @@ pub(crate) fn pose_bodies(
                     continue;
                 }
                 if let Some((_, rb)) = b.samples.iter().find(|(f, _)| *f == fe) {
+                    let (blo, bhi) = rb.bounds(&b.motion, h);
+                    if blo.cmpgt(hi).any() || bhi.cmplt(lo).any() {
+                        continue;
+                    }
                     match pass {
                         BodyKind::Dynamic => set.add(rb, b.motion),
                         BodyKind::Driven => set.add_driven(rb, b.motion),

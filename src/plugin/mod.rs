@@ -30,7 +30,7 @@ mod systems;
 
 pub use components::*;
 pub use coupling::{
-    BodyKind, CoupledBodies, FluidBoundary, IgnoreBodies, NoFluidContact, shape_of,
+    BodyKind, CoupledBodies, FLUID_GROUP, FluidBoundary, IgnoreBodies, NoFluidContact, shape_of,
 };
 pub use scene::*;
 pub use systems::{FluidModelsInUse, FluidReport, FluidStageRuns, StageMillis};

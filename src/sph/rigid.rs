@@ -770,6 +770,8 @@ pub struct RigidBoundary {
     /// `V_b` in m³ (see the module documentation).
     volumes: Vec<f32>,
     spacing: f32,
+    /// Bounds of the samples in the local frame.
+    local_bounds: (Vec3, Vec3),
 }
 
 impl RigidBoundary {
@@ -801,6 +803,10 @@ impl RigidBoundary {
             } => Some(Arc::new(MeshQuery::new(vertices, triangles, h))),
             _ => None,
         };
+        let local_bounds = points.iter().fold(
+            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+        );
         Ok(Self {
             shape: Arc::new(shape),
             mesh,
@@ -808,6 +814,7 @@ impl RigidBoundary {
             normals,
             volumes,
             spacing,
+            local_bounds,
         })
     }
 
@@ -837,6 +844,21 @@ impl RigidBoundary {
                 motion.rotation * n,
             )
         })
+    }
+
+    /// The world-space bounds of the samples when posed by `motion`, widened by `pad`.
+    pub fn bounds(&self, motion: &BodyMotion, pad: f32) -> (Vec3, Vec3) {
+        let (lo, hi) = self.local_bounds;
+        let (c, e) = (0.5 * (lo + hi), 0.5 * (hi - lo));
+        // The rotated box's extent along each world axis: |R| e.
+        let m = glam::Mat3::from_quat(motion.rotation);
+        let extent = Vec3::new(
+            m.row(0).abs().dot(e),
+            m.row(1).abs().dot(e),
+            m.row(2).abs().dot(e),
+        ) + Vec3::splat(pad);
+        let centre = motion.translation + motion.rotation * c;
+        (centre - extent, centre + extent)
     }
 
     /// Sample positions in the local frame.

@@ -389,3 +389,55 @@ fn very_light_and_very_heavy_balls_thrown_fast_stay_bounded() {
         );
     }
 }
+
+#[test]
+fn far_bodies_and_colliders_filtering_out_the_fluid_group_cost_the_fluid_nothing() {
+    use bevy_rapier3d::prelude::{CollisionGroups, Group};
+    use tidepool::plugin::FLUID_GROUP;
+    // A fixed block 20 cm above the water, and a floating cube.
+    let mut app = pool(
+        "(name: \"shelf\", shape: Cuboid(half_extents: (0.1, 0.02, 0.1)), fixed: true,
+          position: (0.3, 0.62, 0.3)),
+         (name: \"cube\", shape: Cuboid(half_extents: (0.05, 0.05, 0.05)), density: 500,
+          position: (0.3, 0.38, 0.3))",
+        &[],
+    );
+    for _ in 0..3 {
+        app.update();
+    }
+    let in_solver = |app: &mut App| -> usize {
+        let world = app.world_mut();
+        world
+            .query::<&FluidWorkspace>()
+            .single(world)
+            .unwrap()
+            .0
+            .bodies()
+            .len()
+    };
+    assert_eq!(in_solver(&mut app), 1, "only the cube is near the water");
+    // The cube's collision groups leave the fluid's group out: it stops being a boundary.
+    let world = app.world_mut();
+    let cube = world
+        .query::<(Entity, &SceneBody)>()
+        .iter(world)
+        .find(|(_, b)| b.name == "cube")
+        .unwrap()
+        .0;
+    world
+        .entity_mut(cube)
+        .insert(CollisionGroups::new(Group::ALL, Group::ALL ^ FLUID_GROUP));
+    for _ in 0..2 {
+        app.update();
+    }
+    assert_eq!(
+        in_solver(&mut app),
+        0,
+        "the filtered cube is still a boundary"
+    );
+    let world = app.world_mut();
+    assert!(
+        world.get::<FluidBoundary>(cube).is_none(),
+        "the filtered cube kept its FluidBoundary"
+    );
+}
