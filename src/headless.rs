@@ -258,19 +258,40 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<Summary, String> {
     let world = app.world_mut();
     let bodies = world.query::<&SceneBody>().iter(world).count();
     let r = world.resource::<FluidReport>().clone();
+    // The state at the end, measured now (the report is that of the last tick; a run
+    // shorter than a tick has none).
+    let (mut fluids, mut particles, mut outside, mut nan) = (0, 0, 0, 0);
+    let (mut err_sum, mut err_max) = (0.0, 0.0_f64);
+    for (s, c) in world
+        .query::<(&FluidState, &crate::plugin::FluidContainer)>()
+        .iter(world)
+    {
+        let st = crate::sph::FluidStats::measure(&s.0, &c.0);
+        fluids += 1;
+        particles += s.0.len();
+        outside += st.outside;
+        nan += st.nan_count;
+        err_sum += st.density_error_mean_pct * s.0.len() as f64;
+        err_max = err_max.max(st.density_error_max_pct);
+    }
+    let density_error_mean = if particles > 0 {
+        err_sum / particles as f64
+    } else {
+        0.0
+    };
     Ok(Summary {
         scene: scene.name.clone(),
-        fluids: r.fluids,
+        fluids,
         bodies,
-        particles: r.particles,
+        particles,
         steps: r.steps,
         sim_seconds: t,
         wall_seconds: wall,
         particle_steps_per_second: r.particle_steps as f64 / wall.max(1e-9),
-        density_error_mean_pct: r.density_error_mean_pct,
-        density_error_max_pct: r.density_error_max_pct,
-        particles_outside: r.particles_outside,
-        nan_count: r.nan_count,
+        density_error_mean_pct: density_error_mean,
+        density_error_max_pct: err_max,
+        particles_outside: outside,
+        nan_count: nan,
         frames: frames.map_or(0, |f| f.count),
         stage_ms: [
             r.total.neighbours,
