@@ -441,3 +441,107 @@ fn far_bodies_and_colliders_filtering_out_the_fluid_group_cost_the_fluid_nothing
         "the filtered cube kept its FluidBoundary"
     );
 }
+
+#[test]
+fn every_supported_collider_shape_becomes_a_boundary_of_the_right_size() {
+    use bevy_rapier3d::prelude::Collider;
+    use tidepool::plugin::shape_of;
+    use tidepool::sph::Shape;
+    let hull = Collider::convex_hull(&[
+        Vec3::ZERO,
+        Vec3::X * 0.2,
+        Vec3::Y * 0.2,
+        Vec3::Z * 0.2,
+        Vec3::splat(0.05),
+    ])
+    .expect("a hull");
+    let mesh = Collider::trimesh(
+        vec![Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z],
+        vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]],
+    )
+    .expect("a mesh");
+    let cases = [
+        (Collider::ball(0.1), 4.0 * std::f32::consts::PI * 0.01),
+        (Collider::cuboid(0.1, 0.2, 0.3), 8.0 * (0.02 + 0.06 + 0.03)),
+        (
+            Collider::capsule_y(0.1, 0.05),
+            4.0 * std::f32::consts::PI * (0.0025 + 0.005),
+        ),
+        (
+            Collider::cylinder(0.1, 0.05),
+            2.0 * std::f32::consts::PI * (0.0025 + 0.01),
+        ),
+        // The tetrahedron of the hull: three right triangles and one equilateral.
+        (hull, 3.0 * 0.02 + 3f32.sqrt() / 4.0 * 0.08),
+        (mesh, 1.5 + 3f32.sqrt() / 2.0),
+    ];
+    for (collider, area) in cases {
+        let shape = shape_of(&collider).expect("supported");
+        let got = shape.area();
+        assert!(
+            (got / area - 1.0).abs() < 1e-3,
+            "{shape:?}: area {got}, expected {area}"
+        );
+        if let Shape::TriMesh { .. } = shape {
+            assert!(
+                shape.contains(Vec3::splat(0.04)),
+                "a mesh contains its inside"
+            );
+        }
+    }
+    let e = shape_of(&Collider::cone(0.1, 0.1)).unwrap_err();
+    assert!(e.contains("not a fluid boundary"), "{e}");
+}
+
+#[test]
+fn a_kinematic_paddle_pushes_the_water_it_moves_through() {
+    use bevy_rapier3d::prelude::{Collider, RigidBody, Velocity};
+    // Two identical runs (the plugin is deterministic), one with a paddle moving at 0.5 m/s
+    // through the water from t = 0.5 s. The water's total momentum is no measure (the tank's
+    // walls take and give it); the water beside the paddle is.
+    let mut runs = Vec::new();
+    let mut paddle_x = 0.0;
+    for paddle in [false, true] {
+        let mut app = pool("", &["solver.models.surface_tension=false"]);
+        for _ in 0..30 {
+            app.update();
+        }
+        if paddle {
+            app.world_mut().spawn((
+                RigidBody::KinematicVelocityBased,
+                Collider::cuboid(0.01, 0.1, 0.1),
+                Velocity::linear(Vec3::X * 0.5),
+                Transform::from_xyz(0.1, 0.3, 0.3),
+            ));
+        }
+        for _ in 0..10 {
+            app.update();
+        }
+        if paddle {
+            let world = app.world_mut();
+            paddle_x = world
+                .query_filtered::<&Transform, With<FluidBoundary>>()
+                .single(world)
+                .unwrap()
+                .translation
+                .x;
+        }
+        runs.push(fluid(&mut app));
+    }
+    // Mean x velocity of the water within 6 cm of the paddle's plane, beside its face.
+    let near = |f: &tidepool::sph::Fluid| -> f32 {
+        let (sum, n) = f
+            .particles
+            .position
+            .iter()
+            .zip(&f.particles.velocity)
+            .filter(|(p, _)| (p.x - paddle_x).abs() < 0.06 && (p.z - 0.3).abs() < 0.1 && p.y > 0.2)
+            .fold((0.0, 0), |(s, n), (_, v)| (s + v.x, n + 1));
+        sum / n.max(1) as f32
+    };
+    let (without, with) = (near(&runs[0]), near(&runs[1]));
+    assert!(
+        with - without > 0.1,
+        "water beside a paddle moving at 0.5 m/s moves at {with:.3} m/s (without it: {without:.3})"
+    );
+}
