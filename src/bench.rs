@@ -204,3 +204,72 @@ pub fn markdown(rows: &[BenchRow]) -> String {
     }
     s
 }
+
+/// One row of the surface benchmark.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SurfaceRow {
+    /// Particles of the dam break.
+    pub particles: usize,
+    /// Marching-cubes cell in metres.
+    pub cell: f32,
+    /// Triangles of the surface.
+    pub triangles: usize,
+    /// Grid points at which the colour field was evaluated.
+    pub grid_points: usize,
+    /// Median wall time of one surface extraction (field grid, walk, mesh).
+    pub median: Duration,
+    /// Fastest extraction.
+    pub min: Duration,
+}
+
+/// Times the surface of a dam break of about `n` particles, 0.25 s after the dam broke, at
+/// cell h/2: the median of `frames` extractions after two warm-up ones (the workspace
+/// reused, as a frame loop does).
+pub fn surface(n: usize, frames: usize) -> Result<SurfaceRow, Box<dyn std::error::Error>> {
+    use crate::surface::{SurfaceMesh, SurfaceMesher};
+    let mut s = scenario::dam_break(FluidParams::water(), n)?;
+    let mut solver = Solver::new();
+    for _ in 0..250 {
+        solver.step(&mut s.fluid, &s.container, &[])?;
+    }
+    let mut mesher = SurfaceMesher::for_fluid(&s.fluid);
+    let mut mesh = SurfaceMesh::default();
+    for _ in 0..2 {
+        mesher.mesh(&s.fluid, &mut mesh);
+    }
+    let mut times: Vec<Duration> = (0..frames.max(1))
+        .map(|_| {
+            let t0 = web_time::Instant::now();
+            mesher.mesh(&s.fluid, &mut mesh);
+            t0.elapsed()
+        })
+        .collect();
+    times.sort_unstable();
+    Ok(SurfaceRow {
+        particles: s.fluid.len(),
+        cell: mesher.mesher.cell,
+        triangles: mesh.triangles.len(),
+        grid_points: mesher.mesher.evaluated_points(),
+        median: times[times.len() / 2],
+        min: times[0],
+    })
+}
+
+/// The surface benchmark as a markdown table.
+pub fn surface_markdown(rows: &[SurfaceRow]) -> String {
+    let mut s = String::from(
+        "| particles | cell (m) | triangles | grid points | median ms | min ms |\n|---:|---:|---:|---:|---:|---:|\n",
+    );
+    for r in rows {
+        s += &format!(
+            "| {} | {} | {} | {} | {:.2} | {:.2} |\n",
+            r.particles,
+            r.cell,
+            r.triangles,
+            r.grid_points,
+            r.median.as_secs_f64() * 1e3,
+            r.min.as_secs_f64() * 1e3
+        );
+    }
+    s
+}

@@ -42,6 +42,9 @@ pub struct RunOptions {
     pub every: Option<f64>,
     /// Draw a progress bar on stderr (simulated time, steps/s, ETA), if it is a terminal.
     pub progress: bool,
+    /// With each frame, also write the fluids' surface (`surface_KKKKK.obj`, marching cubes
+    /// at h/2) and the particles as PLY (`particles_KKKKK.ply`).
+    pub surface: bool,
 }
 
 /// The summary `tidepool run` prints as JSON.
@@ -167,6 +170,57 @@ struct Frames {
     index: Option<BufWriter<std::fs::File>>,
     count: usize,
     last_time: Option<f64>,
+    /// Surface export: a mesher per fluid (reused) and the frame's mesh.
+    surface: Option<(
+        Vec<crate::surface::SurfaceMesher>,
+        crate::surface::SurfaceMesh,
+    )>,
+}
+
+/// Writes the surfaces of all fluids into one OBJ (the meshes appended) and their particles
+/// into one PLY (with density, pressure and surface flag); returns the triangle count.
+pub fn write_surface(
+    world: &mut World,
+    meshers: &mut Vec<crate::surface::SurfaceMesher>,
+    mesh: &mut crate::surface::SurfaceMesh,
+    obj: &Path,
+    ply: &Path,
+) -> std::io::Result<usize> {
+    use crate::surface::{SurfaceMesh, SurfaceMesher, write_ply};
+    let mut all = SurfaceMesh::default();
+    let (mut points, mut density, mut pressure, mut surface) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for (k, s) in world.query::<&FluidState>().iter(world).enumerate() {
+        if meshers.len() <= k {
+            meshers.push(SurfaceMesher::for_fluid(&s.0));
+        }
+        meshers[k].mesh(&s.0, mesh);
+        let base = all.positions.len() as u32;
+        all.positions.extend_from_slice(&mesh.positions);
+        all.normals.extend_from_slice(&mesh.normals);
+        all.triangles
+            .extend(mesh.triangles.iter().map(|t| t.map(|i| i + base)));
+        let p = &s.0.particles;
+        points.extend_from_slice(&p.position);
+        density.extend_from_slice(&p.density);
+        pressure.extend_from_slice(&p.pressure);
+        surface.extend(p.surface.iter().map(|&b| b as u8 as f32));
+    }
+    let mut w = BufWriter::new(std::fs::File::create(obj)?);
+    all.write_obj(&mut w)?;
+    w.flush()?;
+    let mut w = BufWriter::new(std::fs::File::create(ply)?);
+    write_ply(
+        &mut w,
+        &points,
+        &[
+            ("density", &density),
+            ("pressure", &pressure),
+            ("surface", &surface),
+        ],
+    )?;
+    w.flush()?;
+    Ok(all.triangles.len())
 }
 
 impl Frames {
@@ -179,6 +233,16 @@ impl Frames {
             |e: std::io::Error| format!("cannot write frame {k} to {}: {e}", self.dir.display());
         write_particles(world, &self.dir.join(format!("particles_{k:05}.csv"))).map_err(err)?;
         write_bodies(world, &self.dir.join(format!("bodies_{k:05}.csv"))).map_err(err)?;
+        if let Some((meshers, mesh)) = &mut self.surface {
+            write_surface(
+                world,
+                meshers,
+                mesh,
+                &self.dir.join(format!("surface_{k:05}.obj")),
+                &self.dir.join(format!("particles_{k:05}.ply")),
+            )
+            .map_err(err)?;
+        }
         if let Some(w) = &mut self.index {
             writeln!(w, "{k},{t:.6}")
                 .and_then(|_| w.flush())
@@ -219,6 +283,9 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<Summary, String> {
                 index: Some(index),
                 count: 0,
                 last_time: None,
+                surface: options
+                    .surface
+                    .then(|| (Vec::new(), crate::surface::SurfaceMesh::default())),
             })
         }
         None => None,

@@ -11,6 +11,8 @@
 //!   Bevy systems, scenes as assets, rapier bodies, diagnostics.
 //! - `headless` (feature `bevy`): windowless runs of a scene in a Bevy app, CSV frames and the
 //!   JSON summary behind `tidepool run`.
+//! - [`surface`]: the fluid's surface by marching cubes on the colour field, OBJ/PLY export.
+//!   No Bevy import.
 //! - [`bench`]: the particle-steps-per-second benchmark behind `tidepool bench`.
 
 #![warn(missing_docs)]
@@ -22,6 +24,7 @@ pub mod headless;
 pub mod plugin;
 pub mod scene;
 pub mod sph;
+pub mod surface;
 
 /// The types most users need.
 pub mod prelude {

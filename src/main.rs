@@ -11,7 +11,7 @@ use tidepool::sph::CellOrdering;
 const USAGE: &str = "tidepool — SPH fluid + rigid-body sandbox (Müller et al. 2003)
 
 USAGE:
-    tidepool run SCENE.ron --seconds S [--out DIR] [--every T] [--set PATH=VALUE]... [--threads N] [--quiet]
+    tidepool run SCENE.ron --seconds S [--out DIR] [--every T] [--surface] [--set PATH=VALUE]... [--threads N] [--quiet]
         Runs a scene headless (no window, no GPU) and prints a JSON summary on stdout.
     tidepool check SCENE.ron [--set PATH=VALUE]...
         Checks a scene file: every problem with file:line:column, field and what was expected.
@@ -37,6 +37,9 @@ OPTIONS:
                         DIR/bodies_KKKKK.csv (name,x,y,z,qx,qy,qz,qw,vx,vy,vz,wx,wy,wz) and
                         DIR/frames.csv (k,t) at t = 0, every T seconds and at the end
     --every T           simulated seconds between frames (default 0.1)
+    --surface           with each frame also DIR/surface_KKKKK.obj (the fluids' surface by
+                        marching cubes on the colour field, cell h/2) and
+                        DIR/particles_KKKKK.ply (x, y, z, density, pressure, surface)
     --set PATH=VALUE    override a scene field, e.g. --set solver.dt=0.002 or
                         --set fluids[0].spacing=0.01 (VALUE is RON); checked like the file
     --threads N         worker threads for the SPH passes (default: all cores)
@@ -67,6 +70,8 @@ OPTIONS:
     --threads N         worker threads
     --core              time the SPH core alone, without Bevy (also takes --ordering z|row|none,
                         --shuffle and --serial)
+    --surface           time marching cubes on dam breaks of --particles N (default 20k, 100k)
+                        instead of the step
 
 EXAMPLE:
     tidepool bench --particles 50000 --steps 200";
@@ -158,6 +163,7 @@ fn run(args: &[String]) -> Outcome {
             "--set" => sets.push(a.value::<String>(arg)?),
             "--threads" => threads(a.value(arg)?)?,
             "--quiet" | "-q" => options.progress = false,
+            "--surface" => options.surface = true,
             "--help" | "-h" => {
                 println!("{RUN_HELP}");
                 return Ok(ExitCode::SUCCESS);
@@ -244,9 +250,11 @@ fn bench_cmd(args: &[String]) -> Outcome {
         shuffle: false,
     };
     let mut core = false;
+    let mut surface = false;
     while let Some(flag) = a.next() {
         match flag {
             "--particles" => sizes.push(a.value(flag)?),
+            "--surface" => surface = true,
             "--steps" => config.steps = a.value(flag)?,
             "--warmup" => config.warmup = a.value(flag)?,
             "--serial" => config.parallel = false,
@@ -281,6 +289,25 @@ fn bench_cmd(args: &[String]) -> Outcome {
     }
     if !core && (config.shuffle || !config.parallel || config.ordering != CellOrdering::ZOrder) {
         return Err("bench: --ordering, --shuffle and --serial go with --core".into());
+    }
+    if surface {
+        if file.is_some() || core {
+            return Err("bench: --surface goes with --particles only".into());
+        }
+        if sizes.is_empty() {
+            sizes = vec![20_000, 100_000];
+        }
+        let mut rows = Vec::new();
+        for n in sizes {
+            rows.push(bench::surface(n, config.steps.min(20)).map_err(|e| e.to_string())?);
+            eprintln!("measured the surface of {n} particles");
+        }
+        println!(
+            "Marching cubes on the colour field, walked from the surface particles, {} threads, dam break 0.25 s after release\n",
+            rayon::current_num_threads()
+        );
+        print!("{}", bench::surface_markdown(&rows));
+        return Ok(ExitCode::SUCCESS);
     }
     let mut rows = Vec::new();
     if let Some(f) = &file {

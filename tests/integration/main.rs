@@ -11,3 +11,4 @@ mod physics;
 mod plugin;
 mod rigid;
 mod scenes;
+mod surface;
