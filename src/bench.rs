@@ -220,6 +220,10 @@ pub struct SurfaceRow {
     pub median: Duration,
     /// Fastest extraction.
     pub min: Duration,
+    /// Mean time building the field's particle grid.
+    pub grid: Duration,
+    /// Mean time of the walk (field values, cells, triangles).
+    pub walk: Duration,
 }
 
 /// Times the surface of a dam break of about `n` particles, 0.25 s after the dam broke, at
@@ -237,13 +241,17 @@ pub fn surface(n: usize, frames: usize) -> Result<SurfaceRow, Box<dyn std::error
     for _ in 0..2 {
         mesher.mesh(&s.fluid, &mut mesh);
     }
+    let (mut grid, mut walk) = (Duration::ZERO, Duration::ZERO);
     let mut times: Vec<Duration> = (0..frames.max(1))
         .map(|_| {
             let t0 = web_time::Instant::now();
             mesher.mesh(&s.fluid, &mut mesh);
+            grid += mesher.last_timings.0;
+            walk += mesher.last_timings.1;
             t0.elapsed()
         })
         .collect();
+    let count = frames.max(1) as u32;
     times.sort_unstable();
     Ok(SurfaceRow {
         particles: s.fluid.len(),
@@ -252,23 +260,27 @@ pub fn surface(n: usize, frames: usize) -> Result<SurfaceRow, Box<dyn std::error
         grid_points: mesher.mesher.evaluated_points(),
         median: times[times.len() / 2],
         min: times[0],
+        grid: grid / count,
+        walk: walk / count,
     })
 }
 
 /// The surface benchmark as a markdown table.
 pub fn surface_markdown(rows: &[SurfaceRow]) -> String {
     let mut s = String::from(
-        "| particles | cell (m) | triangles | grid points | median ms | min ms |\n|---:|---:|---:|---:|---:|---:|\n",
+        "| particles | cell (m) | triangles | grid points | median ms | min ms | particle grid ms | walk ms |\n|---:|---:|---:|---:|---:|---:|---:|---:|\n",
     );
     for r in rows {
         s += &format!(
-            "| {} | {} | {} | {} | {:.2} | {:.2} |\n",
+            "| {} | {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} |\n",
             r.particles,
             r.cell,
             r.triangles,
             r.grid_points,
             r.median.as_secs_f64() * 1e3,
-            r.min.as_secs_f64() * 1e3
+            r.min.as_secs_f64() * 1e3,
+            r.grid.as_secs_f64() * 1e3,
+            r.walk.as_secs_f64() * 1e3
         );
     }
     s

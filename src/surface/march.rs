@@ -116,10 +116,8 @@ impl Mesher {
                         // no triangle collapses.
                         let t = ((self.iso - fa) / (fb - fa)).clamp(1e-4, 1.0 - 1e-4);
                         let p = (ga.as_vec3() + (gb - ga).as_vec3() * t) * self.cell;
-                        let n = -field.gradient(p).normalize_or(Vec3::Y);
                         let v = out.positions.len() as u32;
                         out.positions.push(p);
-                        out.normals.push(n);
                         self.vertex_of_edge.insert(key, v);
                         v
                     }
@@ -142,15 +140,17 @@ impl Mesher {
     ) {
         self.clear(out);
         let inv = 1.0 / self.cell;
+        let cell = self.cell;
         for (p, dir) in seeds {
             let dir = dir.normalize_or(Vec3::Y);
+            let cell_at = |k: u32| ((p + dir * (k as f32 * cell)) * inv).floor().as_ivec3();
+            // A path that meets a walked cell leads to a walked component: no field values
+            // needed (the common case once the first seed has walked its surface).
+            if (0..=reach).any(|k| self.visited.contains(&cell_at(k))) {
+                continue;
+            }
             for k in 0..=reach {
-                let c = ((p + dir * (k as f32 * self.cell)) * inv)
-                    .floor()
-                    .as_ivec3();
-                if self.visited.contains(&c) {
-                    break;
-                }
+                let c = cell_at(k);
                 let mask = self.mask(field, c);
                 if mask != 0 && mask != 255 {
                     self.visited.insert(c);
@@ -160,6 +160,20 @@ impl Mesher {
                 }
             }
         }
+        Self::normals(field, out);
+    }
+
+    /// Vertex normals from the field's gradient (−∇f/|∇f|: outwards), on rayon's pool.
+    fn normals(field: &dyn ScalarField, out: &mut SurfaceMesh) {
+        use rayon::prelude::*;
+        let positions = &out.positions;
+        out.normals.clear();
+        out.normals.par_extend(
+            positions
+                .par_iter()
+                .with_min_len(256)
+                .map(|p| -field.gradient(*p).normalize_or(Vec3::Y)),
+        );
     }
 
     /// Walks from the queued cells over the cut cells connected through cut faces.
@@ -205,6 +219,7 @@ impl Mesher {
                 }
             }
         }
+        Self::normals(field, out);
     }
 
     /// Grid points whose field value was computed in the last call (its cost).

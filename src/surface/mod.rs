@@ -36,6 +36,9 @@ pub struct SurfaceMesher {
     pub mesher: Mesher,
     field: ColourField,
     seeds: Vec<(Vec3, Vec3)>,
+    /// Wall time of the last [`SurfaceMesher::mesh`]: building the field's particle grid,
+    /// and the walk (field values, cells, triangles).
+    pub last_timings: (std::time::Duration, std::time::Duration),
 }
 
 impl SurfaceMesher {
@@ -50,6 +53,7 @@ impl SurfaceMesher {
             mesher: Mesher::new(cell, iso),
             field: ColourField::new(),
             seeds: Vec::new(),
+            last_timings: Default::default(),
         }
     }
 
@@ -57,7 +61,9 @@ impl SurfaceMesher {
     /// (|n| > l, section 4) towards −n, or from every particle if the fluid does not track
     /// its surface; up to 2h along the way.
     pub fn mesh(&mut self, fluid: &Fluid, out: &mut SurfaceMesh) {
+        let t0 = web_time::Instant::now();
         self.field.update(fluid);
+        let t1 = web_time::Instant::now();
         let p = &fluid.particles;
         self.seeds.clear();
         let tracked = p.surface.iter().any(|s| *s);
@@ -74,6 +80,7 @@ impl SurfaceMesher {
         let reach = (2.0 * fluid.kernels().h / self.mesher.cell).ceil() as u32 + 1;
         self.mesher
             .walk(&self.field, self.seeds.iter().copied(), reach, out);
+        self.last_timings = (t1 - t0, t1.elapsed());
     }
 
     /// The colour field of the last [`SurfaceMesher::mesh`].

@@ -241,3 +241,66 @@ fn every_subcommand_has_help_and_errors_are_one_line() {
         );
     }
 }
+
+#[test]
+fn run_with_surface_writes_a_closed_obj_and_a_ply_of_every_particle() {
+    let dir = out_dir("surface");
+    let out = tidepool(&[
+        "run",
+        "assets/scenes/drop.ron",
+        "--seconds",
+        "0.1",
+        "--every",
+        "0.1",
+        "--surface",
+        "--quiet",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let particles = field(&String::from_utf8(out.stdout).unwrap(), "particles") as usize;
+    for k in 0..2 {
+        let obj = std::fs::read_to_string(dir.join(format!("surface_{k:05}.obj"))).unwrap();
+        let v = obj.lines().filter(|l| l.starts_with("v ")).count();
+        let vn = obj.lines().filter(|l| l.starts_with("vn ")).count();
+        let faces: Vec<[usize; 3]> = obj
+            .lines()
+            .filter_map(|l| l.strip_prefix("f "))
+            .map(|f| {
+                let idx: Vec<usize> = f
+                    .split_whitespace()
+                    .map(|t| t.split("//").next().unwrap().parse().unwrap())
+                    .collect();
+                [idx[0], idx[1], idx[2]]
+            })
+            .collect();
+        assert!(faces.len() > 100, "frame {k}: {} triangles", faces.len());
+        assert_eq!(v, vn, "frame {k}: a normal per vertex");
+        assert!(
+            faces.iter().flatten().all(|&i| (1..=v).contains(&i)),
+            "frame {k}: a face refers to a missing vertex"
+        );
+        // Closed: every edge in two faces, once each way.
+        let mut edges = std::collections::HashMap::new();
+        for f in &faces {
+            for e in 0..3 {
+                *edges.entry((f[e], f[(e + 1) % 3])).or_insert(0) += 1;
+            }
+        }
+        let open = edges
+            .keys()
+            .filter(|(a, b)| edges.get(&(*b, *a)) != Some(&1) || edges[&(*a, *b)] != 1)
+            .count();
+        assert_eq!(open, 0, "frame {k}: {open} open edges in the OBJ");
+        let ply = std::fs::read_to_string(dir.join(format!("particles_{k:05}.ply"))).unwrap();
+        assert!(ply.starts_with("ply\nformat ascii 1.0\n"));
+        assert!(ply.contains(&format!("element vertex {particles}\n")));
+        let body = ply.split("end_header\n").nth(1).unwrap();
+        assert_eq!(body.lines().count(), particles, "frame {k}: PLY rows");
+        assert!(body.lines().all(|l| l.split_whitespace().count() == 6));
+    }
+}
