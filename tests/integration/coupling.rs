@@ -1,7 +1,7 @@
 //! Two-way coupling with rapier bodies in the headless app (the game's plugins): Archimedes,
 //! a body on the floor, a fast ball, opt-outs.
 
-use crate::rigid::{submerged_fraction, water_level};
+use crate::rigid::{cube_corners, submerged_fraction, water_level};
 use bevy::prelude::*;
 use tidepool::headless;
 use tidepool::plugin::prelude::*;
@@ -101,15 +101,9 @@ fn a_cube_of_density_2000_sinks_and_rests_on_the_floor() {
     for _ in 0..(0.5 / TICK) as usize {
         app.update();
         let (t, v) = body(&mut app, "cube");
-        let lowest = (0..8)
-            .map(|c| {
-                let u = Vec3::new(
-                    if c & 1 == 0 { -0.1 } else { 0.1 },
-                    if c & 2 == 0 { -0.1 } else { 0.1 },
-                    if c & 4 == 0 { -0.1 } else { 0.1 },
-                );
-                (t.translation + t.rotation * u).y
-            })
+        let lowest = cube_corners()
+            .iter()
+            .map(|u| (t.translation + t.rotation * (*u * 0.1)).y)
             .fold(f32::INFINITY, f32::min);
         lowest_seen = lowest_seen.min(lowest);
         max_speed = max_speed.max(v.length());
@@ -221,14 +215,7 @@ fn a_collider_marked_no_fluid_contact_is_not_a_boundary() {
 fn deep_inside(shape: &tidepool::sph::Shape, p: Vec3) -> bool {
     let e = 1e-4;
     let axes = [Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z, -Vec3::Z];
-    let diagonals = (0..8).map(|c| {
-        Vec3::new(
-            if c & 1 == 0 { -1.0 } else { 1.0 },
-            if c & 2 == 0 { -1.0 } else { 1.0 },
-            if c & 4 == 0 { -1.0 } else { 1.0 },
-        )
-        .normalize()
-    });
+    let diagonals = cube_corners().map(Vec3::normalize);
     shape.contains(p)
         && axes
             .into_iter()

@@ -28,6 +28,17 @@ pub fn water_level(fluid: &Fluid, centre: Vec3, clear: f32) -> f32 {
     top.values().sum::<f32>() / top.len() as f32 + 0.5 * s
 }
 
+/// The eight corners of the cube [−1, 1]³.
+pub fn cube_corners() -> [Vec3; 8] {
+    std::array::from_fn(|c| {
+        Vec3::new(
+            if c & 1 == 0 { -1.0 } else { 1.0 },
+            if c & 2 == 0 { -1.0 } else { 1.0 },
+            if c & 4 == 0 { -1.0 } else { 1.0 },
+        )
+    })
+}
+
 /// The fraction of a cuboid's volume below the plane y = `level` (a 20³ lattice of points).
 pub fn submerged_fraction(half: Vec3, motion: &BodyMotion, level: f32) -> f32 {
     let n = 20;
@@ -149,8 +160,8 @@ fn still_water(width: f32, depth: f32, settle: usize) -> (Fluid, BoxContainer, S
 }
 
 /// Releases a cube of `density` a quarter submerged and returns its
-/// submerged volume fraction averaged over the last 0.5 s of `seconds`, and its lowest point.
-fn float_cube(density: f32, seconds: f32) -> (f32, f32) {
+/// submerged volume fraction averaged over the last 0.5 s of `seconds`.
+fn float_cube(density: f32, seconds: f32) -> f32 {
     let (width, depth, edge) = (0.6, 0.36, 0.2);
     let (fluid, container, mut solver) = still_water(width, depth, 500);
     let half = Vec3::splat(0.5 * edge);
@@ -199,22 +210,12 @@ fn float_cube(density: f32, seconds: f32) -> (f32, f32) {
             count += 1;
         }
     }
-    let lowest = (0..8)
-        .map(|c| {
-            let u = Vec3::new(
-                if c & 1 == 0 { -1.0 } else { 1.0 },
-                if c & 2 == 0 { -1.0 } else { 1.0 },
-                if c & 4 == 0 { -1.0 } else { 1.0 },
-            );
-            (body.motion.translation + body.motion.rotation * (u * half)).y
-        })
-        .fold(f32::INFINITY, f32::min);
-    (sum / count as f32, lowest)
+    sum / count as f32
 }
 
 #[test]
 fn a_cube_of_half_the_density_of_water_floats_half_submerged() {
-    let (fraction, _) = float_cube(500.0, 3.0);
+    let fraction = float_cube(500.0, 3.0);
     assert!(
         (fraction - 0.5).abs() < 0.05,
         "submerged fraction {fraction:.3} for ρ = 500 kg/m³ (Archimedes: 0.50 ± 0.05)"
