@@ -32,6 +32,7 @@ use bevy_rapier3d::prelude::{
 /// it out is not a boundary (as it would not collide with a collider in this group).
 pub const FLUID_GROUP: Group = Group::GROUP_32;
 use std::collections::HashMap;
+use std::sync::Arc;
 
 /// On a collider entity: the fluids ignore this collider.
 #[derive(Component, Clone, Copy, Debug, Default)]
@@ -58,7 +59,7 @@ pub struct FluidBoundary {
     /// `error`).
     shape: Option<Shape>,
     /// Samples per fluid entity (each fluid's kernel gives its own volumes).
-    samples: Vec<(Entity, RigidBoundary)>,
+    samples: Vec<(Entity, Arc<RigidBoundary>)>,
     /// Why the collider is not a boundary (an unsupported shape, too many samples).
     pub error: Option<String>,
     /// Dynamic or driven.
@@ -276,7 +277,7 @@ fn ensure_samples(
             continue;
         }
         match RigidBoundary::new(shape.clone(), state.0.params()) {
-            Ok(rb) => b.samples.push((fe, rb)),
+            Ok(rb) => b.samples.push((fe, Arc::new(rb))),
             Err(e) => {
                 if b.error.is_none() {
                     warn!("collider {entity}: {e}; the fluid ignores it");
@@ -372,7 +373,7 @@ pub(crate) fn take_forces(
         }
     }
     // The driven bodies' boundaries and poses, for the contact clamp below.
-    let driven: Vec<(RigidBoundary, BodyMotion)> = bodies
+    let driven: Vec<(Arc<RigidBoundary>, BodyMotion)> = bodies
         .iter()
         .filter(|(_, b)| b.kind == BodyKind::Driven)
         .filter_map(|(_, b)| b.samples.first().map(|(_, rb)| (rb.clone(), b.motion)))
