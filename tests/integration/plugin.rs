@@ -365,17 +365,16 @@ fn diagnostics_report_particles_and_density_error() {
     assert!((err - report.density_error_mean_pct).abs() < 1e-9);
 }
 
-#[test]
-fn scene_files_load_through_the_asset_server() {
+/// A headless sandbox app whose assets live under `root` (watched for changes if `watch`),
+/// and the handle of the scene asset at `path` in it (not yet spawned).
+fn scene_asset_app(root: &Path, watch: bool, path: &str) -> (App, Handle<SceneAsset>) {
     let mut app = App::new();
     app.add_plugins((
         MinimalPlugins,
         TransformPlugin,
         AssetPlugin {
-            file_path: Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("assets")
-                .display()
-                .to_string(),
+            file_path: root.display().to_string(),
+            watch_for_changes_override: watch.then_some(true),
             ..Default::default()
         },
         SandboxPlugins,
@@ -385,10 +384,14 @@ fn scene_files_load_through_the_asset_server() {
     )));
     app.finish();
     app.cleanup();
-    let handle: Handle<SceneAsset> = app
-        .world()
-        .resource::<AssetServer>()
-        .load("scenes/drop.ron");
+    let handle = app.world().resource::<AssetServer>().load(path.to_owned());
+    (app, handle)
+}
+
+#[test]
+fn scene_files_load_through_the_asset_server() {
+    let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
+    let (mut app, handle) = scene_asset_app(&assets, false, "scenes/drop.ron");
     app.world_mut().spawn(FluidSceneRoot(handle));
     let mut particles = 0;
     for _ in 0..500 {
@@ -417,26 +420,7 @@ fn a_changed_scene_file_is_spawned_anew_and_a_broken_one_keeps_the_running_scene
         |x: f32| format!("Scene(fluids: [(blocks: [(min: (0, 0, 0), max: ({x}, 0.1, 0.1))])])\n");
     std::fs::write(&file, pool(0.1)).unwrap();
 
-    let mut app = App::new();
-    app.add_plugins((
-        MinimalPlugins,
-        TransformPlugin,
-        AssetPlugin {
-            file_path: root.display().to_string(),
-            watch_for_changes_override: Some(true),
-            ..Default::default()
-        },
-        SandboxPlugins,
-    ))
-    .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(
-        TICK,
-    )));
-    app.finish();
-    app.cleanup();
-    let handle: Handle<SceneAsset> = app
-        .world()
-        .resource::<AssetServer>()
-        .load("scenes/pool.ron");
+    let (mut app, handle) = scene_asset_app(&root, true, "scenes/pool.ron");
     app.world_mut().spawn(FluidSceneRoot(handle.clone()));
     let particles = |app: &mut App| -> usize {
         let world = app.world_mut();
