@@ -13,10 +13,14 @@
 //!   JSON summary behind `tidepool run`.
 //! - [`surface`]: the fluid's surface by marching cubes on the colour field, OBJ/PLY export.
 //!   No Bevy import.
+//! - `app` (feature `app`, on by default): the render layer (splats, marching-cubes surface,
+//!   colour modes, bodies), the windowed sandbox's panels and keys, offscreen screenshots.
 //! - [`bench`]: the particle-steps-per-second benchmark behind `tidepool bench`.
 
 #![warn(missing_docs)]
 
+#[cfg(feature = "app")]
+pub mod app;
 pub mod bench;
 #[cfg(feature = "bevy")]
 pub mod headless;

@@ -1,5 +1,10 @@
 //! The `tidepool` command line: headless runs of scene files (CSV frames, JSON summary),
-//! scene checks, the benchmark, and (with the window, to come) the sandbox.
+//! scene checks, the benchmark, offscreen screenshots and the sandbox window. The web build
+//! (wasm32) is the window alone, with a bundled scene.
+#![cfg_attr(
+    all(feature = "app", target_arch = "wasm32"),
+    allow(dead_code, unused_imports)
+)]
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -18,7 +23,9 @@ USAGE:
     tidepool bench [SCENE.ron] [--particles N]... [--steps K] [--warmup K] [--threads N] [--core ...]
         Particle-steps per second of the step and of each stage, through the Bevy plugin.
     tidepool play SCENE.ron
-        The sandbox window with that scene (not built yet: use `run`).
+        The sandbox window with that scene (hot reload: edit the file while it runs).
+    tidepool shot SCENE.ron [--seconds S] [--out DIR] [--mode M]... [--colour C] [--size WxH]
+        Renders the scene offscreen (no window; lavapipe on a machine without a GPU) into PNGs.
     tidepool help | COMMAND --help
 
 Scenes ship in assets/scenes/ (resting_tank, dam_break, drop, tap, two_fluids, crate);
@@ -72,15 +79,63 @@ OPTIONS:
                         --shuffle and --serial)
     --surface           time marching cubes on dam breaks of --particles N (default 20k, 100k)
                         instead of the step
+    --render            time what each render mode costs the CPU per frame (splat instances,
+                        or the surface into the Bevy mesh) beside the SPH steps of a frame
 
 EXAMPLE:
     tidepool bench --particles 50000 --steps 200";
 
+#[cfg_attr(not(feature = "app"), allow(dead_code))]
 const PLAY_HELP: &str = "tidepool play SCENE.ron
 
-Opens the sandbox window with SCENE. The window is not built yet: this checks the scene and
-says so. `tidepool run SCENE.ron --seconds S` runs it headless.";
+Opens the sandbox window with SCENE; saving the file while it runs spawns it anew (a broken
+file keeps the running scene and logs file:line:column and field).
 
+KEYS:
+    1 2 3 4     render mode: particles, splats of the free surface, marching-cubes surface,
+                surface particles highlighted
+    C           colour: water, speed, density error, pressure
+    Space       pause / run
+    E           export the surface (exports/surface_KKKKK.obj) and particles (.ply)
+    B           throw a ball into the water
+    F           frame the container
+    mouse       drag to orbit, wheel to zoom; the panel has the same and more";
+
+#[cfg_attr(not(feature = "app"), allow(dead_code))]
+const SHOT_HELP: &str = "tidepool shot SCENE.ron [OPTIONS]
+
+Renders SCENE offscreen (a Bevy app with the render plugins, no window): steps it S seconds,
+pauses it, then writes one PNG per render mode into DIR as <scene>_<mode>.png. Without a GPU
+it needs Mesa's lavapipe (Debian: mesa-vulkan-drivers).
+
+OPTIONS:
+    --seconds S     simulated seconds first (default 0.5)
+    --out DIR       where the PNGs go (default shots)
+    --mode M        particles, splats, surface or surface-particles (repeatable; default all)
+    --colour C      water, speed, density-error or pressure (default water)
+    --size WxH      image size in pixels (default 640x480)
+    --set PATH=VALUE  override a scene field
+
+EXAMPLE:
+    tidepool shot assets/scenes/dam_break.ron --seconds 0.6 --out docs/img";
+
+/// The web build: the sandbox with the dam break bundled (a browser page has no files to
+/// read; the command line is for native builds).
+#[cfg(all(feature = "app", target_arch = "wasm32"))]
+fn main() {
+    match scene::load_str(
+        include_str!("../assets/scenes/dam_break.ron"),
+        "dam_break.ron",
+        &[],
+    ) {
+        Ok(s) => {
+            sandbox_app(s, None).run();
+        }
+        Err(e) => panic!("the bundled scene is invalid: {e}"),
+    }
+}
+
+#[cfg(not(all(feature = "app", target_arch = "wasm32")))]
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let result = match args.first().map(String::as_str) {
@@ -92,6 +147,7 @@ fn main() -> ExitCode {
         Some("check") => check(&args[1..]),
         Some("bench") => bench_cmd(&args[1..]),
         Some("play") => play(&args[1..]),
+        Some("shot") => shot(&args[1..]),
         Some(other) => Err(format!("unknown command `{other}` (try `tidepool help`)")),
     };
     match result {
@@ -222,20 +278,212 @@ fn check(args: &[String]) -> Outcome {
     }
 }
 
+#[cfg(feature = "app")]
 fn play(args: &[String]) -> Outcome {
-    match args.first().map(String::as_str) {
+    let file = match args.first().map(String::as_str) {
         Some("--help" | "-h") => {
             println!("{PLAY_HELP}");
-            Ok(ExitCode::SUCCESS)
+            return Ok(ExitCode::SUCCESS);
         }
-        Some(f) => {
-            load(Path::new(f), &[])?;
-            Err(format!(
-                "play: the sandbox window is not built yet; `tidepool run {f} --seconds S` runs the scene headless"
-            ))
-        }
-        None => Err("play: which scene? (tidepool play SCENE.ron)".into()),
+        Some(f) if f.starts_with('-') => return Err(format!("play: unknown option `{f}`")),
+        Some(f) => PathBuf::from(f),
+        None => return Err("play: which scene? (tidepool play SCENE.ron)".into()),
+    };
+    if let Some(extra) = args.get(1) {
+        return Err(format!("play: one scene file only, got `{extra}`"));
     }
+    // Check first, so a broken file fails here with its line and field.
+    let scene = load(&file, &[])?;
+    if let Some(why) = no_display() {
+        return Err(format!(
+            "play: {why}; run it in a desktop session (or under Xvfb), or render offscreen with `tidepool shot {}`",
+            file.display()
+        ));
+    }
+    let dir = std::fs::canonicalize(
+        file.parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(Path::new(".")),
+    )
+    .map_err(|e| format!("play: {}: {e}", file.display()))?;
+    let name = file
+        .file_name()
+        .ok_or_else(|| format!("play: {} is not a file", file.display()))?
+        .to_string_lossy()
+        .into_owned();
+    sandbox_app(scene, Some((dir, name))).run();
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Why no window can open here, if none can (Linux and the BSDs need an X11 display: winit
+/// would panic without one).
+#[cfg(feature = "app")]
+fn no_display() -> Option<String> {
+    let unix_desktop = cfg!(all(
+        unix,
+        not(target_os = "macos"),
+        not(target_os = "ios"),
+        not(target_os = "android")
+    ));
+    let has = |v: &str| std::env::var_os(v).is_some_and(|s| !s.is_empty());
+    (unix_desktop && !has("DISPLAY")).then(|| {
+        if has("WAYLAND_DISPLAY") {
+            "no X11 display (DISPLAY is unset; this build talks X11, e.g. through XWayland)".into()
+        } else {
+            "no display (DISPLAY is unset)".into()
+        }
+    })
+}
+
+/// The windowed sandbox with `scene`: loaded through the asset server from `source` (folder,
+/// file name: hot reload) or, without one (the web build), spawned as it is.
+#[cfg(feature = "app")]
+fn sandbox_app(scene: scene::Scene, source: Option<(PathBuf, String)>) -> bevy::prelude::App {
+    use bevy::prelude::*;
+    use tidepool::app::SandboxAppPlugin;
+    use tidepool::plugin::{FluidSceneRoot, SandboxPlugins, spawn_scene};
+    let mut app = App::new();
+    let window = WindowPlugin {
+        primary_window: Some(Window {
+            title: format!("tidepool — {}", scene.name),
+            resolution: (1280, 800).into(),
+            // The web page's canvas, filling its parent.
+            canvas: Some("#tidepool".into()),
+            fit_canvas_to_parent: true,
+            ..default()
+        }),
+        ..default()
+    };
+    let assets = match &source {
+        Some((dir, _)) => AssetPlugin {
+            file_path: dir.display().to_string(),
+            ..default()
+        },
+        None => AssetPlugin::default(),
+    };
+    app.add_plugins(DefaultPlugins.set(assets).set(window))
+        .add_plugins((SandboxPlugins, SandboxAppPlugin::default()));
+    match source {
+        Some((_, name)) => {
+            app.add_systems(
+                Startup,
+                move |mut commands: Commands, server: Res<AssetServer>| {
+                    commands.spawn(FluidSceneRoot(server.load(name.clone())));
+                },
+            );
+        }
+        None => {
+            app.add_systems(Startup, move |world: &mut World| {
+                if let Err(e) = spawn_scene(world, &scene) {
+                    error!("the scene does not spawn: {e}");
+                }
+            });
+        }
+    }
+    app
+}
+
+#[cfg(feature = "app")]
+fn shot(args: &[String]) -> Outcome {
+    use tidepool::app::shot::{self, ShotOptions};
+    use tidepool::app::{ColourMode, RenderMode};
+    let mut a = Args { rest: args };
+    let mut file = None::<PathBuf>;
+    let mut sets = Vec::new();
+    let mut options = ShotOptions {
+        out_dir: Some(PathBuf::from("shots")),
+        modes: Vec::new(),
+        ..Default::default()
+    };
+    while let Some(arg) = a.next() {
+        match arg {
+            "--seconds" => options.seconds = a.value(arg)?,
+            "--out" => options.out_dir = Some(a.value::<PathBuf>(arg)?),
+            "--mode" => {
+                let m: String = a.value(arg)?;
+                options.modes.push(RenderMode::from_name(&m).ok_or_else(|| {
+                    format!("shot: --mode `{m}`: expected particles, splats, surface or surface-particles")
+                })?);
+            }
+            "--colour" | "--color" => {
+                let c: String = a.value(arg)?;
+                options.colour = ColourMode::from_name(&c).ok_or_else(|| {
+                    format!(
+                        "shot: --colour `{c}`: expected water, speed, density-error or pressure"
+                    )
+                })?;
+            }
+            "--size" => {
+                let v: String = a.value(arg)?;
+                let (w, h) = v
+                    .split_once('x')
+                    .and_then(|(w, h)| Some((w.parse::<u32>().ok()?, h.parse::<u32>().ok()?)))
+                    .filter(|&(w, h)| (16..=8192).contains(&w) && (16..=8192).contains(&h))
+                    .ok_or_else(|| {
+                        format!("shot: --size `{v}`: expected WxH, 16 to 8192 each, e.g. 640x480")
+                    })?;
+                (options.width, options.height) = (w, h);
+            }
+            "--set" => sets.push(a.value::<String>(arg)?),
+            "--help" | "-h" => {
+                println!("{SHOT_HELP}");
+                return Ok(ExitCode::SUCCESS);
+            }
+            f if f.starts_with('-') => return Err(format!("shot: unknown option `{f}`")),
+            f if file.is_none() => file = Some(PathBuf::from(f)),
+            f => return Err(format!("shot: one scene file only, got a second: `{f}`")),
+        }
+    }
+    if !(options.seconds.is_finite() && options.seconds >= 0.0) {
+        return Err("shot: --seconds must be a finite number ≥ 0".into());
+    }
+    if options.modes.is_empty() {
+        options.modes = RenderMode::ALL.to_vec();
+    }
+    let file = file.ok_or("shot: which scene? (tidepool shot SCENE.ron)")?;
+    let scene = load(&file, &sets)?;
+    for s in shot::render(&scene, &options)? {
+        let c = s.count(8.0);
+        println!(
+            "{}: {} water pixels in the fluid's rectangle of {} ({:.0} %)",
+            s.path.as_deref().unwrap_or(Path::new("-")).display(),
+            c.water_inside,
+            c.inside,
+            100.0 * c.water_inside as f64 / c.inside.max(1) as f64
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(feature = "app")]
+fn render_bench(sizes: Vec<usize>, frames: usize) -> Outcome {
+    use tidepool::app::bench;
+    let mut rows = Vec::new();
+    for n in sizes {
+        rows.push(bench::render(n, frames).map_err(|e| e.to_string())?);
+        eprintln!("measured the render preparation of {n} particles");
+    }
+    println!(
+        "CPU time per frame of each render mode (splat instances and their render-world copy, or marching cubes and the Bevy mesh), {} threads, dam break 0.25 s after release; MB: handed to the GPU per frame\n",
+        rayon::current_num_threads()
+    );
+    print!("{}", bench::render_markdown(&rows));
+    Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(not(feature = "app"))]
+fn render_bench(_: Vec<usize>, _: usize) -> Outcome {
+    Err("bench: --render needs the `app` feature".into())
+}
+
+#[cfg(not(feature = "app"))]
+fn play(_: &[String]) -> Outcome {
+    Err("play: this build has no window (it was built without the `app` feature)".into())
+}
+
+#[cfg(not(feature = "app"))]
+fn shot(_: &[String]) -> Outcome {
+    Err("shot: this build has no renderer (it was built without the `app` feature)".into())
 }
 
 fn bench_cmd(args: &[String]) -> Outcome {
@@ -251,10 +499,12 @@ fn bench_cmd(args: &[String]) -> Outcome {
     };
     let mut core = false;
     let mut surface = false;
+    let mut render = false;
     while let Some(flag) = a.next() {
         match flag {
             "--particles" => sizes.push(a.value(flag)?),
             "--surface" => surface = true,
+            "--render" => render = true,
             "--steps" => config.steps = a.value(flag)?,
             "--warmup" => config.warmup = a.value(flag)?,
             "--serial" => config.parallel = false,
@@ -289,6 +539,19 @@ fn bench_cmd(args: &[String]) -> Outcome {
     }
     if !core && (config.shuffle || !config.parallel || config.ordering != CellOrdering::ZOrder) {
         return Err("bench: --ordering, --shuffle and --serial go with --core".into());
+    }
+    if render {
+        if file.is_some() || core || surface {
+            return Err("bench: --render goes with --particles only".into());
+        }
+        return render_bench(
+            if sizes.is_empty() {
+                vec![20_000, 100_000]
+            } else {
+                sizes
+            },
+            config.steps.min(20),
+        );
     }
     if surface {
         if file.is_some() || core {

@@ -68,6 +68,11 @@ impl AssetLoader for SceneLoader {
     }
 }
 
+/// Marks the fixed colliders a scene adds as the container's walls for the rigid bodies
+/// (the fluid has its own box walls); the renderer draws the container instead of them.
+#[derive(Component, Clone, Copy, Debug, Default)]
+pub struct ContainerWall;
+
 /// Put on an entity to have the scene of this handle spawned when it loads, and spawned anew
 /// whenever the file changes (hot reload). A file that fails to load keeps the running scene.
 #[derive(Component, Clone, Debug)]
@@ -276,6 +281,7 @@ pub fn spawn_scene(world: &mut World, scene: &Scene) -> Result<(), String> {
                 commands.spawn((
                     Name::new("container wall"),
                     SceneMember,
+                    ContainerWall,
                     // The fluid has its own walls (the box container).
                     NoFluidContact,
                     RigidBody::Fixed,

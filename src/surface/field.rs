@@ -55,6 +55,20 @@ impl ColourField {
         self.kernels = Some(kernels);
     }
 
+    /// A particle quantity `value(j)` at `p`: the SPH interpolation of eq. 2 normalised by
+    /// Σ_j (m_j/ρ_j) W(p − x_j) (Shepard), so a constant stays constant near the surface; 0
+    /// where no particle is within h.
+    pub fn interpolate(&self, p: Vec3, value: impl Fn(usize) -> f32) -> f32 {
+        let Some(k) = &self.kernels else { return 0.0 };
+        let (mut sum, mut weight) = (0.0, 0.0);
+        self.grid.for_each_within(p, k.h, |j, r2| {
+            let w = self.weights[j] * k.poly6_inside(r2);
+            sum += w * value(j);
+            weight += w;
+        });
+        if weight > 0.0 { sum / weight } else { 0.0 }
+    }
+
     /// The kernels in use (`None` before the first update).
     pub fn kernels(&self) -> Option<&Kernels> {
         self.kernels.as_ref()

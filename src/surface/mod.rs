@@ -16,11 +16,13 @@
 pub mod field;
 pub mod march;
 pub mod mesh;
+pub mod smooth;
 pub mod table;
 
 pub use field::ColourField;
 pub use march::{Mesher, ScalarField};
 pub use mesh::{SurfaceMesh, write_ply};
+pub use smooth::Smoother;
 
 use crate::sph::Fluid;
 use glam::Vec3;
@@ -36,8 +38,12 @@ pub struct SurfaceMesher {
     pub mesher: Mesher,
     field: ColourField,
     seeds: Vec<(Vec3, Vec3)>,
+    /// Taubin λ|μ smoothing pairs after each extraction (0, the default: none; see
+    /// [`smooth`]).
+    pub smoothing: u32,
+    smoother: Smoother,
     /// Wall time of the last [`SurfaceMesher::mesh`]: building the field's particle grid,
-    /// and the walk (field values, cells, triangles).
+    /// and the walk (field values, cells, triangles, smoothing).
     pub last_timings: (std::time::Duration, std::time::Duration),
 }
 
@@ -53,6 +59,8 @@ impl SurfaceMesher {
             mesher: Mesher::new(cell, iso),
             field: ColourField::new(),
             seeds: Vec::new(),
+            smoothing: 0,
+            smoother: Smoother::new(),
             last_timings: Default::default(),
         }
     }
@@ -80,6 +88,7 @@ impl SurfaceMesher {
         let reach = (2.0 * fluid.kernels().h / self.mesher.cell).ceil() as u32 + 1;
         self.mesher
             .walk(&self.field, self.seeds.iter().copied(), reach, out);
+        self.smoother.smooth(out, self.smoothing);
         self.last_timings = (t1 - t0, t1.elapsed());
     }
 

@@ -7,6 +7,10 @@ use std::process::Command;
 fn tidepool(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_tidepool"))
         .args(args)
+        // No test opens a window: `play` must say it has no display, not crash.
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .env_remove("WAYLAND_SOCKET")
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
         .expect("the tidepool binary runs")

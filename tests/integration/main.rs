@@ -9,6 +9,8 @@ mod coupling;
 mod physics;
 #[cfg(feature = "bevy")]
 mod plugin;
+#[cfg(feature = "app")]
+mod render;
 mod rigid;
 mod scenes;
 mod surface;

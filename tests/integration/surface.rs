@@ -216,3 +216,97 @@ fn a_resting_tank_encloses_the_volume_of_its_water() {
         "the surface encloses {v:.5} m³, the water's volume is {water:.5} m³"
     );
 }
+
+/// Mean angle in radians between the normals of triangles that share an edge, over the
+/// triangles `keep` selects: the mesh's roughness at the grid's scale.
+fn roughness(m: &SurfaceMesh, keep: impl Fn(Vec3) -> bool) -> f64 {
+    let normal = |t: &[u32; 3]| {
+        let [a, b, c] = t.map(|i| m.positions[i as usize]);
+        (b - a).cross(c - a).normalize_or_zero()
+    };
+    let mut faces: std::collections::HashMap<(u32, u32), Vec<usize>> = Default::default();
+    for (k, t) in m.triangles.iter().enumerate() {
+        let centroid = t.iter().map(|&i| m.positions[i as usize]).sum::<Vec3>() / 3.0;
+        if !keep(centroid) {
+            continue;
+        }
+        for e in 0..3 {
+            let (a, b) = (t[e], t[(e + 1) % 3]);
+            faces.entry((a.min(b), a.max(b))).or_default().push(k);
+        }
+    }
+    let angles: Vec<f64> = faces
+        .values()
+        .filter(|f| f.len() == 2)
+        .map(|f| (normal(&m.triangles[f[0]]), normal(&m.triangles[f[1]])))
+        .filter(|(a, b)| *a != Vec3::ZERO && *b != Vec3::ZERO)
+        .map(|(a, b)| (a.dot(b).clamp(-1.0, 1.0) as f64).acos())
+        .collect();
+    assert!(angles.len() > 100, "only {} edges to judge", angles.len());
+    angles.iter().sum::<f64>() / angles.len() as f64
+}
+
+#[test]
+fn taubin_smoothing_flattens_the_particle_bumps_and_keeps_the_volume() {
+    // A tank of water settling: its particles are no longer on a lattice, so c_S ripples at
+    // the particle spacing and the flat top of the raw surface is bumpy.
+    let mut s = scenario::resting_tank(FluidParams::water(), 8000, 1.0).unwrap();
+    let mut solver = Solver::new();
+    for _ in 0..200 {
+        solver.step(&mut s.fluid, &s.container, &[]).unwrap();
+    }
+    let fluid = s.fluid;
+    let (lo, hi) = (s.container.min, s.container.max);
+    let level = fluid
+        .particles
+        .position
+        .iter()
+        .map(|p| p.y)
+        .fold(0.0, f32::max);
+    let mut mesher = SurfaceMesher::for_fluid(&fluid);
+    let (mut raw, mut smooth) = (SurfaceMesh::default(), SurfaceMesh::default());
+    mesher.mesh(&fluid, &mut raw);
+    mesher.smoothing = 5;
+    mesher.mesh(&fluid, &mut smooth);
+    assert_eq!(
+        raw.triangles, smooth.triangles,
+        "smoothing changed the topology"
+    );
+    assert!(smooth.open_edges().is_empty(), "the smoothed tank is open");
+    // The top face away from its edges, where the exact surface is a plane.
+    let h = fluid.kernels().h;
+    let top = |c: Vec3| {
+        c.y > level - h
+            && (lo.x + 2.0 * h..hi.x - 2.0 * h).contains(&c.x)
+            && (lo.z + 2.0 * h..hi.z - 2.0 * h).contains(&c.z)
+    };
+    let (r0, r1) = (roughness(&raw, top), roughness(&smooth, top));
+    assert!(
+        r1 < 0.5 * r0,
+        "smoothing left a mean angle of {:.2}° between neighbouring triangles (raw {:.2}°)",
+        r1.to_degrees(),
+        r0.to_degrees()
+    );
+    let (v0, v1) = (raw.volume(), smooth.volume());
+    println!(
+        "top face roughness {:.2}° → {:.2}°, volume {v0:.6} → {v1:.6} m³",
+        r0.to_degrees(),
+        r1.to_degrees()
+    );
+    assert!(
+        (v1 / v0 - 1.0).abs() < 0.015,
+        "smoothing changed the volume from {v0:.6} to {v1:.6} m³"
+    );
+    let c = Vec3::new(0.5 * (lo.x + hi.x), 0.5 * level, 0.5 * (lo.z + hi.z));
+    let outward = smooth
+        .positions
+        .iter()
+        .zip(&smooth.normals)
+        .filter(|(p, n)| (**p - c).dot(**n) > 0.0)
+        .count();
+    assert!(
+        outward as f64 > 0.99 * smooth.positions.len() as f64,
+        "{outward} of {} recomputed normals point outwards",
+        smooth.positions.len()
+    );
+}

@@ -1,0 +1,358 @@
+//! The game around the render layer: an orbit camera that frames each new container, keys,
+//! an egui panel (render and colour modes, ranges, surface settings, stats), pause, throwing
+//! balls, and exporting the surface (OBJ) and particles (PLY).
+//!
+//! Keys: 1-4 render modes, C colour modes, Space pause, E export, B throw a ball, F frame the
+//! container; drag with the left or right mouse button to orbit, wheel to zoom.
+
+use super::{ColourMode, FluidViewPlugin, RenderMode, StagePlugin, ViewSettings, scene_camera};
+use crate::plugin::{ActiveScene, FluidClock, FluidContainer, FluidReport, FluidState};
+use crate::surface::{SurfaceMesh, SurfaceMesher};
+use bevy::input::mouse::{AccumulatedMouseMotion, AccumulatedMouseScroll};
+use bevy::prelude::*;
+use bevy::render::view::NoIndirectDrawing;
+use bevy_egui::{EguiContexts, EguiPlugin, EguiPrimaryContextPass, egui};
+use bevy_rapier3d::prelude::{Ccd, Collider, ColliderMassProperties, RigidBody, Velocity};
+use std::path::PathBuf;
+
+/// The windowed sandbox: [`FluidViewPlugin`], [`StagePlugin`], egui, camera and controls.
+/// Add it after `DefaultPlugins` and [`crate::plugin::SandboxPlugins`].
+pub struct SandboxAppPlugin {
+    /// Where the export key writes (default `exports`).
+    pub export_dir: PathBuf,
+}
+
+impl Default for SandboxAppPlugin {
+    fn default() -> Self {
+        Self {
+            export_dir: PathBuf::from("exports"),
+        }
+    }
+}
+
+impl Plugin for SandboxAppPlugin {
+    fn build(&self, app: &mut App) {
+        app.add_plugins((FluidViewPlugin, StagePlugin, EguiPlugin::default()))
+            .insert_resource(Export {
+                dir: self.export_dir.clone(),
+                requested: false,
+                count: 0,
+                last: None,
+                meshers: Vec::new(),
+                mesh: SurfaceMesh::default(),
+            })
+            .add_systems(Startup, spawn_camera)
+            .add_systems(
+                Update,
+                (
+                    keys,
+                    orbit,
+                    frame_new_containers,
+                    throw_ball,
+                    export.run_if(export_requested),
+                )
+                    .chain(),
+            )
+            .add_systems(EguiPrimaryContextPass, panel);
+    }
+}
+
+/// The orbit camera's state.
+#[derive(Component, Clone, Copy, Debug)]
+pub struct OrbitCamera {
+    /// The point it looks at.
+    pub focus: Vec3,
+    /// Distance from the focus, metres.
+    pub distance: f32,
+    /// Rotation about y, radians.
+    pub yaw: f32,
+    /// Elevation, radians.
+    pub pitch: f32,
+}
+
+impl OrbitCamera {
+    fn from_transform(t: &Transform, focus: Vec3) -> Self {
+        let d = t.translation - focus;
+        Self {
+            focus,
+            distance: d.length(),
+            yaw: d.x.atan2(d.z),
+            pitch: (d.y / d.length().max(1e-6)).asin(),
+        }
+    }
+
+    fn transform(&self) -> Transform {
+        let dir = Vec3::new(
+            self.pitch.cos() * self.yaw.sin(),
+            self.pitch.sin(),
+            self.pitch.cos() * self.yaw.cos(),
+        );
+        Transform::from_translation(self.focus + dir * self.distance)
+            .looking_at(self.focus, Vec3::Y)
+    }
+}
+
+fn spawn_camera(mut commands: Commands) {
+    let t = Transform::from_xyz(0.4, 0.8, 2.0).looking_at(Vec3::new(0.0, 0.2, 0.0), Vec3::Y);
+    commands.spawn((
+        Camera3d::default(),
+        t,
+        OrbitCamera::from_transform(&t, Vec3::new(0.0, 0.2, 0.0)),
+        // The splats draw with plain (not indirect) instanced draws.
+        NoIndirectDrawing,
+    ));
+}
+
+fn frame_new_containers(
+    containers: Query<&FluidContainer, Added<FluidContainer>>,
+    scene: Option<Res<ActiveScene>>,
+    mut cameras: Query<(&mut Transform, &mut OrbitCamera, &mut Projection)>,
+) {
+    let Some(c) = containers.iter().last() else {
+        return;
+    };
+    let scene = scene.as_deref().map(|s| &s.0);
+    for (mut t, mut orbit, mut projection) in &mut cameras {
+        let (framed, fov) = scene_camera(scene, &c.0);
+        *t = framed;
+        if let Projection::Perspective(p) = &mut *projection {
+            p.fov = fov;
+        }
+        *orbit = OrbitCamera::from_transform(&t, look_at(scene, &c.0));
+    }
+}
+
+/// What the camera orbits: the scene camera's target, or the container's centre.
+fn look_at(scene: Option<&crate::scene::Scene>, c: &crate::sph::BoxContainer) -> Vec3 {
+    scene
+        .and_then(|s| s.camera.as_ref())
+        .map(|c| Vec3::from_array(c.look_at))
+        .unwrap_or(0.5 * (c.min + c.max))
+}
+
+fn keys(
+    input: Res<ButtonInput<KeyCode>>,
+    mut settings: ResMut<ViewSettings>,
+    mut clock: ResMut<FluidClock>,
+    mut export: ResMut<Export>,
+    containers: Query<&FluidContainer>,
+    scene: Option<Res<ActiveScene>>,
+    mut cameras: Query<(&mut Transform, &mut OrbitCamera)>,
+) {
+    let modes = [
+        (KeyCode::Digit1, RenderMode::Particles),
+        (KeyCode::Digit2, RenderMode::Splats),
+        (KeyCode::Digit3, RenderMode::Surface),
+        (KeyCode::Digit4, RenderMode::SurfaceParticles),
+    ];
+    for (key, mode) in modes {
+        if input.just_pressed(key) {
+            settings.mode = mode;
+        }
+    }
+    if input.just_pressed(KeyCode::KeyC) {
+        let k = ColourMode::ALL
+            .iter()
+            .position(|c| *c == settings.colour)
+            .unwrap_or(0);
+        settings.colour = ColourMode::ALL[(k + 1) % ColourMode::ALL.len()];
+    }
+    if input.just_pressed(KeyCode::Space) {
+        clock.paused = !clock.paused;
+    }
+    if input.just_pressed(KeyCode::KeyE) {
+        export.requested = true;
+    }
+    if input.just_pressed(KeyCode::KeyF)
+        && let Some(c) = containers.iter().next()
+    {
+        let scene = scene.as_deref().map(|s| &s.0);
+        for (mut t, mut orbit) in &mut cameras {
+            *t = scene_camera(scene, &c.0).0;
+            *orbit = OrbitCamera::from_transform(&t, look_at(scene, &c.0));
+        }
+    }
+}
+
+fn orbit(
+    buttons: Res<ButtonInput<MouseButton>>,
+    motion: Res<AccumulatedMouseMotion>,
+    scroll: Res<AccumulatedMouseScroll>,
+    mut contexts: EguiContexts,
+    mut cameras: Query<(&mut Transform, &mut OrbitCamera)>,
+) {
+    if let Ok(ctx) = contexts.ctx_mut()
+        && (ctx.egui_wants_pointer_input() || ctx.is_pointer_over_egui())
+    {
+        return;
+    }
+    let drag = buttons.pressed(MouseButton::Left) || buttons.pressed(MouseButton::Right);
+    for (mut t, mut o) in &mut cameras {
+        let mut moved = false;
+        if drag && motion.delta != Vec2::ZERO {
+            o.yaw -= motion.delta.x * 0.006;
+            o.pitch = (o.pitch + motion.delta.y * 0.006).clamp(-0.1, 1.5);
+            moved = true;
+        }
+        if scroll.delta.y != 0.0 {
+            o.distance = (o.distance * (1.0 - 0.1 * scroll.delta.y.clamp(-3.0, 3.0))).max(0.05);
+            moved = true;
+        }
+        if moved {
+            *t = o.transform();
+        }
+    }
+}
+
+fn throw_ball(
+    mut commands: Commands,
+    input: Res<ButtonInput<KeyCode>>,
+    cameras: Query<(&Transform, &OrbitCamera)>,
+    containers: Query<&FluidContainer>,
+) {
+    if !input.just_pressed(KeyCode::KeyB) {
+        return;
+    }
+    let (Some((t, o)), Some(c)) = (cameras.iter().next(), containers.iter().next()) else {
+        return;
+    };
+    // A ball a tenth of the container's size, from the camera towards the focus, starting
+    // inside the container above its centre so the walls do not catch it.
+    let size = (c.0.max - c.0.min).min_element();
+    let radius = 0.1 * size;
+    let dir = (o.focus - t.translation).normalize_or(Vec3::NEG_Y);
+    let top = Vec3::new(o.focus.x, c.0.max.y - radius * 1.5, o.focus.z);
+    commands.spawn((
+        Name::new("thrown ball"),
+        RigidBody::Dynamic,
+        Collider::ball(radius),
+        ColliderMassProperties::Density(700.0),
+        Velocity::linear(dir * 3.0),
+        Transform::from_translation(top),
+        Ccd::enabled(),
+    ));
+}
+
+/// The export key's state: where, how many so far, what the last one wrote.
+#[derive(Resource)]
+struct Export {
+    dir: PathBuf,
+    requested: bool,
+    count: u32,
+    last: Option<String>,
+    meshers: Vec<SurfaceMesher>,
+    mesh: SurfaceMesh,
+}
+
+fn export_requested(export: Res<Export>) -> bool {
+    export.requested
+}
+
+fn export(world: &mut World) {
+    world.resource_scope(|world, mut export: Mut<Export>| {
+        export.requested = false;
+        let k = export.count;
+        let dir = export.dir.clone();
+        let obj = dir.join(format!("surface_{k:05}.obj"));
+        let ply = dir.join(format!("particles_{k:05}.ply"));
+        let export = &mut *export;
+        let result = std::fs::create_dir_all(&dir).and_then(|_| {
+            crate::headless::write_surface(world, &mut export.meshers, &mut export.mesh, &obj, &ply)
+        });
+        export.last = Some(match result {
+            Ok(triangles) => {
+                export.count += 1;
+                format!(
+                    "wrote {} ({triangles} triangles) and {}",
+                    obj.display(),
+                    ply.display()
+                )
+            }
+            Err(e) => format!("export failed: {}: {e}", dir.display()),
+        });
+        if let Some(m) = &export.last {
+            info!("{m}");
+        }
+    });
+}
+
+#[allow(clippy::too_many_arguments)]
+fn panel(
+    mut contexts: EguiContexts,
+    mut settings: ResMut<ViewSettings>,
+    mut clock: ResMut<FluidClock>,
+    mut export: ResMut<Export>,
+    report: Res<FluidReport>,
+    fluids: Query<&FluidState>,
+    time: Res<Time<Real>>,
+    mut fps: Local<f32>,
+) -> Result {
+    let dt = time.delta_secs();
+    if dt > 0.0 {
+        *fps = if *fps == 0.0 {
+            1.0 / dt
+        } else {
+            0.95 * *fps + 0.05 / dt
+        };
+    }
+    let ctx = contexts.ctx_mut()?;
+    egui::Window::new("tidepool")
+        .default_pos([12.0, 12.0])
+        .resizable(false)
+        .show(ctx, |ui| {
+            let mut s = settings.clone();
+            ui.label("Render (keys 1-4)");
+            for mode in RenderMode::ALL {
+                ui.radio_value(&mut s.mode, mode, mode.name());
+            }
+            ui.separator();
+            ui.label("Colour (key C)");
+            for c in ColourMode::ALL {
+                ui.radio_value(&mut s.colour, c, c.name());
+            }
+            ui.add(egui::Slider::new(&mut s.speed_range, 0.1..=20.0).text("speed range m/s"));
+            ui.add(
+                egui::Slider::new(&mut s.density_error_range, 0.005..=0.5)
+                    .text("density error range"),
+            );
+            ui.separator();
+            ui.label("Surface");
+            ui.add(egui::Slider::new(&mut s.surface_cell, 0.25..=1.0).text("cell / h"));
+            ui.add(egui::Slider::new(&mut s.smoothing, 0..=10).text("smoothing"));
+            ui.add(egui::Slider::new(&mut s.splat_scale, 0.3..=1.5).text("splat radius / s"));
+            if s != *settings {
+                *settings = s;
+            }
+            ui.separator();
+            let particles: usize = fluids.iter().map(|f| f.0.len()).sum();
+            ui.label(format!(
+                "t = {:.2} s   {particles} particles   {:.0} fps",
+                report.time, *fps
+            ));
+            ui.label(format!(
+                "dt {:.2} ms x {} per tick   density error {:.2} % (max {:.1} %)",
+                report.dt * 1e3,
+                report.substeps,
+                report.density_error_mean_pct,
+                report.density_error_max_pct
+            ));
+            ui.horizontal(|ui| {
+                let label = if clock.paused {
+                    "Run (Space)"
+                } else {
+                    "Pause (Space)"
+                };
+                if ui.button(label).clicked() {
+                    clock.paused = !clock.paused;
+                }
+                if ui.button("Export OBJ + PLY (E)").clicked() {
+                    export.requested = true;
+                }
+            });
+            if let Some(m) = &export.last {
+                ui.label(m);
+            }
+            ui.small("B throws a ball, F frames the tank, drag to orbit, wheel to zoom");
+        });
+    Ok(())
+}
