@@ -101,7 +101,10 @@ KEYS:
     F           frame the container
     mouse       drag to orbit, wheel to zoom; the panel has the same and more";
 
-#[cfg_attr(not(feature = "app"), allow(dead_code))]
+#[cfg_attr(
+    not(all(feature = "app", not(target_arch = "wasm32"))),
+    allow(dead_code)
+)]
 const SHOT_HELP: &str = "tidepool shot SCENE.ron [OPTIONS]
 
 Renders SCENE offscreen (a Bevy app with the render plugins, no window): steps it S seconds,
@@ -383,7 +386,7 @@ fn sandbox_app(scene: scene::Scene, source: Option<(PathBuf, String)>) -> bevy::
     app
 }
 
-#[cfg(feature = "app")]
+#[cfg(all(feature = "app", not(target_arch = "wasm32")))]
 fn shot(args: &[String]) -> Outcome {
     use tidepool::app::shot::{self, ShotOptions};
     use tidepool::app::{ColourMode, RenderMode};
@@ -481,7 +484,7 @@ fn play(_: &[String]) -> Outcome {
     Err("play: this build has no window (it was built without the `app` feature)".into())
 }
 
-#[cfg(not(feature = "app"))]
+#[cfg(not(all(feature = "app", not(target_arch = "wasm32"))))]
 fn shot(_: &[String]) -> Outcome {
     Err("shot: this build has no renderer (it was built without the `app` feature)".into())
 }

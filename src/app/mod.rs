@@ -7,7 +7,8 @@
 //! - [`FluidViewPlugin`]: the render layer alone (no window, no UI), for any Bevy app that has
 //!   the render plugins; it draws every fluid entity of [`crate::plugin::FluidPlugin`].
 //! - [`SandboxAppPlugin`]: the game around it (camera, stage, panels, keys, export).
-//! - [`shot`]: renders a scene offscreen into PNGs (tests, README images, `tidepool shot`).
+//! - `shot` (native only): renders a scene offscreen into PNGs (tests, README images,
+//!   `tidepool shot`).
 //!
 //! Each fluid gets two view entities: one with [`splat::SplatInstances`] (one instanced draw
 //! call), one with the surface mesh (a Bevy mesh updated in place). What a mode does not show
@@ -16,6 +17,7 @@
 
 pub mod bench;
 pub mod colour;
+#[cfg(not(target_arch = "wasm32"))]
 pub mod shot;
 pub mod splat;
 mod stage;
