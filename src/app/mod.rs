@@ -202,7 +202,7 @@ pub struct SurfaceView {
     pub fluid: Entity,
     /// The mesher (its settings follow [`ViewSettings`]).
     pub mesher: SurfaceMesher,
-    /// The last surface (also what the export key writes).
+    /// The surface last drawn.
     pub mesh: SurfaceMesh,
     values: Vec<f32>,
 }

@@ -261,3 +261,99 @@ fn bodies_are_drawn_with_their_collider_shapes() {
         );
     }
 }
+
+#[test]
+fn the_view_entities_follow_the_mode_and_the_fluids_without_a_gpu() {
+    use bevy::mesh::VertexAttributeValues;
+    use bevy::prelude::*;
+    use bevy::time::TimeUpdateStrategy;
+    use tidepool::app::splat::SplatInstances;
+    use tidepool::app::{FluidViewPlugin, SplatView, SurfaceView};
+    use tidepool::plugin::{FluidState, SandboxPlugins, spawn_scene};
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/drop.ron");
+    let scene = tidepool::scene::load_file(&file, &[]).unwrap();
+    let mut app = App::new();
+    app.add_plugins((
+        MinimalPlugins,
+        TransformPlugin,
+        AssetPlugin::default(),
+        SandboxPlugins,
+    ))
+    .init_asset::<Mesh>()
+    .init_asset::<StandardMaterial>()
+    .add_plugins(FluidViewPlugin)
+    .insert_resource(TimeUpdateStrategy::ManualDuration(
+        std::time::Duration::from_secs_f64(1.0 / 60.0),
+    ));
+    app.finish();
+    app.cleanup();
+    spawn_scene(app.world_mut(), &scene).unwrap();
+    for _ in 0..12 {
+        app.update();
+    }
+    let world = app.world_mut();
+    let fluids: Vec<Entity> = world
+        .query_filtered::<Entity, With<FluidState>>()
+        .iter(world)
+        .collect();
+    assert_eq!(fluids.len(), 1);
+    let views: Vec<(Entity, usize)> = world
+        .query::<(Entity, &SplatView, &SplatInstances)>()
+        .iter(world)
+        .map(|(e, v, s)| {
+            assert_eq!(v.fluid, fluids[0]);
+            (e, s.0.len())
+        })
+        .collect();
+    assert_eq!(views.len(), 1, "one splat entity per fluid");
+    let fluid = world.get::<FluidState>(fluids[0]).unwrap().0.clone();
+    let mut want = Vec::new();
+    fill_splats(&fluid, &ViewSettings::default(), &mut want);
+    assert_eq!(
+        views[0].1,
+        want.len(),
+        "the splat entity holds this frame's splats"
+    );
+
+    // Live switch to the surface: the splats go, the Bevy mesh holds the marching cubes.
+    world.resource_mut::<ViewSettings>().mode = RenderMode::Surface;
+    app.update();
+    let world = app.world_mut();
+    let splats = world.get::<SplatInstances>(views[0].0).unwrap().0.len();
+    assert_eq!(splats, 0, "surface mode keeps no splats");
+    let (handle, triangles, vertices, visible) = {
+        let mut q = world.query::<(&SurfaceView, &Mesh3d, &Visibility)>();
+        let (v, m, vis) = q.single(world).unwrap();
+        (
+            m.0.clone(),
+            v.mesh.triangles.len(),
+            v.mesh.positions.len(),
+            *vis,
+        )
+    };
+    assert!(triangles > 100, "{triangles} surface triangles");
+    assert_eq!(visible, Visibility::Visible);
+    let meshes = world.resource::<Assets<Mesh>>();
+    let mesh = meshes.get(&handle).unwrap();
+    let Some(VertexAttributeValues::Float32x3(p)) = mesh.attribute(Mesh::ATTRIBUTE_POSITION) else {
+        panic!("the surface mesh has no positions");
+    };
+    assert_eq!(
+        p.len(),
+        vertices,
+        "the Bevy mesh has the surface's vertices"
+    );
+    assert_eq!(
+        mesh.indices().map(|i| i.len()),
+        Some(3 * triangles),
+        "and its triangles"
+    );
+
+    // A fluid that goes (a scene reload) takes its views with it.
+    world.entity_mut(fluids[0]).despawn();
+    app.update();
+    let world = app.world_mut();
+    let left = world.query::<&SplatView>().iter(world).count()
+        + world.query::<&SurfaceView>().iter(world).count();
+    assert_eq!(left, 0, "views of a despawned fluid remain");
+}
