@@ -376,7 +376,8 @@ pub fn fill_splats(fluid: &Fluid, settings: &ViewSettings, out: &mut Vec<SplatIn
 fn update_splats(
     settings: Res<ViewSettings>,
     fluids: Query<Ref<FluidState>>,
-    mut views: Query<(&SplatView, &mut SplatInstances, &mut Visibility)>,
+    // Disjoint from the surface views' query (both write Visibility).
+    mut views: Query<(&SplatView, &mut SplatInstances, &mut Visibility), Without<SurfaceView>>,
 ) {
     for (view, mut splats, mut visibility) in &mut views {
         let Ok(state) = fluids.get(view.fluid) else {

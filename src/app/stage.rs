@@ -24,7 +24,13 @@ impl Plugin for StagePlugin {
                 ..default()
             })
             .add_systems(Startup, spawn_sun)
-            .add_systems(PostUpdate, (stage_containers, attach_body_views));
+            // After the fluid views (both add meshes), in a fixed order: no ambiguity.
+            .add_systems(
+                PostUpdate,
+                (stage_containers, attach_body_views)
+                    .chain()
+                    .after(super::FluidViewSystems::Update),
+            );
     }
 }
 

@@ -357,3 +357,29 @@ fn the_view_entities_follow_the_mode_and_the_fluids_without_a_gpu() {
         + world.query::<&SurfaceView>().iter(world).count();
     assert_eq!(left, 0, "views of a despawned fluid remain");
 }
+
+#[test]
+fn the_render_layer_has_no_system_order_ambiguities() {
+    use bevy::ecs::schedule::{LogLevel, ScheduleBuildSettings, ScheduleLabel};
+    use bevy::prelude::*;
+    use tidepool::app::{FluidViewPlugin, StagePlugin};
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, AssetPlugin::default()))
+        .init_asset::<Mesh>()
+        .init_asset::<StandardMaterial>()
+        .add_plugins((FluidViewPlugin, StagePlugin));
+    app.edit_schedule(PostUpdate, |s| {
+        s.set_build_settings(ScheduleBuildSettings {
+            ambiguity_detection: LogLevel::Error,
+            ..Default::default()
+        });
+    });
+    app.finish();
+    app.cleanup();
+    app.world_mut()
+        .schedule_scope(PostUpdate.intern(), |world, s| {
+            if let Err(e) = s.initialize(world) {
+                panic!("PostUpdate: {}", e.to_string(s.graph(), world));
+            }
+        });
+}
