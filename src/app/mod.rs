@@ -346,7 +346,8 @@ pub fn fill_splats(fluid: &Fluid, settings: &ViewSettings, out: &mut Vec<SplatIn
                 } else {
                     let c = colour_of(settings, colour_value(fluid, settings, i));
                     // Interior particles dimmed and smaller, so the surface layer stands out.
-                    ball(i, 0.3 * s, c.map(|b| (b as u32 * 3 / 5) as u8))
+                    let [r, g, b, _] = c.map(|b| (b as u32 * 3 / 5) as u8);
+                    ball(i, 0.3 * s, [r, g, b, c[3]])
                 }
             }));
         }

@@ -180,6 +180,11 @@ pub fn render(scene: &Scene, options: &ShotOptions) -> Result<Vec<Shot>, String>
                 .into(),
         );
     }
+    // A few empty frames first, so Bevy's shader library has loaded before the splat
+    // pipeline is specialised (otherwise its first try logs a missing import).
+    for _ in 0..10 {
+        app.update();
+    }
     spawn_scene(app.world_mut(), scene)?;
 
     let world = app.world_mut();
