@@ -169,24 +169,37 @@ impl NeighbourGrid {
         } else {
             &self.aligned
         };
+        let mut visit = |start: usize, end: usize| {
+            for (k, x) in (start..end).zip(&positions[start..end]) {
+                let d2 = (pa - *x).length_squared();
+                if d2 < r2 {
+                    let j = match self.ordering {
+                        CellOrdering::Unsorted => self.order[k] as usize,
+                        _ => k,
+                    };
+                    f(j, d2);
+                }
+            }
+        };
+        // Within a cell's width of a point in a non-empty cell: that cell's 27 runs, built with
+        // the grid in the same (z, y, x) order, cost one hash lookup instead of 27.
+        if r <= self.h {
+            let c = cell_coord(p, inv_cell);
+            if let Some(c) = lookup(&self.table, mask, cell_key(c, morton)) {
+                let runs = &self.cell_runs[c];
+                for &(start, end) in &runs.runs[..runs.len] {
+                    visit(start as usize, end as usize);
+                }
+                return;
+            }
+        }
         for z in lo[2]..=hi[2] {
             for y in lo[1]..=hi[1] {
                 for x in lo[0]..=hi[0] {
                     let Some(c) = lookup(&self.table, mask, cell_key([x, y, z], morton)) else {
                         continue;
                     };
-                    let start = self.cell_start[c] as usize;
-                    let end = self.cell_start[c + 1] as usize;
-                    for (k, x) in (start..end).zip(&positions[start..end]) {
-                        let d2 = (pa - *x).length_squared();
-                        if d2 < r2 {
-                            let j = match self.ordering {
-                                CellOrdering::Unsorted => self.order[k] as usize,
-                                _ => k,
-                            };
-                            f(j, d2);
-                        }
-                    }
+                    visit(self.cell_start[c] as usize, self.cell_start[c + 1] as usize);
                 }
             }
         }
