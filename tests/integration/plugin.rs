@@ -134,11 +134,13 @@ fn stages_run_in_the_declared_order() {
     }
 }
 
-#[test]
-fn the_plugin_has_no_system_order_ambiguities() {
-    let mut app = App::new();
-    app.add_plugins((MinimalPlugins, FluidPlugin::default()));
-    for label in [FixedUpdate.intern(), FluidSubstep.intern()] {
+/// Fails, naming the pairs, if any of `labels`' schedules in `app` has systems with
+/// conflicting access and no order between them. Also used by the render tests.
+pub fn assert_no_ambiguities(
+    mut app: App,
+    labels: &[bevy::ecs::intern::Interned<dyn ScheduleLabel>],
+) {
+    for &label in labels {
         app.edit_schedule(label, |s| {
             s.set_build_settings(ScheduleBuildSettings {
                 ambiguity_detection: LogLevel::Error,
@@ -148,13 +150,20 @@ fn the_plugin_has_no_system_order_ambiguities() {
     }
     app.finish();
     app.cleanup();
-    for label in [FixedUpdate.intern(), FluidSubstep.intern()] {
+    for &label in labels {
         app.world_mut().schedule_scope(label, |world, s| {
             if let Err(e) = s.initialize(world) {
                 panic!("{label:?}: {}", e.to_string(s.graph(), world));
             }
         });
     }
+}
+
+#[test]
+fn the_plugin_has_no_system_order_ambiguities() {
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, FluidPlugin::default()));
+    assert_no_ambiguities(app, &[FixedUpdate.intern(), FluidSubstep.intern()]);
 }
 
 #[test]

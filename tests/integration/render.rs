@@ -360,7 +360,7 @@ fn the_view_entities_follow_the_mode_and_the_fluids_without_a_gpu() {
 
 #[test]
 fn the_render_layer_has_no_system_order_ambiguities() {
-    use bevy::ecs::schedule::{LogLevel, ScheduleBuildSettings, ScheduleLabel};
+    use bevy::ecs::schedule::ScheduleLabel;
     use bevy::prelude::*;
     use tidepool::app::{FluidViewPlugin, StagePlugin};
     let mut app = App::new();
@@ -368,18 +368,5 @@ fn the_render_layer_has_no_system_order_ambiguities() {
         .init_asset::<Mesh>()
         .init_asset::<StandardMaterial>()
         .add_plugins((FluidViewPlugin, StagePlugin));
-    app.edit_schedule(PostUpdate, |s| {
-        s.set_build_settings(ScheduleBuildSettings {
-            ambiguity_detection: LogLevel::Error,
-            ..Default::default()
-        });
-    });
-    app.finish();
-    app.cleanup();
-    app.world_mut()
-        .schedule_scope(PostUpdate.intern(), |world, s| {
-            if let Err(e) = s.initialize(world) {
-                panic!("PostUpdate: {}", e.to_string(s.graph(), world));
-            }
-        });
+    crate::plugin::assert_no_ambiguities(app, &[PostUpdate.intern()]);
 }

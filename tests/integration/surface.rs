@@ -197,13 +197,19 @@ fn the_surface_walk_gives_the_same_triangles_as_every_cell() {
     );
 }
 
-#[test]
-fn a_resting_tank_encloses_the_volume_of_its_water() {
+/// A tank of 8000 particles of water after `steps` steps of 1 ms.
+fn settling_tank(steps: usize) -> scenario::Scenario {
     let mut s = scenario::resting_tank(FluidParams::water(), 8000, 1.0).unwrap();
     let mut solver = Solver::new();
-    for _ in 0..1500 {
+    for _ in 0..steps {
         solver.step(&mut s.fluid, &s.container, &[]).unwrap();
     }
+    s
+}
+
+#[test]
+fn a_resting_tank_encloses_the_volume_of_its_water() {
+    let s = settling_tank(1500);
     let mut surface = SurfaceMesher::for_fluid(&s.fluid);
     let mut mesh = SurfaceMesh::default();
     surface.mesh(&s.fluid, &mut mesh);
@@ -250,11 +256,7 @@ fn roughness(m: &SurfaceMesh, keep: impl Fn(Vec3) -> bool) -> f64 {
 fn taubin_smoothing_flattens_the_particle_bumps_and_keeps_the_volume() {
     // A tank of water settling: its particles are no longer on a lattice, so c_S ripples at
     // the particle spacing and the flat top of the raw surface is bumpy.
-    let mut s = scenario::resting_tank(FluidParams::water(), 8000, 1.0).unwrap();
-    let mut solver = Solver::new();
-    for _ in 0..200 {
-        solver.step(&mut s.fluid, &s.container, &[]).unwrap();
-    }
+    let s = settling_tank(200);
     let fluid = s.fluid;
     let (lo, hi) = (s.container.min, s.container.max);
     let level = fluid
