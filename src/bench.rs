@@ -23,6 +23,12 @@ pub struct BenchRow {
     pub density_error_mean_pct: f64,
     /// Wall-clock time of the timed steps, scheduling included (runs through the plugin).
     pub wall: Option<Duration>,
+    /// Simulated seconds of the timed steps (runs through the plugin).
+    pub sim_seconds: Option<f64>,
+    /// The pressure method.
+    pub solver: String,
+    /// Mean pressure-solve iterations per step.
+    pub iterations_per_step: f64,
 }
 
 impl BenchRow {
@@ -89,8 +95,11 @@ pub fn run(n: usize, config: BenchConfig) -> Result<BenchRow, Box<dyn std::error
         step(&mut solver)?;
     }
     solver.reset_timings();
+    let mut iterations = 0u64;
     for _ in 0..steps {
         step(&mut solver)?;
+        let l = solver.last_solve;
+        iterations += (l.density_iterations + l.divergence_iterations) as u64;
     }
     let stats = FluidStats::measure(&s.fluid, &s.container);
     Ok(BenchRow {
@@ -101,7 +110,24 @@ pub fn run(n: usize, config: BenchConfig) -> Result<BenchRow, Box<dyn std::error
         timings: solver.total,
         density_error_mean_pct: stats.density_error_mean_pct,
         wall: None,
+        sim_seconds: None,
+        solver: s.fluid.params().method.name().to_string(),
+        iterations_per_step: iterations as f64 / steps.max(1) as f64,
     })
+}
+
+/// [`dam_break_scene`] as RON text, so that `--set` overrides apply to it as to a file.
+pub fn dam_break_scene_text(n: usize) -> String {
+    let s = FluidParams::water().spacing;
+    let nx = ((n.max(2) as f32 / 2.0).cbrt().round() as usize).max(1);
+    let w = nx as f32 * s;
+    format!(
+        "Scene(name: \"dam break, {n} particles\", container: (min: (0, 0, 0), max: ({}, {}, {w})), \
+         fluids: [(name: \"water\", blocks: [(min: (0, 0, 0), max: ({w}, {}, {w}))])])",
+        4.0 * w,
+        2.5 * w,
+        2.0 * w
+    )
 }
 
 /// The dam break of [`scenario::dam_break`] as a scene: a column of about `n` particles.
@@ -161,10 +187,15 @@ pub fn run_scene(
             neighbours: ms(r1.total.neighbours, r0.total.neighbours),
             density: ms(r1.total.density, r0.total.density),
             forces: ms(r1.total.forces, r0.total.forces),
+            pressure: ms(r1.total.pressure, r0.total.pressure),
             integrate: ms(r1.total.integrate, r0.total.integrate),
         },
         density_error_mean_pct: r1.density_error_mean_pct,
         wall: Some(wall),
+        sim_seconds: Some(r1.time - r0.time),
+        solver: r1.solver.clone(),
+        iterations_per_step: (r1.iterations - r0.iterations) as f64
+            / (r1.steps - r0.steps).max(1) as f64,
     })
 }
 
@@ -172,17 +203,18 @@ pub fn run_scene(
 pub fn markdown(rows: &[BenchRow]) -> String {
     let mut s = String::new();
     let with_wall = rows.iter().any(|r| r.wall.is_some());
-    s.push_str("| particles | neighbours/particle | step Mp·steps/s | steps/s | ns per particle-step | neighbours | density | forces | integrate | density error % |");
+    s.push_str("| solver | particles | neighbours/particle | step Mp·steps/s | steps/s | ns per particle-step | neighbours | density | forces | pressure | integrate | iterations/step | density error % |");
     s.push_str(if with_wall {
-        " wall Mp·steps/s |\n|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n"
+        " wall Mp·steps/s | real time × |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n"
     } else {
-        "\n|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n"
+        "\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n"
     });
     for r in rows {
         let t = &r.timings;
         let _ = write!(
             s,
-            "| {} | {:.1} | {:.2} | {:.1} | {:.0} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",
+            "| {} | {} | {:.1} | {:.2} | {:.1} | {:.0} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.1} | {:.2} |",
+            r.solver,
             r.particles,
             r.neighbours_per_particle,
             r.rate(t.total()) / 1e6,
@@ -191,12 +223,15 @@ pub fn markdown(rows: &[BenchRow]) -> String {
             r.rate(t.neighbours) / 1e6,
             r.rate(t.density) / 1e6,
             r.rate(t.forces) / 1e6,
+            r.rate(t.pressure) / 1e6,
             r.rate(t.integrate) / 1e6,
+            r.iterations_per_step,
             r.density_error_mean_pct,
         );
         match r.wall {
             Some(w) => {
-                let _ = writeln!(s, " {:.2} |", r.rate(w) / 1e6);
+                let rtf = r.sim_seconds.unwrap_or(0.0) / w.as_secs_f64().max(1e-12);
+                let _ = writeln!(s, " {:.2} | {rtf:.2} |", r.rate(w) / 1e6);
             }
             None if with_wall => s.push_str(" |\n"),
             None => s.push('\n'),

@@ -76,26 +76,48 @@ pub struct Summary {
     pub nan_count: usize,
     /// Frames written.
     pub frames: usize,
-    /// Stage times over the run in milliseconds: neighbours, density, forces, integrate.
-    pub stage_ms: [f64; 4],
+    /// Stage times over the run in milliseconds: neighbours, density, forces, pressure,
+    /// integrate.
+    pub stage_ms: [f64; 5],
+    /// The pressure method(s) (`solver.method`).
+    pub solver: String,
+    /// The smallest, mean and largest step of the run, in seconds.
+    pub dt_min: f64,
+    /// See [`Summary::dt_min`].
+    pub dt_mean: f64,
+    /// See [`Summary::dt_min`].
+    pub dt_max: f64,
+    /// Mean pressure-solve iterations per step (0 for the explicit methods).
+    pub iterations_mean: f64,
+    /// The first warning of each kind (blow-up, Courant, dt at its minimum, a solve that did
+    /// not converge), `t = … s: message`; empty for a healthy run.
+    pub warnings: Vec<String>,
+}
+
+/// `s` as a JSON string literal.
+fn json_string(s: &str) -> String {
+    let mut out = String::from("\"");
+    for c in s.chars() {
+        match c {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            c if (c as u32) < 0x20 => {
+                let _ = write!(out, "\\u{:04x}", c as u32);
+            }
+            c => out.push(c),
+        }
+    }
+    out.push('"');
+    out
 }
 
 impl Summary {
     /// One JSON object on one line.
     pub fn to_json(&self) -> String {
-        let mut name = String::new();
-        for c in self.scene.chars() {
-            match c {
-                '"' => name.push_str("\\\""),
-                '\\' => name.push_str("\\\\"),
-                c if (c as u32) < 0x20 => {
-                    let _ = write!(name, "\\u{:04x}", c as u32);
-                }
-                c => name.push(c),
-            }
-        }
+        let name = json_string(&self.scene);
+        let warnings: Vec<String> = self.warnings.iter().map(|w| json_string(w)).collect();
         format!(
-            "{{\"scene\":\"{name}\",\"fluids\":{},\"bodies\":{},\"particles\":{},\"steps\":{},\"sim_seconds\":{:.6},\"wall_seconds\":{:.3},\"particle_steps_per_second\":{:.0},\"density_error_mean_pct\":{:.4},\"density_error_max_pct\":{:.4},\"particles_outside\":{},\"nan_count\":{},\"frames\":{},\"stage_ms\":{{\"neighbours\":{:.1},\"density\":{:.1},\"forces\":{:.1},\"integrate\":{:.1}}}}}",
+            "{{\"scene\":{name},\"fluids\":{},\"bodies\":{},\"particles\":{},\"steps\":{},\"sim_seconds\":{:.6},\"wall_seconds\":{:.3},\"particle_steps_per_second\":{:.0},\"density_error_mean_pct\":{:.4},\"density_error_max_pct\":{:.4},\"particles_outside\":{},\"nan_count\":{},\"frames\":{},\"stage_ms\":{{\"neighbours\":{:.1},\"density\":{:.1},\"forces\":{:.1},\"pressure\":{:.1},\"integrate\":{:.1}}},\"solver\":{},\"dt_min\":{:.6},\"dt_mean\":{:.6},\"dt_max\":{:.6},\"iterations_mean\":{:.2},\"warnings\":[{}]}}",
             self.fluids,
             self.bodies,
             self.particles,
@@ -112,6 +134,13 @@ impl Summary {
             self.stage_ms[1],
             self.stage_ms[2],
             self.stage_ms[3],
+            self.stage_ms[4],
+            json_string(&self.solver),
+            self.dt_min,
+            self.dt_mean,
+            self.dt_max,
+            self.iterations_mean,
+            warnings.join(","),
         )
     }
 }
@@ -297,6 +326,7 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<Summary, String> {
     let start = Instant::now();
     let mut last_progress = start;
     let draw = options.progress && std::io::stderr().is_terminal();
+    let mut warned = 0;
     // A tick never overshoots by more than half a step, so stop within half a tick.
     while app.world().resource::<FluidClock>().target + 0.5 * tick < options.seconds {
         app.update();
@@ -308,6 +338,16 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<Summary, String> {
             while next_frame <= t + 1e-9 {
                 next_frame += every;
             }
+        }
+        let report = app.world().resource::<FluidReport>();
+        if report.warnings.len() > warned {
+            if draw {
+                eprintln!();
+            }
+            for w in &report.warnings[warned..] {
+                eprintln!("warning: {w}");
+            }
+            warned = report.warnings.len();
         }
         if draw && last_progress.elapsed().as_secs_f64() > 0.25 {
             last_progress = Instant::now();
@@ -364,8 +404,20 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<Summary, String> {
             r.total.neighbours,
             r.total.density,
             r.total.forces,
+            r.total.pressure,
             r.total.integrate,
         ],
+        solver: r.solver.clone(),
+        dt_min: r.dt_min as f64,
+        dt_mean: r.dt_mean(),
+        dt_max: r.dt_max as f64,
+        iterations_mean: r.iterations_mean(),
+        warnings: r
+            .health
+            .warnings()
+            .iter()
+            .map(|(w, n)| format!("{}: {w} (in {n} checks)", w.kind.name()))
+            .collect(),
     })
 }
 

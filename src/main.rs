@@ -74,6 +74,8 @@ OPTIONS:
     --particles N       dam break of about N particles (repeatable)
     --steps K           timed SPH steps (default 100; whole ticks, so a few more may run)
     --warmup K          untimed steps first (default 50)
+    --set PATH=VALUE    override a scene field, as for `run` (repeatable; also applies to the
+                        dam breaks of --particles), e.g. --set solver.method=Dfsph
     --threads N         worker threads
     --core              time the SPH core alone, without Bevy (also takes --ordering z|row|none,
                         --shuffle and --serial)
@@ -503,9 +505,11 @@ fn bench_cmd(args: &[String]) -> Outcome {
     let mut core = false;
     let mut surface = false;
     let mut render = false;
+    let mut overrides: Vec<String> = Vec::new();
     while let Some(flag) = a.next() {
         match flag {
             "--particles" => sizes.push(a.value(flag)?),
+            "--set" => overrides.push(a.value(flag)?),
             "--surface" => surface = true,
             "--render" => render = true,
             "--steps" => config.steps = a.value(flag)?,
@@ -539,6 +543,9 @@ fn bench_cmd(args: &[String]) -> Outcome {
     }
     if file.is_some() && (core || !sizes.is_empty()) {
         return Err("bench: give a scene file or --particles/--core, not both".into());
+    }
+    if (core || surface || render) && !overrides.is_empty() {
+        return Err("bench: --set goes with a scene file or the plugin's --particles".into());
     }
     if !core && (config.shuffle || !config.parallel || config.ordering != CellOrdering::ZOrder) {
         return Err("bench: --ordering, --shuffle and --serial go with --core".into());
@@ -577,7 +584,7 @@ fn bench_cmd(args: &[String]) -> Outcome {
     }
     let mut rows = Vec::new();
     if let Some(f) = &file {
-        let s = load(f, &[])?;
+        let s = load(f, &overrides)?;
         rows.push(bench::run_scene(&s, config.warmup, config.steps)?);
     } else {
         if sizes.is_empty() {
@@ -586,8 +593,13 @@ fn bench_cmd(args: &[String]) -> Outcome {
         for n in sizes {
             let row = if core {
                 bench::run(n, config).map_err(|e| e.to_string())?
-            } else {
+            } else if overrides.is_empty() {
                 bench::run_scene(&bench::dam_break_scene(n), config.warmup, config.steps)?
+            } else {
+                let text = bench::dam_break_scene_text(n);
+                let s = tidepool::scene::load_str(&text, "dam break", &overrides)
+                    .map_err(|e| e.to_string())?;
+                bench::run_scene(&s, config.warmup, config.steps)?
             };
             eprintln!("measured {} particles", row.particles);
             rows.push(row);

@@ -92,8 +92,8 @@ pub enum ColourMode {
     Speed,
     /// Density error (ρ − ρ0)/ρ0, ± [`ViewSettings::density_error_range`].
     DensityError,
-    /// Pressure (eq. 12), from 0 to k ρ0 [`ViewSettings::density_error_range`] (the pressure of
-    /// that compression).
+    /// The physical pressure (every solver's, see `sph::pressure`), from 0 to
+    /// [`ViewSettings::pressure_range`].
     Pressure,
 }
 
@@ -133,6 +133,9 @@ pub struct ViewSettings {
     pub speed_range: f32,
     /// The density error at the ends of its ramp (0.05: ±5 %).
     pub density_error_range: f32,
+    /// The pressure at the top of its ramp, Pa (default 4000: the hydrostatic pressure 41 cm
+    /// under water).
+    pub pressure_range: f32,
     /// Marching-cubes cell as a fraction of h (default 0.5).
     pub surface_cell: f32,
     /// Taubin smoothing pairs on the surface mesh (0: none).
@@ -148,6 +151,7 @@ impl Default for ViewSettings {
             colour: ColourMode::default(),
             speed_range: 2.0,
             density_error_range: 0.05,
+            pressure_range: 4000.0,
             surface_cell: 0.5,
             smoothing: 0,
             splat_scale: 0.8,
@@ -296,9 +300,7 @@ fn colour_value(fluid: &Fluid, settings: &ViewSettings, i: usize) -> f32 {
         ColourMode::Water => 0.0,
         ColourMode::Speed => p.velocity[i].length() / settings.speed_range,
         ColourMode::DensityError => (p.density[i] - rho0) / rho0 / settings.density_error_range,
-        ColourMode::Pressure => {
-            p.pressure[i] / (fluid.params().gas_constant * rho0 * settings.density_error_range)
-        }
+        ColourMode::Pressure => p.pressure[i] / settings.pressure_range,
     }
 }
 

@@ -315,6 +315,11 @@ fn panel(
                 egui::Slider::new(&mut s.density_error_range, 0.005..=0.5)
                     .text("density error range"),
             );
+            ui.add(
+                egui::Slider::new(&mut s.pressure_range, 100.0..=100_000.0)
+                    .logarithmic(true)
+                    .text("pressure range Pa"),
+            );
             ui.separator();
             ui.label("Surface");
             ui.add(egui::Slider::new(&mut s.surface_cell, 0.25..=1.0).text("cell / h"));
@@ -330,12 +335,27 @@ fn panel(
                 report.time, *fps
             ));
             ui.label(format!(
-                "dt {:.2} ms x {} per tick   density error {:.2} % (max {:.1} %)",
+                "solver {}   real time x{:.2}",
+                report.solver, report.real_time_factor
+            ));
+            ui.label(format!(
+                "dt {:.2} ms x {} per tick ({})   density error {:.2} % (max {:.1} %)",
                 report.dt * 1e3,
                 report.substeps,
+                report.dt_limit,
                 report.density_error_mean_pct,
                 report.density_error_max_pct
             ));
+            if report.iterations_last > 0 {
+                ui.label(format!(
+                    "pressure solve: {} iterations in the last tick ({:.1} per step)",
+                    report.iterations_last,
+                    report.iterations_last as f64 / report.substeps.max(1) as f64
+                ));
+            }
+            for w in report.warnings.iter().take(3) {
+                ui.colored_label(egui::Color32::from_rgb(230, 120, 60), w);
+            }
             ui.horizontal(|ui| {
                 let label = if clock.paused {
                     "Run (Space)"

@@ -14,7 +14,8 @@
 //!    common dt), each running the [`FluidSubstep`] schedule, whose sets are chained:
 //!    [`FluidSystems::Emit`] → [`FluidSystems::Pose`] (bodies to the solvers) →
 //!    [`FluidSystems::Neighbours`] → [`FluidSystems::Density`] → [`FluidSystems::Forces`]
-//!    (pressure, viscosity, surface tension and surface flags, in one neighbour loop) →
+//!    (viscosity, surface tension and surface flags, and the explicit methods' pressure, in
+//!    one neighbour loop) → [`FluidSystems::Pressure`] (the implicit methods' solve) →
 //!    [`FluidSystems::Integrate`] → [`FluidSystems::Coupling`] (forces to the bodies);
 //! 4. [`FluidSystems::Apply`]: the fluids' impulses to the dynamic bodies, before rapier steps;
 //! 5. [`FluidSystems::Diagnostics`]: [`FluidReport`] and the Bevy diagnostics.
@@ -79,8 +80,11 @@ pub enum FluidSystems {
     Neighbours,
     /// Density and pressure (eqs. 3, 12), across fluids.
     Density,
-    /// Pressure, viscosity, surface tension (eqs. 10, 14, 19) and surface flags.
+    /// Viscosity, surface tension (eqs. 14, 19), surface flags, and the pressure force of
+    /// the explicit methods (eq. 10).
     Forces,
+    /// The pressure solve of the implicit methods (only if a fluid uses one).
+    Pressure,
     /// Gravity, force fields, leap-frog integration, container, bodies' safety net.
     Integrate,
     /// The forces the fluid exerted on the bodies in this step go to the bodies (only if
@@ -120,11 +124,15 @@ pub mod diagnostic_paths {
     pub const DENSITY_MS: DiagnosticPath = DiagnosticPath::const_new("tidepool/stage/density_ms");
     /// Milliseconds per tick in the force stage.
     pub const FORCES_MS: DiagnosticPath = DiagnosticPath::const_new("tidepool/stage/forces_ms");
+    /// Milliseconds per tick in the pressure stage (implicit solvers).
+    pub const PRESSURE_MS: DiagnosticPath = DiagnosticPath::const_new("tidepool/stage/pressure_ms");
+    /// Pressure-solve iterations in the last tick.
+    pub const ITERATIONS: DiagnosticPath = DiagnosticPath::const_new("tidepool/iterations");
     /// Milliseconds per tick in the integration stage.
     pub const INTEGRATE_MS: DiagnosticPath =
         DiagnosticPath::const_new("tidepool/stage/integrate_ms");
     /// All of them.
-    pub const ALL: [DiagnosticPath; 11] = [
+    pub const ALL: [DiagnosticPath; 13] = [
         PARTICLES,
         NEIGHBOURS,
         DENSITY_ERROR_MEAN,
@@ -135,6 +143,8 @@ pub mod diagnostic_paths {
         NEIGHBOURS_MS,
         DENSITY_MS,
         FORCES_MS,
+        PRESSURE_MS,
+        ITERATIONS,
         INTEGRATE_MS,
     ];
 }
@@ -212,6 +222,7 @@ impl Plugin for FluidPlugin {
                 FluidSystems::Neighbours,
                 FluidSystems::Density,
                 FluidSystems::Forces,
+                FluidSystems::Pressure,
                 FluidSystems::Integrate,
                 FluidSystems::Coupling,
             )
@@ -232,6 +243,9 @@ impl Plugin for FluidPlugin {
                 systems::forces
                     .in_set(FluidSystems::Forces)
                     .run_if(systems::uses_forces),
+                systems::pressure
+                    .in_set(FluidSystems::Pressure)
+                    .run_if(systems::uses_implicit),
                 systems::integrate.in_set(FluidSystems::Integrate),
                 // Always: a body that left (or opted out) must leave the solvers too.
                 coupling::pose_bodies.in_set(FluidSystems::Pose),

@@ -3,7 +3,10 @@
 use super::FluidSubstep;
 use super::components::*;
 use super::diagnostic_paths as paths;
-use crate::sph::{Fluid, FluidStats, ForceField, Solver, StageTimings, for_each_with_others};
+use crate::sph::health::{self, HealthInput, HealthMonitor};
+use crate::sph::{
+    DtChoice, Fluid, FluidStats, ForceField, Solver, StageTimings, for_each_with_others, max_dt,
+};
 use bevy::diagnostic::Diagnostics;
 use bevy::prelude::*;
 
@@ -18,6 +21,8 @@ pub struct FluidModelsInUse {
     pub density: bool,
     /// Some fluid has a pair force or the colour field on.
     pub forces: bool,
+    /// Some fluid solves for its pressure (an implicit method with pressure on).
+    pub implicit: bool,
     /// There is at least one emitter.
     pub emitters: bool,
 }
@@ -33,6 +38,8 @@ pub struct FluidStageRuns {
     pub density: u64,
     /// [`super::FluidSystems::Forces`].
     pub forces: u64,
+    /// [`super::FluidSystems::Pressure`].
+    pub pressure: u64,
     /// [`super::FluidSystems::Integrate`].
     pub integrate: u64,
 }
@@ -44,8 +51,10 @@ pub struct StageMillis {
     pub neighbours: f64,
     /// Density and pressure.
     pub density: f64,
-    /// Forces.
+    /// Forces (non-pressure, and the explicit methods' pressure).
     pub forces: f64,
+    /// The implicit methods' pressure solve.
+    pub pressure: f64,
     /// Integration.
     pub integrate: f64,
 }
@@ -55,6 +64,7 @@ impl StageMillis {
         self.neighbours += t.neighbours.as_secs_f64() * 1e3;
         self.density += t.density.as_secs_f64() * 1e3;
         self.forces += t.forces.as_secs_f64() * 1e3;
+        self.pressure += t.pressure.as_secs_f64() * 1e3;
         self.integrate += t.integrate.as_secs_f64() * 1e3;
     }
 
@@ -62,12 +72,13 @@ impl StageMillis {
         self.neighbours += o.neighbours;
         self.density += o.density;
         self.forces += o.forces;
+        self.pressure += o.pressure;
         self.integrate += o.integrate;
     }
 
     /// All stages together.
     pub fn total(&self) -> f64 {
-        self.neighbours + self.density + self.forces + self.integrate
+        self.neighbours + self.density + self.forces + self.pressure + self.integrate
     }
 }
 
@@ -105,8 +116,53 @@ pub struct FluidReport {
     pub total: StageMillis,
     /// Force fields skipped because they were invalid (non-finite, zero radius).
     pub invalid_fields: usize,
+    /// The fluids' pressure methods (`sph::PressureMethod::name`), joined by `+` if they differ.
+    pub solver: String,
+    /// The smallest, largest and summed dt of the steps since the start, in seconds.
+    pub dt_min: f32,
+    /// See [`FluidReport::dt_min`].
+    pub dt_max: f32,
+    /// See [`FluidReport::dt_min`].
+    pub dt_sum: f64,
+    /// What limited the last step (`sph::DtChoice::limit`; `"fixed"` without `cfl`).
+    pub dt_limit: String,
+    /// Pressure-solve iterations (density and divergence) summed over all steps and fluids.
+    pub iterations: u64,
+    /// The same in the last tick.
+    pub iterations_last: u64,
+    /// Simulated seconds per second of SPH stage time in the last tick (the solver's own
+    /// real-time factor, rendering not counted).
+    pub real_time_factor: f64,
+    /// The first warning of each kind so far (blow-up, Courant, dt at its minimum, a solve
+    /// that did not converge), as `t = … s: message`; each also goes to the log once.
+    pub warnings: Vec<String>,
+    /// The health checks behind [`FluidReport::warnings`].
+    pub health: HealthMonitor,
+    /// The step controller's last choice.
+    pub last_choice: Option<DtChoice>,
     /// Stage times of the tick in progress.
     accumulating: StageMillis,
+    iterations_accumulating: u64,
+}
+
+impl FluidReport {
+    /// The mean dt since the start, in seconds (0 before the first step).
+    pub fn dt_mean(&self) -> f64 {
+        if self.steps == 0 {
+            0.0
+        } else {
+            self.dt_sum / self.steps as f64
+        }
+    }
+
+    /// Mean pressure-solve iterations per step (0 for explicit methods).
+    pub fn iterations_mean(&self) -> f64 {
+        if self.steps == 0 {
+            0.0
+        } else {
+            self.iterations as f64 / self.steps as f64
+        }
+    }
 }
 
 /// Checks and applies edited settings; a refused edit keeps the last good parameters.
@@ -128,18 +184,48 @@ pub(crate) fn apply_settings(
     }
 }
 
+/// The common step of the fluids of `world`: the smallest of their dt, or of their
+/// adaptive steps for those with a `cfl`; the choice that set it; whether any is adaptive and
+/// the smallest dt_min.
+fn world_dt(world: &mut World) -> (f32, Option<DtChoice>, bool, f32) {
+    let (mut dt, mut choice, mut adaptive, mut dt_min) =
+        (f32::INFINITY, None, false, f32::INFINITY);
+    for s in world.query::<&FluidState>().iter(world) {
+        let c = max_dt(&s.0);
+        if s.0.params().cfl.is_some() {
+            adaptive = true;
+            dt_min = dt_min.min(s.0.params().dt_min);
+        }
+        if c.dt < dt {
+            dt = c.dt;
+            choice = Some(c);
+        }
+    }
+    (dt, choice, adaptive, dt_min)
+}
+
 /// Runs as many SPH steps as fit in this tick: all fluids step together with the smallest of
-/// their dt until their time reaches the schedule's elapsed time.
+/// their dt until their time reaches the schedule's elapsed time. With adaptive steps
+/// (`cfl`), each step takes the controller's dt, shortened so that the tick ends on a step.
 pub(crate) fn run_substeps(world: &mut World) {
     let delta = world.resource::<Time>().delta_secs_f64();
     let max = world.resource::<MaxSubsteps>().0;
     let mut use_ = FluidModelsInUse::default();
-    let mut dt = f32::INFINITY;
+    let mut fixed_dt = f32::INFINITY;
+    let mut methods: Vec<&'static str> = Vec::new();
     for s in world.query::<&FluidState>().iter(world) {
         let p = s.0.params();
-        dt = dt.min(p.dt);
+        fixed_dt = fixed_dt.min(p.dt);
         use_.density |= p.models.needs_density();
         use_.forces |= p.models.pressure || p.models.viscosity || p.models.needs_colour_field();
+        use_.implicit |= p.models.pressure && p.method.is_implicit();
+        if !methods.contains(&p.method.name()) {
+            methods.push(p.method.name());
+        }
+    }
+    let solver = methods.join("+");
+    if world.resource::<FluidReport>().solver != solver {
+        world.resource_mut::<FluidReport>().solver = solver;
     }
     use_.emitters = world.query::<&FluidEmitter>().iter(world).next().is_some();
     if *world.resource::<FluidModelsInUse>() != use_ {
@@ -152,19 +238,39 @@ pub(crate) fn run_substeps(world: &mut World) {
         return;
     }
     clock.target += delta;
-    if !dt.is_finite() {
+    if !fixed_dt.is_finite() {
         // No fluid: nothing to step, time just passes.
         clock.time = clock.target;
         world.insert_resource(clock);
         return;
     }
-    clock.dt = dt;
-    while clock.time + 0.5 * dt as f64 <= clock.target && clock.substeps < max {
+    while clock.substeps < max {
+        let (mut dt, choice, adaptive, dt_min) = world_dt(world);
+        let remaining = clock.target - clock.time;
+        if adaptive {
+            if remaining < 0.5 * dt_min as f64 {
+                break;
+            }
+            // Equal steps that end on the tick: n = ⌈remaining / dt⌉.
+            let n = (remaining / dt as f64).ceil().max(1.0);
+            dt = ((remaining / n) as f32).max(dt_min).min(dt);
+        } else if clock.time + 0.5 * dt as f64 > clock.target {
+            break;
+        }
+        clock.dt = dt;
         world.insert_resource(clock);
         world.run_schedule(FluidSubstep);
         clock.time += dt as f64;
         clock.steps += 1;
         clock.substeps += 1;
+        let mut r = world.resource_mut::<FluidReport>();
+        if r.dt_sum == 0.0 {
+            r.dt_min = dt;
+        }
+        r.dt_min = r.dt_min.min(dt);
+        r.dt_max = r.dt_max.max(dt);
+        r.dt_sum += dt as f64;
+        r.last_choice = choice;
     }
     if clock.substeps == max {
         // Drop the backlog rather than try to catch up next tick.
@@ -179,6 +285,10 @@ pub(crate) fn uses_density(m: Res<FluidModelsInUse>) -> bool {
 
 pub(crate) fn uses_forces(m: Res<FluidModelsInUse>) -> bool {
     m.forces
+}
+
+pub(crate) fn uses_implicit(m: Res<FluidModelsInUse>) -> bool {
+    m.implicit
 }
 
 pub(crate) fn uses_emitters(m: Res<FluidModelsInUse>) -> bool {
@@ -246,8 +356,39 @@ pub(crate) fn forces(
     for_each_with_others(&mut slots, |f, s, others| s.forces(f, others));
 }
 
+/// The valid force fields active at time `t`, into `out`.
+fn active_fields(fields: &Query<&FluidForceField>, t: f64, out: &mut Vec<ForceField>) {
+    out.clear();
+    out.extend(
+        fields
+            .iter()
+            .filter(|f| f.0.active(t) && f.0.field.validate().is_ok())
+            .map(|f| f.0.field),
+    );
+}
+
+/// [`super::FluidSystems::Pressure`]: the implicit methods' pressure solve (gravity and the
+/// active force fields predict the velocities it corrects), across fluids.
+pub(crate) fn pressure(
+    mut q: Query<(&mut FluidState, &mut FluidWorkspace)>,
+    fields: Query<&FluidForceField>,
+    clock: Res<FluidClock>,
+    mut report: ResMut<FluidReport>,
+    mut runs: ResMut<FluidStageRuns>,
+    mut active: Local<Vec<ForceField>>,
+) {
+    runs.pressure += 1;
+    let mut slots = slots(q.iter_mut());
+    for_each_with_others(&mut slots, |f, s, others| {
+        active_fields(&fields, f.time(), &mut active);
+        s.pressure(f, &active, clock.dt, others);
+        report.iterations_accumulating +=
+            (s.last_solve.density_iterations + s.last_solve.divergence_iterations) as u64;
+    });
+}
+
 /// [`super::FluidSystems::Integrate`]: gravity, the force fields active at each fluid's time,
-/// leap-frog over the common dt, container.
+/// integration over the common dt, container.
 pub(crate) fn integrate(
     mut q: Query<(&mut FluidState, &mut FluidWorkspace, &FluidContainer)>,
     fields: Query<&FluidForceField>,
@@ -265,14 +406,7 @@ pub(crate) fn integrate(
         report.invalid_fields = invalid;
     }
     for (mut s, mut w, c) in &mut q {
-        let t = s.0.time();
-        active.clear();
-        active.extend(
-            fields
-                .iter()
-                .filter(|f| f.0.active(t) && f.0.field.validate().is_ok())
-                .map(|f| f.0.field),
-        );
+        active_fields(&fields, s.0.time(), &mut active);
         w.0.integrate(&mut s.0, &c.0, &active, clock.dt);
         report.particle_steps += s.0.len() as u64;
         let last = w.0.last;
@@ -294,8 +428,19 @@ pub(crate) fn report(
     r.nan_count = 0;
     r.density_error_max_pct = 0.0;
     let (mut err_sum, mut pairs) = (0.0, 0usize);
+    let mut found = Vec::new();
     for (s, w, c) in &q {
         let st = FluidStats::measure(&s.0, &c.0);
+        if clock.substeps > 0 {
+            found.extend(health::check(&HealthInput {
+                stats: &st,
+                dt: clock.dt,
+                h: s.0.kernels().h,
+                choice: r.last_choice.filter(|_| s.0.params().cfl.is_some()),
+                solve: &w.0.last_solve,
+                time: clock.time,
+            }));
+        }
         r.fluids += 1;
         r.particles += st.particles;
         r.particles_outside += st.outside;
@@ -314,6 +459,19 @@ pub(crate) fn report(
     r.last_tick = std::mem::take(&mut r.accumulating);
     let last = r.last_tick;
     r.total.sum(&last);
+    r.iterations_last = std::mem::take(&mut r.iterations_accumulating);
+    r.iterations += r.iterations_last;
+    if let Some(c) = r.last_choice {
+        r.dt_limit = c.limit.to_string();
+    }
+    let stage_s = last.total() * 1e-3;
+    if clock.substeps > 0 && stage_s > 0.0 {
+        r.real_time_factor = clock.substeps as f64 * clock.dt as f64 / stage_s;
+    }
+    for w in r.health.record(found) {
+        warn!("tidepool: {w}");
+        r.warnings.push(w.to_string());
+    }
 
     let r = &*report;
     let values = [
@@ -327,6 +485,8 @@ pub(crate) fn report(
         (paths::NEIGHBOURS_MS, r.last_tick.neighbours),
         (paths::DENSITY_MS, r.last_tick.density),
         (paths::FORCES_MS, r.last_tick.forces),
+        (paths::PRESSURE_MS, r.last_tick.pressure),
+        (paths::ITERATIONS, r.iterations_last as f64),
         (paths::INTEGRATE_MS, r.last_tick.integrate),
     ];
     for (path, v) in values {

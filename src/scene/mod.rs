@@ -12,7 +12,10 @@ pub mod schema;
 
 use crate::sph::emitter::Emitter;
 use crate::sph::fluid::MAX_PARTICLES;
-use crate::sph::{BoxContainer, CellOrdering, FieldKind, Fluid, FluidParams, ForceField, Models};
+use crate::sph::{
+    BoxContainer, CellOrdering, DfsphParams, FieldKind, Fluid, FluidParams, ForceField, Models,
+    PressureMethod, TaitParams,
+};
 use glam::Vec3;
 use locate::{Segment, format_path, parse_path};
 pub use schema::*;
@@ -268,7 +271,16 @@ pub fn fluid_params(scene: &Scene, i: usize) -> FluidParams {
         surface_threshold: s.surface_threshold,
         clamp_negative_pressure: s.clamp_negative_pressure,
         gravity: v3(scene.gravity),
-        dt: s.dt.unwrap_or(0.05 * spacing),
+        dt: s.dt.unwrap_or(match s.method {
+            MethodSpec::Muller2003 => 0.05 * spacing,
+            MethodSpec::Tait => (0.4 * s.smoothing_radius.unwrap_or(2.0 * spacing)
+                / s.tait.speed_of_sound.max(1e-3))
+            .min(0.1),
+            MethodSpec::Dfsph => 0.2 * spacing,
+        }),
+        cfl: s.cfl,
+        dt_min: s.dt_min,
+        method: method(s),
         models: Models {
             pressure: m.pressure,
             viscosity: m.viscosity,
@@ -282,6 +294,23 @@ pub fn fluid_params(scene: &Scene, i: usize) -> FluidParams {
             OrderingSpec::Unsorted => CellOrdering::Unsorted,
         },
         parallel: s.parallel,
+    }
+}
+
+/// The core's pressure method with its knobs from the solver section.
+fn method(s: &SolverSpec) -> PressureMethod {
+    match s.method {
+        MethodSpec::Muller2003 => PressureMethod::Muller2003,
+        MethodSpec::Tait => PressureMethod::Tait(TaitParams {
+            speed_of_sound: s.tait.speed_of_sound,
+        }),
+        MethodSpec::Dfsph => PressureMethod::Dfsph(DfsphParams {
+            density_tolerance_pct: s.dfsph.density_tolerance_pct,
+            divergence_tolerance_pct: s.dfsph.divergence_tolerance_pct,
+            divergence: s.dfsph.divergence,
+            max_iterations: s.dfsph.max_iterations,
+            warm_start: s.dfsph.warm_start,
+        }),
     }
 }
 

@@ -112,12 +112,83 @@ impl Default for ModelsSpec {
     }
 }
 
+/// The pressure solver (see `sph::pressure`). Its knobs are the section of the same name
+/// (`tait`, `dfsph`); the sections of other methods are ignored.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Deserialize)]
+pub enum MethodSpec {
+    /// Müller et al. 2003: ideal-gas pressure k (ρ − ρ0), explicit. The default.
+    #[default]
+    Muller2003,
+    /// Becker & Teschner 2007: Tait's equation of state, explicit (knobs: `tait`).
+    Tait,
+    /// Bender & Koschier 2015/2017: divergence-free SPH, implicit (knobs: `dfsph`).
+    Dfsph,
+}
+
+/// Knobs of `method: Tait`.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TaitSpec {
+    /// Speed of sound c in m/s (B = ρ0 c² / 7). Default 30.
+    pub speed_of_sound: f32,
+}
+
+impl Default for TaitSpec {
+    fn default() -> Self {
+        Self {
+            speed_of_sound: crate::sph::TaitParams::default().speed_of_sound,
+        }
+    }
+}
+
+/// Knobs of `method: Dfsph`.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DfsphSpec {
+    /// Mean predicted compression at which the density solve stops, per cent. Default 0.1.
+    pub density_tolerance_pct: f32,
+    /// Mean compression rate × dt at which the divergence solve stops, per cent. Default 0.1.
+    pub divergence_tolerance_pct: f32,
+    /// Run the divergence-free solve. Default true.
+    pub divergence: bool,
+    /// Most iterations per solve. Default 100.
+    pub max_iterations: u32,
+    /// Fraction of the last step's pressure that starts the density solve, 0..=1. Default 0.5.
+    pub warm_start: f32,
+}
+
+impl Default for DfsphSpec {
+    fn default() -> Self {
+        let d = crate::sph::DfsphParams::default();
+        Self {
+            density_tolerance_pct: d.density_tolerance_pct,
+            divergence_tolerance_pct: d.divergence_tolerance_pct,
+            divergence: d.divergence,
+            max_iterations: d.max_iterations,
+            warm_start: d.warm_start,
+        }
+    }
+}
+
 /// SPH parameters (Müller et al. 2003); the defaults are `FluidParams::water()`.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SolverSpec {
-    /// Time step in seconds. Default: 0.05 s/m × spacing (0.001 s at 2 cm, CFL 0.35).
+    /// The pressure solver. Default `Muller2003`.
+    pub method: MethodSpec,
+    /// Knobs of `method: Tait`.
+    pub tait: TaitSpec,
+    /// Knobs of `method: Dfsph`.
+    pub dfsph: DfsphSpec,
+    /// Time step in seconds (with `cfl`, the largest). Default per method: Muller2003
+    /// 0.05 s/m × spacing (0.001 s at 2 cm, CFL 0.35); Tait 0.4 h / c; Dfsph 0.2 s/m ×
+    /// spacing (0.004 s at 2 cm).
     pub dt: Option<f32>,
+    /// Courant number C: adaptive steps dt = C h / v_max within dt_min .. dt (plus the
+    /// method's other criteria). Default: none (fixed dt).
+    pub cfl: Option<f32>,
+    /// The smallest adaptive step in seconds. Default 1e-5.
+    pub dt_min: f32,
     /// Particle spacing in metres. Default 0.02.
     pub spacing: f32,
     /// Smoothing radius h in metres. Default: 2 × spacing.
@@ -146,7 +217,12 @@ impl Default for SolverSpec {
     fn default() -> Self {
         let w = crate::sph::FluidParams::water();
         Self {
+            method: MethodSpec::default(),
+            tait: TaitSpec::default(),
+            dfsph: DfsphSpec::default(),
             dt: None,
+            cfl: None,
+            dt_min: w.dt_min,
             spacing: w.spacing,
             smoothing_radius: None,
             rest_density: w.rest_density,

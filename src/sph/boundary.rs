@@ -140,6 +140,10 @@ pub struct WallTerms {
     pub viscous_velocity: Vec3,
     /// `Σ_b V_b ∇²W_visc` over rigid-body boundary samples, in 1/m².
     pub viscous_weight: f32,
+    /// `Σ_b V_b v_b·∇W_poly6(x − x_b)` over rigid-body boundary samples, in 1/s (zero for the
+    /// box walls, which do not move): the bodies' part of the density rate, `ρ0 (v·∇D − this)`,
+    /// which the implicit pressure solvers predict.
+    pub boundary_flux: f32,
 }
 
 /// Nodes per axis of the wall table over distances 0..h.

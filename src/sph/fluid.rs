@@ -16,6 +16,7 @@ pub struct Fluid {
     pub(crate) params: FluidParams,
     kernels: Kernels,
     mass: f32,
+    gradient_factor: f32,
     /// The particle state (one array per field, in cell order after each step).
     pub particles: ParticleSet,
     pub(crate) time: f64,
@@ -82,10 +83,12 @@ impl Fluid {
         }
         let kernels = Kernels::new(params.smoothing_radius);
         let mass = lattice_mass(&params, &kernels);
+        let gradient_factor = lattice_gradient_factor(&params, &kernels, mass);
         Ok(Self {
             params,
             kernels,
             mass,
+            gradient_factor,
             particles: ParticleSet::new(positions, velocity),
             time: 0.0,
             steps: 0,
@@ -118,6 +121,7 @@ impl Fluid {
     pub fn set_params(&mut self, params: FluidParams) -> Result<(), ParamError> {
         params.validate()?;
         self.kernels = Kernels::new(params.smoothing_radius);
+        self.gradient_factor = lattice_gradient_factor(&params, &self.kernels, self.mass);
         self.params = params;
         Ok(())
     }
@@ -130,6 +134,13 @@ impl Fluid {
     /// Mass of each particle in kg.
     pub fn particle_mass(&self) -> f32 {
         self.mass
+    }
+
+    /// How much of a pressure gradient the spiky-gradient sums of the pressure force feel
+    /// inside the fluid's lattice ([`lattice_gradient_factor`]); the stored pressure is
+    /// scaled by it, so that it is the pressure whose gradient the force applies.
+    pub fn gradient_factor(&self) -> f32 {
+        self.gradient_factor
     }
 
     /// Keeps only the particles whose position satisfies `keep` (all arrays alike, in
@@ -254,6 +265,30 @@ pub fn lattice_mass(params: &FluidParams, kernels: &Kernels) -> f32 {
     (params.rest_density as f64 / sum) as f32
 }
 
+/// The spiky gradient's normalisation on the lattice of the parameters' spacing:
+/// `c = (1/3) Σ_j (m/ρ0) (x_j − x_i)·∇W_spiky(x_i − x_j)`, the factor by which the SPH sum
+/// `Σ_j (m/ρ_j) p_j ∇W_ij` (the core of eq. 10 and of every pressure force here) recovers
+/// `∇p` for a linear `p` (1 in the continuum limit; below 1 at h = 2 spacings, where the
+/// lattice samples the kernel coarsely). A settled tank's pressure, stored as `c` times what
+/// the force was computed from, then reads `ρ0 g d`.
+pub fn lattice_gradient_factor(params: &FluidParams, kernels: &Kernels, mass: f32) -> f32 {
+    let s = params.spacing as f64;
+    let reach = (params.smoothing_radius as f64 / s).ceil() as i32;
+    let mut sum = 0.0_f64;
+    for i in -reach..=reach {
+        for j in -reach..=reach {
+            for k in -reach..=reach {
+                let r = ((i * i + j * j + k * k) as f64).sqrt() * s;
+                if r > 0.0 {
+                    // (x_j − x_i)·∇_i W = −r W'(r), W' = spiky_grad_magnitude < 0.
+                    sum -= r * kernels.spiky_grad_magnitude(r as f32) as f64;
+                }
+            }
+        }
+    }
+    (sum * mass as f64 / params.rest_density as f64 / 3.0) as f32
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -264,6 +299,21 @@ mod tests {
         let m = lattice_mass(&p, &Kernels::new(p.smoothing_radius));
         let naive = p.rest_density * p.spacing.powi(3);
         assert!((m / naive - 1.0).abs() < 0.1, "m = {m}, ρ0 s³ = {naive}");
+    }
+
+    #[test]
+    fn lattice_gradient_factor_tends_to_one_with_resolution() {
+        // h/s = 2 (the default) samples the spiky kernel coarsely; h/s = 4 nearly exactly.
+        let coarse = FluidParams::water();
+        let k = Kernels::new(coarse.smoothing_radius);
+        let c2 = lattice_gradient_factor(&coarse, &k, lattice_mass(&coarse, &k));
+        let mut fine = coarse.clone();
+        fine.smoothing_radius = 4.0 * fine.spacing;
+        let k = Kernels::new(fine.smoothing_radius);
+        let c4 = lattice_gradient_factor(&fine, &k, lattice_mass(&fine, &k));
+        assert!((0.7..1.05).contains(&c2), "h = 2s: {c2}");
+        assert!((c4 - 1.0).abs() < 0.05, "h = 4s: {c4}");
+        assert!((c4 - 1.0).abs() < (c2 - 1.0).abs(), "{c2} → {c4}");
     }
 
     #[test]

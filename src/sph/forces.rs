@@ -14,6 +14,7 @@ use super::grid::NeighbourGrid;
 use super::kernel::Kernels;
 use super::params::FluidParams;
 use super::particles::ParticleSet;
+use super::pressure::eos;
 use super::rigid::BoundarySet;
 use glam::{Vec3, Vec3A, Vec4};
 use rayon::prelude::*;
@@ -36,8 +37,9 @@ pub(crate) fn fill<T: Send>(parallel: bool, out: &mut [T], f: impl Fn(usize) -> 
 }
 
 /// Density `ρ_i = Σ_j m W_poly6(x_i − x_j)` with the self term (eq. 3) plus the walls' share
-/// `ρ0 D` (see [`BoxContainer::wall_terms`]), then pressure
-/// `p_i = k (ρ_i − ρ0)` (eq. 12), clamped at zero if the parameters say so. The wall terms
+/// `ρ0 D` (see [`BoxContainer::wall_terms`]), then the pressure of the state equation
+/// ([`eos::force_pressure`]: `p_i = k (ρ_i − ρ0)`, eq. 12, for Müller's method), clamped at
+/// zero if the parameters say so. The wall terms
 /// and the packed neighbour data (x, p/ρ), (v, 1/ρ) go into `scratch` for [`force_pass`].
 /// The particles of `others` (other fluids of the same world) count in the density too, and
 /// the boundary samples of `bodies` add their share to the wall terms ([`super::rigid`]).
@@ -85,17 +87,12 @@ pub fn density_pass(
             rho + o.mass * sum
         })
     });
-    let k = params.gas_constant;
+    // The pressure the force pass applies (eq. 12 for Müller's method, Tait's for Tait's;
+    // twice the physical pressure, see `pressure::eos`); 0 for the implicit methods.
     let density = &particles.density;
-    if params.clamp_negative_pressure {
-        fill(parallel, &mut particles.pressure, |i| {
-            k * (density[i] - rho0).max(0.0)
-        });
-    } else {
-        fill(parallel, &mut particles.pressure, |i| {
-            k * (density[i] - rho0)
-        });
-    }
+    fill(parallel, &mut particles.pressure, |i| {
+        eos::force_pressure(params, density[i])
+    });
     let (pressure, velocity) = (&particles.pressure, &particles.velocity);
     scratch.position_pw.resize(n, Vec4::ZERO);
     scratch.velocity_w.resize(n, Vec4::ZERO);
@@ -125,7 +122,7 @@ pub struct FluidNeighbour<'a> {
 impl FluidNeighbour<'_> {
     /// Kernels for pairs between this fluid and one with kernels `own`.
     #[inline]
-    fn pair_kernels(&self, own: &Kernels) -> Kernels {
+    pub(crate) fn pair_kernels(&self, own: &Kernels) -> Kernels {
         if self.kernels.h >= own.h {
             self.kernels
         } else {
@@ -145,7 +142,8 @@ pub fn coupling_force_pass(
     scratch: &PassScratch,
 ) {
     let m = params.models;
-    if others.is_empty() || !(m.pressure || m.viscosity) {
+    let pressure_on = m.pressure && !params.method.is_implicit();
+    if others.is_empty() || !(pressure_on || m.viscosity) {
         return;
     }
     let (position_pw, velocity_w) = (&scratch.position_pw, &scratch.velocity_w);
@@ -168,7 +166,7 @@ pub fn coupling_force_pass(
             o.grid.for_each_within(xi.into(), k.h, |j, r2| {
                 let (xj, vj) = (o.passes.position_pw[j], o.passes.velocity_w[j]);
                 let d = r2.sqrt();
-                if m.pressure && r2 > coincident2 {
+                if pressure_on && r2 > coincident2 {
                     // Eq. 10 across fluids: −m_j/(2ρ_i) (p_i + p_j)/ρ_j ∇W_spiky.
                     let r = xi - Vec3A::from_vec4(xj);
                     sum_p += r * (d.recip() * k.spiky_grad_magnitude(d) * (p_i * vj.w + xj.w));
@@ -199,7 +197,7 @@ pub fn coupling_force_pass(
 /// packed neighbour data (positions do not move in between). Reused from step to step.
 #[derive(Clone, Debug, Default)]
 pub struct PassScratch {
-    walls: Vec<WallTerms>,
+    pub(crate) walls: Vec<WallTerms>,
     /// Per particle (x, y, z, p/ρ) and (vx, vy, vz, 1/ρ): what a neighbour contributes to the
     /// force sums, in two aligned loads.
     pub(crate) position_pw: Vec<Vec4>,
@@ -236,7 +234,9 @@ pub fn force_pass(
         velocity_w: &scratch.velocity_w,
     };
     let m = params.models;
-    let pass = match (m.pressure, m.viscosity, m.needs_colour_field()) {
+    // Implicit methods solve for the pressure after this pass (`pressure::dfsph`).
+    let pressure = m.pressure && !params.method.is_implicit();
+    let pass = match (pressure, m.viscosity, m.needs_colour_field()) {
         (true, true, true) => force_pass_with::<true, true, true>,
         (true, true, false) => force_pass_with::<true, true, false>,
         (true, false, true) => force_pass_with::<true, false, true>,

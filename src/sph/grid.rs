@@ -105,6 +105,12 @@ impl NeighbourGrid {
         self.build(&particles.position, parallel, true);
     }
 
+    /// The permutation of the last [`NeighbourGrid::rebuild`]: new index `k` held old
+    /// particle `order[k]` (for state that must follow the cell sort).
+    pub(crate) fn order(&self) -> &[u32] {
+        &self.order
+    }
+
     /// Builds the grid and neighbour lists over `positions` as they are (no reordering), for
     /// radius `h`. Neighbour indices refer to `positions`.
     pub fn build_unsorted(&mut self, positions: &[Vec3], h: f32, parallel: bool) {

@@ -23,12 +23,15 @@ pub mod fields;
 pub mod fluid;
 pub mod forces;
 pub mod grid;
+pub mod health;
 pub mod kernel;
 pub mod params;
 pub mod particles;
+pub mod pressure;
 pub mod rigid;
 pub mod scenario;
 pub mod step;
+pub mod timestep;
 
 pub use boundary::BoxContainer;
 pub use diagnostics::FluidStats;
@@ -37,10 +40,13 @@ pub use fields::{FieldKind, ForceField};
 pub use fluid::{Fluid, FluidError};
 pub use forces::FluidNeighbour;
 pub use grid::NeighbourGrid;
+pub use health::{HealthMonitor, Warning, WarningKind};
 pub use kernel::Kernels;
 pub use params::{CellOrdering, FluidParams, Models, ParamError};
 pub use particles::ParticleSet;
+pub use pressure::{DfsphParams, PressureMethod, SolveStats, TaitParams};
 pub use rigid::{BodyForce, BodyMotion, BoundarySet, FreeBody, RigidBoundary, Shape, ShapeError};
 pub use step::{
     Solver, StageTimings, StepError, for_each_with_others, step_coupled, validate_inputs,
 };
+pub use timestep::{DtChoice, max_dt};

@@ -4,6 +4,7 @@
 //! stable out of the box; each default says where it comes from. Invalid values are reported as
 //! a [`ParamError`] naming the field, never a panic.
 
+use super::pressure::PressureMethod;
 use glam::Vec3;
 use std::fmt;
 
@@ -24,7 +25,7 @@ pub enum CellOrdering {
 /// Which physical models act on a fluid. An off model's pass does not run at all.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Models {
-    /// Pressure force, eq. 10, from the ideal-gas state equation, eq. 12.
+    /// Pressure: the chosen [`PressureMethod`] (eq. 10 with eq. 12 for Müller's).
     pub pressure: bool,
     /// Viscosity force, eq. 14.
     pub viscosity: bool,
@@ -98,8 +99,19 @@ pub struct FluidParams {
     pub clamp_negative_pressure: bool,
     /// Gravity in m/s² (y up). Default (0, −9.81, 0).
     pub gravity: Vec3,
-    /// Time step in seconds. Default 0.001 s (CFL 0.35 with the default k and h).
+    /// Time step in seconds. Default 0.001 s (CFL 0.35 with the default k and h). With
+    /// [`FluidParams::cfl`] set, the largest step the controller may take.
     pub dt: f32,
+    /// Adaptive time steps: `Some(C)` takes dt = C h / v_max, further limited by the criteria
+    /// the pressure method needs (sound speed, forces, viscosity; see
+    /// [`super::timestep::max_dt`]), within [`FluidParams::dt_min`] .. [`FluidParams::dt`].
+    /// `None` (the default): every step is `dt`.
+    pub cfl: Option<f32>,
+    /// The smallest adaptive step in seconds. Default 1e-5 s. A controller that wants less
+    /// takes this and reports it (a run that needs it is too stiff for its resolution).
+    pub dt_min: f32,
+    /// The pressure solver and its knobs. Default [`PressureMethod::Muller2003`].
+    pub method: PressureMethod,
     /// Which models act.
     pub models: Models,
     /// Memory layout of the neighbour grid.
@@ -122,6 +134,9 @@ impl FluidParams {
             clamp_negative_pressure: true,
             gravity: Vec3::new(0.0, -9.81, 0.0),
             dt: 0.001,
+            cfl: None,
+            dt_min: 1e-5,
+            method: PressureMethod::Muller2003,
             models: Models::default(),
             ordering: CellOrdering::default(),
             parallel: true,
@@ -185,7 +200,31 @@ impl FluidParams {
                 expected: "at most 0.1 s (an SPH step that long is never stable)".into(),
             });
         }
+        if let Some(c) = self.cfl
+            && !(c.is_finite() && c > 0.0 && c <= 1.0)
+        {
+            return Err(ParamError {
+                field: "cfl",
+                value: c.to_string(),
+                expected: "a Courant number in (0, 1] (0.2-0.5 is usual)".into(),
+            });
+        }
+        positive("dt_min", self.dt_min, "s")?;
+        if self.cfl.is_some() && self.dt_min > self.dt {
+            return Err(ParamError {
+                field: "dt_min",
+                value: self.dt_min.to_string(),
+                expected: format!("at most dt = {} s (the largest adaptive step)", self.dt),
+            });
+        }
+        self.method.validate()?;
         Ok(())
+    }
+
+    /// The physical pressure (Pa) at density `rho` under the state equation of the method,
+    /// for the explicit methods; 0 for the implicit ones (their pressure comes from the solve).
+    pub fn eos_pressure(&self, rho: f32) -> f32 {
+        super::pressure::eos::pressure(self, rho)
     }
 }
 
@@ -195,7 +234,7 @@ impl Default for FluidParams {
     }
 }
 
-fn positive(field: &'static str, v: f32, unit: &str) -> Result<(), ParamError> {
+pub(crate) fn positive(field: &'static str, v: f32, unit: &str) -> Result<(), ParamError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
@@ -281,6 +320,34 @@ mod tests {
                 Box::new(|p| p.gravity = Vec3::new(0.0, f32::NAN, 0.0)),
             ),
             ("smoothing_radius", Box::new(|p| p.smoothing_radius = 1e6)),
+            ("cfl", Box::new(|p| p.cfl = Some(0.0))),
+            ("cfl", Box::new(|p| p.cfl = Some(2.0))),
+            ("dt_min", Box::new(|p| p.dt_min = -1.0)),
+            (
+                "dt_min",
+                Box::new(|p| {
+                    p.cfl = Some(0.4);
+                    p.dt_min = 0.01;
+                }),
+            ),
+            (
+                "tait.speed_of_sound",
+                Box::new(|p| {
+                    p.method = PressureMethod::Tait(Default::default());
+                    if let PressureMethod::Tait(t) = &mut p.method {
+                        t.speed_of_sound = 0.0;
+                    }
+                }),
+            ),
+            (
+                "dfsph.density_tolerance_pct",
+                Box::new(|p| {
+                    p.method = PressureMethod::Dfsph(Default::default());
+                    if let PressureMethod::Dfsph(d) = &mut p.method {
+                        d.density_tolerance_pct = -1.0;
+                    }
+                }),
+            ),
         ];
         for (field, edit) in cases {
             let mut p = FluidParams::water();

@@ -1100,13 +1100,15 @@ impl BoundarySet {
         }
         let pa = Vec3A::from(p);
         let (mut d, mut grad, mut lap) = (0.0, Vec3A::ZERO, 0.0);
-        let (mut vis_v, mut vis_w) = (Vec3A::ZERO, 0.0);
+        let (mut vis_v, mut vis_w, mut flux) = (Vec3A::ZERO, 0.0, 0.0);
         let (position, velocity, volume) = (&self.position, &self.velocity, &self.volume);
         self.grid.for_each_within(p, kernels.h, |b, r2| {
             let v_b = volume[b];
             let r = pa - Vec3A::from(position[b]);
             d += v_b * kernels.poly6_inside(r2);
-            grad += r * (v_b * kernels.poly6_grad_factor(r2));
+            let g = r * (v_b * kernels.poly6_grad_factor(r2));
+            grad += g;
+            flux += Vec3A::from(velocity[b]).dot(g);
             lap += v_b * kernels.poly6_laplacian(r2);
             let w = v_b * kernels.viscosity_laplacian(r2.sqrt());
             vis_v += Vec3A::from(velocity[b]) * w;
@@ -1117,6 +1119,7 @@ impl BoundarySet {
         terms.density_laplacian += lap;
         terms.viscous_velocity += Vec3::from(vis_v);
         terms.viscous_weight += vis_w;
+        terms.boundary_flux += flux;
     }
 
     /// The forces on the samples from a fluid's particles: for each sample, the opposite of

@@ -1,6 +1,8 @@
-//! The simulation step as the paper's algorithm (Müller et al. 2003, sections 3 and 5):
-//! neighbours → density and pressure → forces → integrate (leap-frog) and collide, each stage
-//! timed. A stage whose models are all off does not run.
+//! The simulation step as the paper's algorithm (Müller et al. 2003, sections 3 and 5), with
+//! the pressure solver as a seam ([`super::pressure`]): neighbours → density → forces (the
+//! non-pressure forces, and the pressure of the explicit methods, in one fused pass) →
+//! pressure (the implicit methods' solve) → integrate and collide, each stage timed. A stage
+//! whose models are all off does not run.
 
 use super::boundary::{BoxContainer, ContainerError};
 use super::fields::{FieldError, ForceField};
@@ -8,6 +10,7 @@ use super::fluid::Fluid;
 use super::forces::{FluidNeighbour, PassScratch, coupling_force_pass, density_pass, force_pass};
 use super::grid::NeighbourGrid;
 use super::particles::PermuteScratch;
+use super::pressure::{DfsphState, PressureMethod, SolveStats};
 use super::rigid::BoundarySet;
 use glam::Vec3;
 use rayon::prelude::*;
@@ -22,16 +25,18 @@ pub struct StageTimings {
     pub neighbours: Duration,
     /// Density and pressure.
     pub density: Duration,
-    /// Pressure, viscosity and surface-tension forces.
+    /// Viscosity and surface-tension forces, and the explicit methods' pressure force.
     pub forces: Duration,
-    /// Gravity, force fields, leap-frog integration and container collisions.
+    /// The implicit methods' pressure solve (zero for the explicit ones).
+    pub pressure: Duration,
+    /// Gravity, force fields, integration and container collisions.
     pub integrate: Duration,
 }
 
 impl StageTimings {
     /// Sum of all stages.
     pub fn total(&self) -> Duration {
-        self.neighbours + self.density + self.forces + self.integrate
+        self.neighbours + self.density + self.forces + self.pressure + self.integrate
     }
 }
 
@@ -70,8 +75,11 @@ pub struct Solver {
     scratch: PermuteScratch,
     passes: PassScratch,
     bodies: BoundarySet,
+    dfsph: DfsphState,
     /// Whether the density stage of the current step has run (the packed data are current).
     density_done: bool,
+    /// What the pressure solve of the last step did (iterations, residual).
+    pub last_solve: SolveStats,
     /// Timings of the last step.
     pub last: StageTimings,
     /// Timings summed over all steps since creation or [`Solver::reset_timings`].
@@ -123,10 +131,11 @@ impl Solver {
         fields: &[ForceField],
     ) -> Result<(), StepError> {
         validate_inputs(container, fields)?;
+        let dt = super::timestep::max_dt(fluid).dt;
         self.neighbours(fluid);
         self.density(fluid, container, &[]);
         self.forces(fluid, &[]);
-        let dt = fluid.params().dt;
+        self.pressure(fluid, fields, dt, &[]);
         self.integrate(fluid, container, fields, dt);
         Ok(())
     }
@@ -157,6 +166,7 @@ impl Solver {
             return;
         }
         let (h, ordering, parallel) = (fluid.kernels().h, params.ordering, params.parallel);
+        let implicit = params.method.is_implicit();
         let t0 = Instant::now();
         self.grid.rebuild(
             &mut fluid.particles,
@@ -165,6 +175,12 @@ impl Solver {
             parallel,
             &mut self.scratch,
         );
+        if implicit {
+            // The solver's warm start follows the cell sort.
+            let order =
+                (ordering != super::params::CellOrdering::Unsorted).then(|| self.grid.order());
+            self.dfsph.follow(fluid.particles.len(), order);
+        }
         self.last.neighbours = t0.elapsed();
         self.total.neighbours += self.last.neighbours;
     }
@@ -224,7 +240,7 @@ impl Solver {
                 &others,
                 &self.passes,
             );
-            if !self.bodies.is_empty() {
+            if !self.bodies.is_empty() && !fluid.params.method.is_implicit() {
                 self.bodies.gather_forces(
                     &self.grid,
                     (&self.passes.position_pw, &self.passes.velocity_w),
@@ -232,6 +248,17 @@ impl Solver {
                     mass,
                     &fluid.params,
                 );
+            }
+            if !fluid.params.method.is_implicit() {
+                // The force used twice the physical pressure (eq. 10 yields ½∇p), through
+                // sums that feel `gradient_factor` of a gradient: store the pressure whose
+                // gradient it applied (see `pressure`).
+                let scale = 0.5 * fluid.gradient_factor();
+                fluid
+                    .particles
+                    .pressure
+                    .iter_mut()
+                    .for_each(|p| *p *= scale);
             }
             self.last.forces = t0.elapsed();
             self.total.forces += self.last.forces;
@@ -257,9 +284,130 @@ impl Solver {
         }
     }
 
-    /// Stage 4: gravity and external fields, leap-frog integration over `dt` (normally the
-    /// parameters' dt; fluids that interact step together with a common one), container
-    /// collisions, and the rigid bodies' safety net ([`BoundarySet::resolve`]). Ends the step.
+    /// Stage 4, pressure, for the implicit methods ([`PressureMethod::Dfsph`]): the
+    /// divergence-free solve on the velocities, then gravity, the `fields` and the forces of
+    /// stage 3 predict the velocities at `t + dt`, and the constant-density solve corrects
+    /// them ([`super::pressure::dfsph`]). Writes the physical pressure and the forces on the
+    /// rigid bodies. Does nothing for the explicit methods (their pressure acted in stage 3).
+    pub fn pressure(
+        &mut self,
+        fluid: &mut Fluid,
+        fields: &[ForceField],
+        dt: f32,
+        others: &[FluidNeighbour],
+    ) {
+        self.last_solve = SolveStats::default();
+        let PressureMethod::Dfsph(knobs) = fluid.params.method else {
+            return;
+        };
+        if !(fluid.params.models.pressure && self.density_done) {
+            return;
+        }
+        let t0 = Instant::now();
+        let (kernels, mass) = (*fluid.kernels(), fluid.particle_mass());
+        let c = fluid.gradient_factor();
+        let params = &fluid.params;
+        let gravity = if params.models.gravity {
+            params.gravity
+        } else {
+            Vec3::ZERO
+        };
+        let input = super::pressure::dfsph::DfsphInput {
+            grid: &self.grid,
+            kernels: &kernels,
+            mass,
+            rest_density: params.rest_density,
+            walls: &self.passes.walls,
+            parallel: params.parallel,
+            s_floor: super::pressure::dfsph::DfsphInput::floor_for(&kernels, mass, params.spacing),
+        };
+        let p = &mut fluid.particles;
+        self.dfsph.prepare(&input, p, others);
+        let mut stats = SolveStats::default();
+        if knobs.divergence {
+            self.dfsph.divergence_solve(
+                &input,
+                &mut p.velocity,
+                dt,
+                knobs.divergence_tolerance_pct,
+                knobs.max_iterations,
+                &mut stats,
+            );
+        }
+        // v* = v + dt (a_non-pressure + g + fields); `velocity_half` keeps v(t) meanwhile.
+        let predict = |((x, v), (vh, a)): ((&Vec3, &mut Vec3), (&mut Vec3, &mut Vec3))| {
+            let mut acc = *a + gravity;
+            for f in fields {
+                acc += f.acceleration(*x);
+            }
+            *vh = *v;
+            *v += acc * dt;
+        };
+        if params.parallel {
+            p.position
+                .par_iter()
+                .zip(p.velocity.par_iter_mut())
+                .zip(
+                    p.velocity_half
+                        .par_iter_mut()
+                        .zip(p.acceleration.par_iter_mut()),
+                )
+                .with_min_len(1024)
+                .for_each(predict);
+        } else {
+            p.position
+                .iter()
+                .zip(p.velocity.iter_mut())
+                .zip(p.velocity_half.iter_mut().zip(p.acceleration.iter_mut()))
+                .for_each(predict);
+        }
+        self.dfsph
+            .density_solve(&input, &p.density, &mut p.velocity, dt, &knobs, &mut stats);
+        // The step's acceleration, everything included (v(t) was kept in `velocity_half`),
+        // and the physical pressure p = κ ρ² of what the solves applied.
+        let inv_dt = 1.0 / dt;
+        for ((a, v), v0) in p
+            .acceleration
+            .iter_mut()
+            .zip(&p.velocity)
+            .zip(&p.velocity_half)
+        {
+            *a = (*v - *v0) * inv_dt;
+        }
+        for (i, (pr, rho)) in p.pressure.iter_mut().zip(&p.density).enumerate() {
+            *pr = c * self.dfsph.kappa_total(i) * rho * rho;
+        }
+        if !self.bodies.is_empty() {
+            // The bodies' reaction, through the packed pressure the explicit gather reads:
+            // its (x, p/ρ) carries eq. 10's doubled pressure, 2 κ ρ² / ρ.
+            for (i, (x, rho)) in self
+                .passes
+                .position_pw
+                .iter_mut()
+                .zip(&p.density)
+                .enumerate()
+            {
+                x.w = 2.0 * self.dfsph.kappa_total(i) * rho;
+            }
+            self.bodies.gather_forces(
+                &self.grid,
+                (&self.passes.position_pw, &self.passes.velocity_w),
+                &kernels,
+                mass,
+                params,
+            );
+        }
+        self.last_solve = stats;
+        self.last.pressure = t0.elapsed();
+        self.total.pressure += self.last.pressure;
+    }
+
+    /// Stage 5: gravity and external fields, integration over `dt` (the parameters' dt, or
+    /// the adaptive one of [`super::timestep::max_dt`]; fluids that interact step together
+    /// with a common one), container collisions, and the rigid bodies' safety net
+    /// ([`BoundarySet::resolve`]). Ends the step. The explicit methods integrate with
+    /// leap-frog; the implicit ones, whose stage 4 already set the velocity at `t + dt`,
+    /// move the particles with it (symplectic Euler).
     pub fn integrate(
         &mut self,
         fluid: &mut Fluid,
@@ -267,6 +415,10 @@ impl Solver {
         fields: &[ForceField],
         dt: f32,
     ) {
+        if fluid.params.method.is_implicit() && fluid.params.models.pressure && self.density_done {
+            self.drift(fluid, container, dt);
+            return;
+        }
         let t0 = Instant::now();
         let params = &fluid.params;
         let gravity = if params.models.gravity {
@@ -318,6 +470,48 @@ impl Solver {
             container,
             parallel,
         );
+        self.finish(fluid, t0, dt);
+    }
+
+    /// Stage 5 of the implicit methods: `x += v dt` with the solved velocity, container, the
+    /// bodies' safety net.
+    fn drift(&mut self, fluid: &mut Fluid, container: &BoxContainer, dt: f32) {
+        let t0 = Instant::now();
+        let parallel = fluid.params.parallel;
+        let mass = fluid.particle_mass();
+        let p = &mut fluid.particles;
+        let drift = |((x, v), vh): ((&mut Vec3, &mut Vec3), &mut Vec3)| {
+            *x += *v * dt;
+            *vh = *v;
+            container.resolve(x, v, vh);
+        };
+        if parallel {
+            p.position
+                .par_iter_mut()
+                .zip(p.velocity.par_iter_mut())
+                .zip(p.velocity_half.par_iter_mut())
+                .with_min_len(1024)
+                .for_each(drift);
+        } else {
+            p.position
+                .iter_mut()
+                .zip(p.velocity.iter_mut())
+                .zip(p.velocity_half.iter_mut())
+                .for_each(drift);
+        }
+        self.bodies.resolve_particles(
+            &mut p.position,
+            &mut p.velocity,
+            &mut p.velocity_half,
+            mass,
+            dt,
+            container,
+            parallel,
+        );
+        self.finish(fluid, t0, dt);
+    }
+
+    fn finish(&mut self, fluid: &mut Fluid, t0: Instant, dt: f32) {
         self.last.integrate = t0.elapsed();
         self.total.integrate += self.last.integrate;
         self.density_done = false;
@@ -349,7 +543,8 @@ pub fn for_each_with_others(
 
 /// Advances several fluids that share `container` and `fields` by one step each, stage by
 /// stage, so that their particles interact (density, pressure and viscosity across fluids).
-/// They step together by the smallest of their dt.
+/// They step together by the smallest of their dt (each fluid's adaptive one, if it has a
+/// `cfl`).
 pub fn step_coupled(
     slots: &mut [(&mut Fluid, &mut Solver)],
     container: &BoxContainer,
@@ -358,13 +553,14 @@ pub fn step_coupled(
     validate_inputs(container, fields)?;
     let dt = slots
         .iter()
-        .map(|(f, _)| f.params().dt)
+        .map(|(f, _)| super::timestep::max_dt(f).dt)
         .fold(f32::INFINITY, f32::min);
     for (fluid, solver) in slots.iter_mut() {
         solver.neighbours(fluid);
     }
     for_each_with_others(slots, |f, s, o| s.density(f, container, o));
     for_each_with_others(slots, |f, s, o| s.forces(f, o));
+    for_each_with_others(slots, |f, s, o| s.pressure(f, fields, dt, o));
     for (fluid, solver) in slots.iter_mut() {
         solver.integrate(fluid, container, fields, dt);
     }

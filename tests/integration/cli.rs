@@ -308,3 +308,98 @@ fn run_with_surface_writes_a_closed_obj_and_a_ply_of_every_particle() {
         assert!(body.lines().all(|l| l.split_whitespace().count() == 6));
     }
 }
+
+/// Reads `"key":"text"` from a flat JSON object.
+fn text_field<'a>(json: &'a str, key: &str) -> &'a str {
+    let pat = format!("\"{key}\":\"");
+    let start = json
+        .find(&pat)
+        .unwrap_or_else(|| panic!("no `{key}` in {json}"))
+        + pat.len();
+    let end = json[start..].find('"').unwrap();
+    &json[start..start + end]
+}
+
+#[test]
+fn run_reports_the_solver_its_steps_and_iterations() {
+    let out = tidepool(&[
+        "run",
+        "assets/scenes/dam_break.ron",
+        "--seconds",
+        "0.5",
+        "--set",
+        "solver.method=Dfsph",
+        "--set",
+        "solver.cfl=0.4",
+        "--set",
+        "solver.dt=0.005",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(text_field(&json, "solver"), "Dfsph", "{json}");
+    let (lo, mean, hi) = (
+        field(&json, "dt_min"),
+        field(&json, "dt_mean"),
+        field(&json, "dt_max"),
+    );
+    assert!(
+        lo > 0.0 && lo <= mean && mean <= hi && hi <= 0.005 + 1e-6,
+        "dt {lo} ≤ {mean} ≤ {hi} ≤ 0.005: {json}"
+    );
+    // DFSPH takes steps several times Müller's 1 ms; each costs a few solver iterations.
+    assert!(mean > 0.002, "mean dt {mean} s: {json}");
+    assert!(
+        (field(&json, "steps") - 0.5 / mean).abs() < 2.0,
+        "steps × dt_mean = sim time: {json}"
+    );
+    let it = field(&json, "iterations_mean");
+    assert!(
+        (1.0..100.0).contains(&it),
+        "iterations per step {it}: {json}"
+    );
+    // The mean |ρ − ρ0| of a splashing dam break is the free surface's deficit (DFSPH
+    // corrects compression only); the resting tank of `solvers` tests the bulk.
+    assert!(field(&json, "density_error_mean_pct") < 15.0, "{json}");
+    assert!(
+        json.contains("\"warnings\":[]"),
+        "a healthy run has no warning: {json}"
+    );
+    assert!(
+        json.contains("\"pressure\":"),
+        "stage_ms has the pressure stage: {json}"
+    );
+}
+
+#[test]
+fn a_run_that_blows_up_says_so() {
+    // Müller's method at ten times its stable step.
+    let out = tidepool(&[
+        "run",
+        "assets/scenes/dam_break.ron",
+        "--seconds",
+        "0.5",
+        "--set",
+        "solver.dt=0.01",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json = String::from_utf8(out.stdout).unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("warning: ") && stderr.contains("unstable"),
+        "stderr names the blow-up: {stderr}"
+    );
+    assert!(
+        json.contains("\"warnings\":[\"") && json.contains("unstable"),
+        "the summary carries it: {json}"
+    );
+    assert_eq!(text_field(&json, "solver"), "Muller2003");
+    assert_eq!(field(&json, "dt_min"), 0.01, "{json}");
+}

@@ -13,4 +13,5 @@ mod plugin;
 mod render;
 mod rigid;
 mod scenes;
+mod solvers;
 mod surface;

@@ -1,0 +1,405 @@
+//! Divergence-free SPH (Bender & Koschier 2015, "Divergence-free smoothed particle
+//! hydrodynamics", SCA; 2017, IEEE TVCG 23(3)): an implicit pressure found by two Jacobi
+//! solves per step, one that makes the velocity field divergence-free (algorithm 3) and one
+//! that keeps the density at ρ0 (algorithm 2), each with the per-particle factor α_i (eq. 9).
+//!
+//! Notation, with `∇W_ij = ∇_i W_spiky(x_i − x_j)` for fluid pairs (see [`grad`] for why
+//! not the density kernel's) and boundaries entering like in the density: box walls and rigid-body samples as `ρ0 ∇D_i` ([`crate::sph::boundary`],
+//! [`crate::sph::rigid`]), other fluids' particles as `m_o ∇W_io`, both at their own velocity:
+//!
+//! - density rate (continuity): `Dρ_i/Dt = Σ_j m (v_i − v_j)·∇W_ij + v_i·B_i − F_i`, with
+//!   `B_i = ρ0 ∇D_i + Σ_o m_o ∇W_io` and `F_i = ρ0 Σ_b V_b v_b·∇W_ib + Σ_o m_o v_o·∇W_io`;
+//! - pressure acceleration: `a_i = −Σ_j m (κ_i + κ_j) ∇W_ij − κ_i B_i`, with `κ = p/ρ²` (so
+//!   the physical pressure is `p_i = κ_i ρ_i²`);
+//! - Jacobi factor (eq. 9): keeping only `κ_i`, a change of `κ_i` changes `Dρ_i/Dt` by
+//!   `−dt κ_i S_i` with `S_i = |Σ_j m ∇W_ij + B_i|² + Σ_j |m ∇W_ij|²`; `α_i = 1 / S_i`.
+//!
+//! The constant-density solve predicts `ρ*_i = ρ_i + dt Dρ_i/Dt(v*)` and sets
+//! `κ_i = max(ρ*_i − ρ0, 0) α_i / dt²`; the divergence solve sets
+//! `κ_i = max(Dρ_i/Dt, 0) α_i / dt` (skipped for particles with fewer than 20 neighbours,
+//! the free surface, as in Bender & Koschier). Only compression is corrected: a free surface
+//! has no tension. The constant-density solve is warm-started from the last step's κ (which
+//! follows the cell sort), scaled by the `warm_start` knob. Rigid bodies receive the reaction of the `κ_i B_i` part
+//! through [`crate::sph::BoundarySet`]'s pressure gather.
+
+use crate::sph::boundary::WallTerms;
+use crate::sph::forces::{FluidNeighbour, fill};
+use crate::sph::grid::NeighbourGrid;
+use crate::sph::kernel::Kernels;
+use crate::sph::particles::ParticleSet;
+use glam::{Vec3, Vec3A};
+
+/// `∇_i W_spiky(x_i − x_j)` for `r = x_i − x_j` (eq. 21's gradient): the fluid pairs'
+/// gradient. Poly6's gradient vanishes as two particles meet, so under compression pairs
+/// clump, their α grows without bound and the solve explodes (measured: 10⁴ m/s bursts in a
+/// resting tank at dt = 5 ms); the spiky gradient is monotone (Müller et al. 2003, section
+/// 3.5). Boundaries keep their poly6 `∇D`, as their density share is poly6.
+#[inline(always)]
+fn grad(kernels: &Kernels, r: Vec3A) -> Vec3A {
+    let d2 = r.length_squared();
+    if d2 >= kernels.h * kernels.h || d2 < 1e-12 * kernels.h * kernels.h {
+        return Vec3A::ZERO;
+    }
+    let d = d2.sqrt();
+    r * (kernels.spiky_grad_magnitude(d) / d)
+}
+
+/// Fewer neighbours than this: the divergence solve leaves the particle alone (free surface).
+const MIN_NEIGHBOURS_DIVERGENCE: usize = 20;
+
+/// What one step's solves did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SolveStats {
+    /// Iterations of the constant-density solve (0 for explicit methods).
+    pub density_iterations: u32,
+    /// Iterations of the divergence-free solve.
+    pub divergence_iterations: u32,
+    /// The mean predicted compression when the density solve stopped, per cent of ρ0.
+    pub density_residual_pct: f32,
+    /// The mean compression rate × dt when the divergence solve stopped, per cent of ρ0.
+    pub divergence_residual_pct: f32,
+    /// Whether a solve stopped at its iteration limit before reaching its tolerance.
+    pub hit_iteration_limit: bool,
+}
+
+/// The per-particle state DFSPH owns, in the fluid's cell order (reordered with it).
+#[derive(Clone, Debug, Default)]
+pub struct DfsphState {
+    /// α_i (eq. 9), in m⁸/kg².
+    alpha: Vec<f32>,
+    /// B_i: the boundaries' and other fluids' mass gradient, in kg/m⁴.
+    boundary_gradient: Vec<Vec3A>,
+    /// F_i: their mass flux, in kg/(m³ s).
+    boundary_flux: Vec<f32>,
+    /// κ of the current iteration, in m⁵/(kg s²).
+    kappa: Vec<f32>,
+    /// Σ κ of this step's constant-density solve (warm start of the next), m⁵/(kg s²).
+    kappa_density: Vec<f32>,
+    /// Σ κ of this step's divergence solve, as an acceleration over dt, m⁵/(kg s²).
+    kappa_divergence: Vec<f32>,
+    /// Scratch: compression per particle.
+    error: Vec<f32>,
+    /// Scratch: velocities being corrected, and the next iterate.
+    velocity: Vec<Vec3A>,
+    next_velocity: Vec<Vec3A>,
+    /// `m ∇W_ij` of every neighbour pair of this step, in neighbour-list order: computed once
+    /// in [`DfsphState::prepare`], read by every iteration (each iteration then gathers only
+    /// the neighbours' velocity or κ; measured 2.4× faster per iteration than recomputing).
+    pair_gradient: Vec<Vec3A>,
+    /// `pair_start[i]..pair_start[i + 1]` indexes `pair_gradient` for particle i.
+    pair_start: Vec<u32>,
+}
+
+/// What the solves read, fixed for the step.
+pub struct DfsphInput<'a> {
+    /// The fluid's neighbour grid (lists of this step).
+    pub grid: &'a NeighbourGrid,
+    /// Kernels of the fluid.
+    pub kernels: &'a Kernels,
+    /// Particle mass in kg.
+    pub mass: f32,
+    /// ρ0 in kg/m³.
+    pub rest_density: f32,
+    /// The wall terms of the density pass (box and bodies).
+    pub walls: &'a [WallTerms],
+    /// Run on rayon's pool.
+    pub parallel: bool,
+    /// The smallest `S_i` (see the module documentation) a particle may have, in kg²/m⁸:
+    /// that of a pair at one spacing. Coincident or isolated particles have a vanishing
+    /// `S_i`, and `α_i = 1/S_i` would turn a small density error into an unbounded κ.
+    pub s_floor: f32,
+}
+
+impl DfsphInput<'_> {
+    /// [`DfsphInput::s_floor`] for particles of mass `mass` at `spacing`.
+    pub fn floor_for(kernels: &Kernels, mass: f32, spacing: f32) -> f32 {
+        let g = mass * kernels.spiky_grad_magnitude(spacing);
+        2.0 * g * g
+    }
+}
+
+impl DfsphState {
+    /// Resizes to `n` particles (new ones start with no warm start) and reorders the
+    /// persistent state by `order` (new index k holds old particle `order[k]`), if given.
+    pub fn follow(&mut self, n: usize, order: Option<&[u32]>) {
+        self.kappa_density.resize(n, 0.0);
+        if let Some(order) = order {
+            debug_assert_eq!(order.len(), n);
+            self.error.clear();
+            self.error
+                .extend(order.iter().map(|&i| self.kappa_density[i as usize]));
+            std::mem::swap(&mut self.error, &mut self.kappa_density);
+        }
+        for v in [
+            &mut self.alpha,
+            &mut self.boundary_flux,
+            &mut self.kappa,
+            &mut self.kappa_divergence,
+            &mut self.error,
+        ] {
+            v.resize(n, 0.0);
+        }
+        self.boundary_gradient.resize(n, Vec3A::ZERO);
+        self.velocity.resize(n, Vec3A::ZERO);
+        self.next_velocity.resize(n, Vec3A::ZERO);
+    }
+
+    /// Forgets the warm start (parameters changed, fluid replaced).
+    pub fn reset(&mut self) {
+        self.kappa_density.iter_mut().for_each(|k| *k = 0.0);
+    }
+
+    /// The total κ = p/ρ² this step applied (both solves), per particle.
+    pub fn kappa_total(&self, i: usize) -> f32 {
+        self.kappa_density[i] + self.kappa_divergence[i]
+    }
+
+    /// α_i, B_i and F_i at the step's positions (one neighbour loop), with the other fluids'
+    /// particles counted as moving boundaries.
+    pub fn prepare(
+        &mut self,
+        input: &DfsphInput,
+        particles: &ParticleSet,
+        others: &[FluidNeighbour],
+    ) {
+        let n = particles.len();
+        self.follow(n, None);
+        let DfsphInput {
+            grid,
+            kernels,
+            mass,
+            rest_density: rho0,
+            walls,
+            parallel,
+            s_floor,
+        } = *input;
+        let position = grid.aligned_positions();
+        let mut bf: Vec<(Vec3A, f32)> = vec![(Vec3A::ZERO, 0.0); n];
+        fill(parallel, &mut bf, |i| {
+            let xi = position[i];
+            let w = &walls[i];
+            let mut b = Vec3A::from(w.density_gradient) * rho0;
+            let mut f = rho0 * w.boundary_flux;
+            for o in others.iter().filter(|o| o.has_density) {
+                let k = o.pair_kernels(kernels);
+                let (mut g, mut fl) = (Vec3A::ZERO, 0.0);
+                o.grid.for_each_within(xi.into(), k.h, |j, _| {
+                    let r = xi - Vec3A::from_vec4(o.passes.position_pw[j]);
+                    let gr = grad(&k, r);
+                    g += gr;
+                    fl += Vec3A::from_vec4(o.passes.velocity_w[j]).dot(gr);
+                });
+                b += g * o.mass;
+                f += fl * o.mass;
+            }
+            (b, f)
+        });
+        for (i, (b, f)) in bf.into_iter().enumerate() {
+            self.boundary_gradient[i] = b;
+            self.boundary_flux[i] = f;
+        }
+        // The pairs' gradients, once per step.
+        self.pair_start.clear();
+        self.pair_start.push(0);
+        let mut total = 0u32;
+        for i in 0..n {
+            total += grid.neighbours(i).len() as u32;
+            self.pair_start.push(total);
+        }
+        self.pair_gradient.resize(total as usize, Vec3A::ZERO);
+        {
+            let mut slices: Vec<&mut [Vec3A]> = Vec::with_capacity(n);
+            let mut rest = self.pair_gradient.as_mut_slice();
+            for i in 0..n {
+                let (a, b) = rest.split_at_mut(grid.neighbours(i).len());
+                slices.push(a);
+                rest = b;
+            }
+            let per = |(i, out): (usize, &mut &mut [Vec3A])| {
+                let xi = position[i];
+                for (g, &j) in out.iter_mut().zip(grid.neighbours(i)) {
+                    *g = grad(kernels, xi - position[j as usize]) * mass;
+                }
+            };
+            if parallel {
+                use rayon::prelude::*;
+                slices
+                    .par_iter_mut()
+                    .enumerate()
+                    .with_min_len(256)
+                    .for_each(per);
+            } else {
+                slices.iter_mut().enumerate().for_each(per);
+            }
+        }
+        let (bgrad, pg, start) = (
+            &self.boundary_gradient,
+            &self.pair_gradient,
+            &self.pair_start,
+        );
+        fill(parallel, &mut self.alpha, |i| {
+            let (mut sum, mut sum2) = (bgrad[i], 0.0_f32);
+            for g in &pg[start[i] as usize..start[i + 1] as usize] {
+                sum += *g;
+                sum2 += g.length_squared();
+            }
+            (sum.length_squared() + sum2).max(s_floor).recip()
+        });
+    }
+
+    /// Dρ_i/Dt at the velocities `v` (see the module documentation).
+    #[inline]
+    fn density_rate(&self, input: &DfsphInput, v: &[Vec3A], i: usize) -> f32 {
+        let vi = v[i];
+        let range = self.pair_start[i] as usize..self.pair_start[i + 1] as usize;
+        let mut rate = 0.0;
+        for (g, &j) in self.pair_gradient[range]
+            .iter()
+            .zip(input.grid.neighbours(i))
+        {
+            rate += (vi - v[j as usize]).dot(*g);
+        }
+        rate + vi.dot(self.boundary_gradient[i]) - self.boundary_flux[i]
+    }
+
+    /// `v_i −= dt (Σ_j m (κ_i + κ_j) ∇W_ij + κ_i B_i)` for the current κ (Jacobi: every
+    /// particle reads the κ of this iteration), and the solve's total `+= κ`.
+    fn apply(&mut self, input: &DfsphInput, dt: f32, density: bool) {
+        let (kappa, bgrad, v) = (&self.kappa, &self.boundary_gradient, &self.velocity);
+        let (pg, start) = (&self.pair_gradient, &self.pair_start);
+        fill(input.parallel, &mut self.next_velocity, |i| {
+            let ki = kappa[i];
+            let mut a = Vec3A::ZERO;
+            let range = start[i] as usize..start[i + 1] as usize;
+            for (g, &j) in pg[range].iter().zip(input.grid.neighbours(i)) {
+                a += *g * (ki + kappa[j as usize]);
+            }
+            v[i] - (a + bgrad[i] * ki) * dt
+        });
+        std::mem::swap(&mut self.velocity, &mut self.next_velocity);
+        let total = if density {
+            &mut self.kappa_density
+        } else {
+            &mut self.kappa_divergence
+        };
+        for (t, k) in total.iter_mut().zip(kappa) {
+            *t += *k;
+        }
+    }
+
+    /// The divergence-free solve on the particles' velocities (algorithm 3), at the step's
+    /// positions; writes the corrected velocities back.
+    pub fn divergence_solve(
+        &mut self,
+        input: &DfsphInput,
+        velocity: &mut [Vec3],
+        dt: f32,
+        tolerance_pct: f32,
+        max_iterations: u32,
+        stats: &mut SolveStats,
+    ) {
+        let n = velocity.len();
+        self.kappa_divergence.iter_mut().for_each(|k| *k = 0.0);
+        if n == 0 {
+            return;
+        }
+        for (w, v) in self.velocity.iter_mut().zip(velocity.iter()) {
+            *w = (*v).into();
+        }
+        let rho0 = input.rest_density;
+        let mut iterations = 0;
+        let mut residual;
+        loop {
+            let v = std::mem::take(&mut self.velocity);
+            let mut kappa = std::mem::take(&mut self.kappa);
+            let mut err = std::mem::take(&mut self.error);
+            fill(input.parallel, &mut err, |i| {
+                if input.grid.neighbours(i).len() < MIN_NEIGHBOURS_DIVERGENCE {
+                    0.0
+                } else {
+                    self.density_rate(input, &v, i).max(0.0)
+                }
+            });
+            let alpha = &self.alpha;
+            fill(input.parallel, &mut kappa, |i| err[i] * alpha[i] / dt);
+            residual = err.iter().map(|&e| e as f64).sum::<f64>() / n as f64 * dt as f64
+                / rho0 as f64
+                * 100.0;
+            self.velocity = v;
+            self.kappa = kappa;
+            self.error = err;
+            if residual <= tolerance_pct as f64 || iterations >= max_iterations {
+                break;
+            }
+            self.apply(input, dt, false);
+            iterations += 1;
+        }
+        stats.divergence_iterations = iterations;
+        stats.divergence_residual_pct = residual as f32;
+        stats.hit_iteration_limit |= residual > tolerance_pct as f64;
+        for (v, w) in velocity.iter_mut().zip(&self.velocity) {
+            *v = (*w).into();
+        }
+    }
+
+    /// The constant-density solve (algorithm 2) on the predicted velocities `velocity` (after
+    /// the non-pressure forces), warm-started from `warm_start` × the last step's κ; writes
+    /// the corrected velocities back.
+    #[allow(clippy::too_many_arguments)]
+    pub fn density_solve(
+        &mut self,
+        input: &DfsphInput,
+        density: &[f32],
+        velocity: &mut [Vec3],
+        dt: f32,
+        knobs: &crate::sph::pressure::DfsphParams,
+        stats: &mut SolveStats,
+    ) {
+        let (tolerance_pct, max_iterations) = (knobs.density_tolerance_pct, knobs.max_iterations);
+        let n = velocity.len();
+        if n == 0 {
+            return;
+        }
+        for (w, v) in self.velocity.iter_mut().zip(velocity.iter()) {
+            *w = (*v).into();
+        }
+        // Warm start: κ = p/ρ² does not depend on dt, so the last step's is a good guess of
+        // this one's; a fraction of it (`warm_start`), as all of it overshoots.
+        std::mem::swap(&mut self.kappa, &mut self.kappa_density);
+        let w = knobs.warm_start;
+        self.kappa.iter_mut().for_each(|k| *k *= w);
+        self.kappa_density.iter_mut().for_each(|k| *k = 0.0);
+        self.apply(input, dt, true);
+        let rho0 = input.rest_density;
+        let mut iterations = 0;
+        let mut residual;
+        loop {
+            let v = std::mem::take(&mut self.velocity);
+            let mut kappa = std::mem::take(&mut self.kappa);
+            let mut err = std::mem::take(&mut self.error);
+            fill(input.parallel, &mut err, |i| {
+                (density[i] + dt * self.density_rate(input, &v, i) - rho0).max(0.0)
+            });
+            let alpha = &self.alpha;
+            let inv_dt2 = 1.0 / (dt * dt);
+            fill(input.parallel, &mut kappa, |i| err[i] * alpha[i] * inv_dt2);
+            residual = err.iter().map(|&e| e as f64).sum::<f64>() / n as f64 / rho0 as f64 * 100.0;
+            self.velocity = v;
+            self.kappa = kappa;
+            self.error = err;
+            // At least one correction (Bender & Koschier iterate at least twice).
+            if (residual <= tolerance_pct as f64 && iterations >= 1) || iterations >= max_iterations
+            {
+                break;
+            }
+            self.apply(input, dt, true);
+            iterations += 1;
+        }
+        stats.density_iterations = iterations;
+        stats.density_residual_pct = residual as f32;
+        stats.hit_iteration_limit |= residual > tolerance_pct as f64;
+        for (v, w) in velocity.iter_mut().zip(&self.velocity) {
+            *v = (*w).into();
+        }
+    }
+}

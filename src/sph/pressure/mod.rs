@@ -1,0 +1,150 @@
+//! Pressure solvers: the rungs of the speed-versus-accuracy ladder, behind one seam.
+//!
+//! Every method shares the kernels, the neighbour grid, the boundaries (box walls and rigid
+//! bodies, [`super::boundary`] and [`super::rigid`]) and the non-pressure forces (viscosity,
+//! surface tension, [`super::forces`]); they differ only in how the pressure is found:
+//!
+//! | method | paper | pressure | time step |
+//! |---|---|---|---|
+//! | [`PressureMethod::Muller2003`] | Müller, Charypar & Gross 2003 | ideal gas, `k (ρ − ρ0)` (eq. 12) | sound speed `√(k/2)` |
+//! | [`PressureMethod::Tait`] | Becker & Teschner 2007 | Tait, `B ((ρ/ρ0)⁷ − 1)` | sound speed `c` |
+//! | [`PressureMethod::Dfsph`] | Bender & Koschier 2015/2017 | implicit: divergence-free and constant-density solves | fluid speed only |
+//!
+//! The explicit methods ([`eos`]) compute the pressure from the density and apply it in the
+//! fused force pass of [`super::forces`]; DFSPH ([`dfsph`]) solves for it after the
+//! non-pressure forces, iterating until the predicted density error is below its tolerance.
+//!
+//! **Pressure in the output.** [`super::ParticleSet::pressure`] is the physical pressure for
+//! every method: at rest it equals `ρ0 g d` at depth `d`. Eq. 10's symmetric form
+//! `−Σ m (p_i + p_j)/(2ρ_j) ∇W` yields `½ ∇p / ρ` in the bulk (the `p_i` half sums to zero
+//! there), so the explicit methods put twice the physical pressure into it: for Müller's
+//! method the state equation's `k (ρ − ρ0)` is what the force sees and `½ k (ρ − ρ0)` is the
+//! pressure it applies, which is what is stored. One more factor: on the particle lattice at
+//! h = 2 spacings the spiky-gradient sums recover a pressure gradient only to
+//! [`super::fluid::lattice_gradient_factor`] (≈ 0.9), so the stored pressure is the computed
+//! one times that factor, the pressure whose gradient the force applied (a resting tank then
+//! reads `ρ0 g d` within a few per cent for every method, tested).
+
+pub mod dfsph;
+pub mod eos;
+
+pub use dfsph::{DfsphState, SolveStats};
+
+use super::params::{ParamError, positive};
+
+/// Knobs of [`PressureMethod::Tait`] (Becker & Teschner 2007, "Weakly compressible SPH for
+/// free surface flows", eq. 7).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TaitParams {
+    /// Speed of sound c in m/s; `B = ρ0 c² / 7`. Default 30: ten times the fastest flow of a
+    /// 45 cm dam break (√(2 g H) ≈ 3 m/s), so the density varies by about (v/c)² = 1 %.
+    pub speed_of_sound: f32,
+}
+
+impl Default for TaitParams {
+    fn default() -> Self {
+        Self {
+            speed_of_sound: 30.0,
+        }
+    }
+}
+
+/// Knobs of [`PressureMethod::Dfsph`] (Bender & Koschier 2017, "Divergence-free SPH for
+/// incompressible and viscous fluids", IEEE TVCG 23(3), algorithms 2 and 3).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DfsphParams {
+    /// The constant-density solve stops when the mean predicted compression
+    /// `max(ρ* − ρ0, 0) / ρ0` is below this, in per cent. Default 0.1 (Bender & Koschier use
+    /// 0.01-0.1 %).
+    pub density_tolerance_pct: f32,
+    /// The divergence-free solve stops when the mean compression rate times dt,
+    /// `max(Dρ/Dt, 0) dt / ρ0`, is below this, in per cent. Default 0.1.
+    pub divergence_tolerance_pct: f32,
+    /// Run the divergence-free solve (it keeps large steps stable). Default true.
+    pub divergence: bool,
+    /// The most iterations of each solve. Default 100. A solve that stops here reports it.
+    pub max_iterations: u32,
+    /// The fraction of the last step's κ that starts the constant-density solve, in [0, 1]
+    /// (Bender & Koschier 2017, section 4.3, warm start). Default 0.5: measured on a resting
+    /// 3000-particle tank at dt = 5 ms, 0.5 takes 12 iterations a step; 1 overshoots (the
+    /// clamped solve cannot pull the expanded particles back) and stalls at the iteration
+    /// limit.
+    pub warm_start: f32,
+}
+
+impl Default for DfsphParams {
+    fn default() -> Self {
+        Self {
+            density_tolerance_pct: 0.1,
+            divergence_tolerance_pct: 0.1,
+            divergence: true,
+            max_iterations: 100,
+            warm_start: 0.5,
+        }
+    }
+}
+
+/// Which pressure solver a fluid uses, with its knobs. See the module documentation.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub enum PressureMethod {
+    /// The paper's ideal-gas pressure (eq. 12) with the gas constant
+    /// [`super::FluidParams::gas_constant`]; explicit, needs dt ≈ 1 ms at 2 cm.
+    #[default]
+    Muller2003,
+    /// Tait's equation of state (weakly compressible SPH); explicit.
+    Tait(TaitParams),
+    /// Divergence-free SPH; implicit (iterative), large time steps.
+    Dfsph(DfsphParams),
+}
+
+impl PressureMethod {
+    /// The method's name as in scene files (`solver.method`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            PressureMethod::Muller2003 => "Muller2003",
+            PressureMethod::Tait(_) => "Tait",
+            PressureMethod::Dfsph(_) => "Dfsph",
+        }
+    }
+
+    /// Whether the pressure is found by an iterative solve (after the non-pressure forces)
+    /// rather than from a state equation in the force pass.
+    pub fn is_implicit(&self) -> bool {
+        matches!(self, PressureMethod::Dfsph(_))
+    }
+
+    /// Checks the knobs; the error names `method.knob`.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        match self {
+            PressureMethod::Muller2003 => Ok(()),
+            PressureMethod::Tait(t) => positive("tait.speed_of_sound", t.speed_of_sound, "m/s"),
+            PressureMethod::Dfsph(d) => {
+                positive(
+                    "dfsph.density_tolerance_pct",
+                    d.density_tolerance_pct,
+                    "per cent",
+                )?;
+                positive(
+                    "dfsph.divergence_tolerance_pct",
+                    d.divergence_tolerance_pct,
+                    "per cent",
+                )?;
+                if !(0.0..=1.0).contains(&d.warm_start) {
+                    return Err(ParamError {
+                        field: "dfsph.warm_start",
+                        value: d.warm_start.to_string(),
+                        expected: "a fraction in [0, 1]".into(),
+                    });
+                }
+                if d.max_iterations == 0 || d.max_iterations > 10_000 {
+                    return Err(ParamError {
+                        field: "dfsph.max_iterations",
+                        value: d.max_iterations.to_string(),
+                        expected: "1 to 10000 iterations".into(),
+                    });
+                }
+                Ok(())
+            }
+        }
+    }
+}

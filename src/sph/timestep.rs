@@ -1,0 +1,164 @@
+//! The time-step controller: with [`FluidParams::cfl`] set, each step takes the largest dt
+//! that every stability criterion of the fluid's method allows, within
+//! [`FluidParams::dt_min`] .. [`FluidParams::dt`]; without it, every step is `dt`.
+//!
+//! Criteria (h the smoothing radius, C the Courant number):
+//! - Courant: `dt ≤ C h / (c + v_max)`, with `c` the speed of sound of the explicit methods
+//!   ([`super::pressure::eos::sound_speed`]) and 0 for the implicit ones, which need only the
+//!   flow speed (Bender & Koschier 2017, section 4);
+//! - forces: `dt ≤ 0.25 √(h / a_max)` with the last step's largest acceleration (Monaghan
+//!   1992, "Smoothed particle hydrodynamics", ARAA 30, eq. 4.12; Becker & Teschner 2007,
+//!   eq. 9), for the implicit methods too (a force field of 10⁴ g otherwise throws particles
+//!   500 m/s in one 5 ms step);
+//! - viscosity: `dt ≤ 0.04 h² ρ0 / μ`, the explicit diffusion limit of eq. 14: the viscosity
+//!   kernel's Laplacian (eq. 22) summed over a full neighbourhood is `15 ν / h²`, a pair's
+//!   stiffest mode decays at up to twice that, and explicit Euler needs `dt λ < 2` (measured:
+//!   0.125 h² ρ0/μ, Monaghan's usual constant, blows up at μ = 2000 Pa·s);
+//! - surface tension: `dt ≤ √(ρ0 h³ / (2π σ))` (Brackbill, Kothe & Zemach 1992, eq. 61).
+
+use super::fluid::Fluid;
+use super::params::FluidParams;
+use super::pressure::eos::sound_speed;
+use rayon::prelude::*;
+
+/// The step the controller chose, and why.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DtChoice {
+    /// The step in seconds.
+    pub dt: f32,
+    /// The criterion that set it: `"fixed"`, `"max"` (dt), `"courant"`, `"forces"`,
+    /// `"viscosity"`, `"surface_tension"` or `"min"` (dt_min: the criteria wanted less).
+    pub limit: &'static str,
+    /// What the criteria allowed before the clamp to `dt_min .. dt`, in seconds.
+    pub wanted: f32,
+}
+
+/// The largest speed and acceleration of `fluid`'s particles (the last step's acceleration).
+pub fn extremes(fluid: &Fluid) -> (f32, f32) {
+    let p = &fluid.particles;
+    let max2 = |v: &[glam::Vec3]| -> f32 {
+        if fluid.params().parallel {
+            v.par_iter()
+                .with_min_len(4096)
+                .map(|x| x.length_squared())
+                .reduce(|| 0.0, f32::max)
+        } else {
+            v.iter().map(|x| x.length_squared()).fold(0.0, f32::max)
+        }
+    };
+    (max2(&p.velocity).sqrt(), max2(&p.acceleration).sqrt())
+}
+
+/// The step `fluid` may take next (see the module documentation).
+pub fn max_dt(fluid: &Fluid) -> DtChoice {
+    let params = fluid.params();
+    let Some(c) = params.cfl else {
+        return DtChoice {
+            dt: params.dt,
+            limit: "fixed",
+            wanted: params.dt,
+        };
+    };
+    let (v_max, a_max) = extremes(fluid);
+    choose(params, c, v_max, a_max)
+}
+
+/// [`max_dt`] for given extremes (Courant number `c`, largest speed and acceleration).
+pub fn choose(params: &FluidParams, c: f32, v_max: f32, a_max: f32) -> DtChoice {
+    let h = params.smoothing_radius;
+    let mut best = (f32::INFINITY, "max");
+    let mut limit = |dt: f32, name: &'static str| {
+        if dt.is_finite() && dt < best.0 {
+            best = (dt, name);
+        } else if dt.is_nan() {
+            best = (0.0, name);
+        }
+    };
+    let sound = sound_speed(params).unwrap_or(0.0);
+    let speed = sound
+        + if v_max.is_finite() {
+            v_max
+        } else {
+            f32::INFINITY
+        };
+    if speed > 0.0 {
+        limit(c * h / speed, "courant");
+    }
+    if a_max > 0.0 {
+        limit(0.25 * (h / a_max).sqrt(), "forces");
+    }
+    if params.models.viscosity && params.viscosity > 0.0 {
+        limit(
+            0.04 * h * h * params.rest_density / params.viscosity,
+            "viscosity",
+        );
+    }
+    if params.models.surface_tension && params.surface_tension > 0.0 {
+        limit(
+            (params.rest_density * h * h * h
+                / (2.0 * std::f32::consts::PI * params.surface_tension))
+                .sqrt(),
+            "surface_tension",
+        );
+    }
+    let (wanted, name) = best;
+    if wanted >= params.dt {
+        DtChoice {
+            dt: params.dt,
+            limit: "max",
+            wanted,
+        }
+    } else if wanted < params.dt_min {
+        DtChoice {
+            dt: params.dt_min,
+            limit: "min",
+            wanted,
+        }
+    } else {
+        DtChoice {
+            dt: wanted,
+            limit: name,
+            wanted,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sph::pressure::{DfsphParams, PressureMethod};
+
+    #[test]
+    fn each_criterion_limits_the_step() {
+        let mut p = FluidParams::water();
+        p.dt = 0.01;
+        // Müller at rest: the sound speed √(k/2) = 14.1 m/s sets dt = 0.4 h / c = 1.13 ms.
+        let d = choose(&p, 0.4, 0.0, 9.81);
+        assert_eq!(d.limit, "courant");
+        assert!((d.dt - 0.4 * 0.04 / 200f32.sqrt()).abs() < 1e-6, "{d:?}");
+        // DFSPH at rest: no sound speed, nothing limits below dt.
+        p.method = PressureMethod::Dfsph(DfsphParams::default());
+        let d = choose(&p, 0.4, 0.0, 9.81);
+        assert_eq!((d.dt, d.limit), (0.01, "max"));
+        // ... and at 4 m/s the Courant limit 0.4 h / v = 4 ms.
+        let d = choose(&p, 0.4, 4.0, 9.81);
+        assert_eq!(d.limit, "courant");
+        assert!((d.dt - 0.004).abs() < 1e-6, "{d:?}");
+        // Viscosity × 1000: 0.04 h² ρ0 / μ = 32 µs.
+        p.viscosity = 2000.0;
+        let d = choose(&p, 0.4, 0.0, 9.81);
+        assert_eq!(d.limit, "viscosity");
+        assert!(
+            (d.dt - 0.04 * 0.0016 * 998.29 / 2000.0).abs() < 1e-7,
+            "{d:?}"
+        );
+        // Below dt_min the step is dt_min, and says so.
+        p.dt_min = 0.001;
+        let d = choose(&p, 0.4, 0.0, 9.81);
+        assert_eq!((d.dt, d.limit), (0.001, "min"));
+        assert!(d.wanted < 0.001);
+        // A non-finite speed (a diverged state) gives the smallest step.
+        let d = choose(&p, 0.4, f32::NAN, 9.81);
+        assert_eq!(d.limit, "min");
+    }
+}

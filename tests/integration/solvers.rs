@@ -1,0 +1,416 @@
+//! The same physical tests for every pressure solver of the ladder (Müller 2003, Tait,
+//! DFSPH), written once and run per solver: a resting tank (density error, hydrostatic
+//! pressure), a dam break (front speed, energy), and stability at the extremes (no NaN, no
+//! particle lost or outside, bounded energy, and a warning where the input is unreasonable).
+
+use glam::Vec3;
+use tidepool::sph::health::{HealthInput, HealthMonitor, WarningKind, check};
+use tidepool::sph::{
+    BoxContainer, DfsphParams, FieldKind, Fluid, FluidParams, FluidStats, ForceField,
+    PressureMethod, Solver, TaitParams, max_dt, scenario,
+};
+
+/// Steps `fluid` until `seconds`, checking its health every 10 steps.
+fn run(
+    fluid: &mut Fluid,
+    container: &BoxContainer,
+    fields: &[ForceField],
+    seconds: f64,
+    monitor: &mut HealthMonitor,
+) -> Solver {
+    let mut solver = Solver::new();
+    run_with(&mut solver, fluid, container, fields, seconds, monitor);
+    solver
+}
+
+/// [`run`] with a given workspace (kept across calls, with its warm start).
+fn run_with(
+    solver: &mut Solver,
+    fluid: &mut Fluid,
+    container: &BoxContainer,
+    fields: &[ForceField],
+    seconds: f64,
+    monitor: &mut HealthMonitor,
+) {
+    let mut k = 0u64;
+    while fluid.time() < seconds - 1e-9 {
+        let choice = max_dt(fluid);
+        solver.step(fluid, container, fields).expect("valid step");
+        k += 1;
+        if k.is_multiple_of(10) {
+            let st = FluidStats::measure(fluid, container);
+            monitor.record(check(&HealthInput {
+                stats: &st,
+                dt: choice.dt,
+                h: fluid.kernels().h,
+                choice: fluid.params().cfl.map(|_| choice),
+                solve: &solver.last_solve,
+                time: fluid.time(),
+            }));
+        }
+    }
+}
+
+/// The least-squares slope of pressure against depth below the free surface, over the
+/// particles at least `margin` from the walls, the floor and the surface, in Pa/m.
+fn hydrostatic_slope(fluid: &Fluid, c: &BoxContainer, margin: f32) -> f64 {
+    let p = &fluid.particles;
+    let top = p.position.iter().map(|x| x.y).fold(f32::MIN, f32::max);
+    let (mut sx, mut sy, mut sxx, mut sxy, mut n) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for (x, pr) in p.position.iter().zip(&p.pressure) {
+        let inside = x.x > c.min.x + margin
+            && x.z > c.min.z + margin
+            && x.x < c.max.x - margin
+            && x.z < c.max.z - margin
+            && x.y > c.min.y + margin
+            && x.y < top - margin;
+        if inside {
+            let (d, pr) = ((top - x.y) as f64, *pr as f64);
+            sx += d;
+            sy += pr;
+            sxx += d * d;
+            sxy += d * pr;
+            n += 1.0;
+        }
+    }
+    assert!(n > 50.0, "only {n} interior particles");
+    (n * sxy - sx * sy) / (n * sxx - sx * sx)
+}
+
+/// The checks every extreme case must pass, whatever its warnings.
+fn assert_contained(name: &str, case: &str, fluid: &Fluid, c: &BoxContainer, n0: usize) {
+    let st = FluidStats::measure(fluid, c);
+    assert_eq!(st.nan_count, 0, "{name}, {case}: non-finite particles");
+    assert_eq!(st.outside, 0, "{name}, {case}: particles outside the box");
+    assert_eq!(fluid.len(), n0, "{name}, {case}: particle count changed");
+}
+
+/// The tests, instantiated once per solver below.
+macro_rules! solver_tests {
+    ($($module:ident: $params:expr, density_limit_pct: $limit:expr;)*) => {$(
+        mod $module {
+            use super::*;
+
+            fn params() -> FluidParams {
+                $params
+            }
+
+            #[test]
+            fn resting_tank_holds_rest_density_with_hydrostatic_pressure() {
+                resting_tank(stringify!($module), params(), $limit);
+            }
+
+            #[test]
+            fn dam_break_front_runs_at_a_physical_speed_and_energy_never_grows() {
+                dam_break(stringify!($module), params());
+            }
+
+            #[test]
+            fn adaptive_steps_keep_extreme_inputs_stable() {
+                extremes_with_cfl(stringify!($module), params());
+            }
+
+            #[test]
+            fn fixed_steps_ten_times_too_long_are_reported() {
+                too_long_fixed_step(stringify!($module), params());
+            }
+        }
+    )*};
+}
+
+solver_tests! {
+    muller2003: FluidParams::water(), density_limit_pct: 2.0;
+    tait: FluidParams {
+        method: PressureMethod::Tait(TaitParams::default()),
+        cfl: Some(0.4),
+        dt: 0.002,
+        ..FluidParams::water()
+    }, density_limit_pct: 1.0;
+    dfsph: FluidParams {
+        method: PressureMethod::Dfsph(DfsphParams::default()),
+        cfl: Some(0.4),
+        dt: 0.005,
+        ..FluidParams::water()
+    }, density_limit_pct: 0.5;
+}
+
+fn resting_tank(name: &str, params: FluidParams, limit_pct: f64) {
+    // 2000 particles, 26 cm of water: settle for 1 s, then measure over 0.5 s.
+    let mut s = scenario::resting_tank(params, 2000, 1.0).unwrap();
+    let n0 = s.fluid.len();
+    let mut monitor = HealthMonitor::default();
+    let mut solver = Solver::new();
+    run_with(
+        &mut solver,
+        &mut s.fluid,
+        &s.container,
+        &[],
+        1.0,
+        &mut monitor,
+    );
+    // The pressure at rest is a time mean: the weakly compressible methods keep ringing
+    // acoustically (Tait's instantaneous slope swings by ±10 % at 1-3 s).
+    let (mut slope, samples) = (0.0, 10);
+    for k in 1..=samples {
+        run_with(
+            &mut solver,
+            &mut s.fluid,
+            &s.container,
+            &[],
+            1.0 + 0.05 * k as f64,
+            &mut monitor,
+        );
+        slope += hydrostatic_slope(&s.fluid, &s.container, 0.06) / samples as f64;
+    }
+    assert_contained(name, "resting tank", &s.fluid, &s.container, n0);
+    assert!(
+        monitor.is_healthy(),
+        "{name}: a resting tank raised {:?}",
+        monitor.warnings()
+    );
+    let st = FluidStats::measure(&s.fluid, &s.container);
+    assert!(
+        st.density_error_mean_pct < limit_pct,
+        "{name}: mean density error {:.3} % (limit {limit_pct} %)",
+        st.density_error_mean_pct
+    );
+    let v_rms = (2.0 * st.kinetic_energy / (s.fluid.particle_mass() as f64 * n0 as f64)).sqrt();
+    assert!(
+        v_rms < 0.1 && st.max_speed < 0.5,
+        "{name}: the tank still moves, rms {v_rms:.3} m/s, max {:.3} m/s",
+        st.max_speed
+    );
+    // The exported pressure is physical for every solver: dp/dd = ρ0 g.
+    let rho0_g = (s.fluid.params().rest_density * 9.81) as f64;
+    assert!(
+        (slope / rho0_g - 1.0).abs() < 0.05,
+        "{name}: mean dp/dd = {slope:.0} Pa/m = {:.3} ρ0 g, expected ρ0 g within 5 %",
+        slope / rho0_g
+    );
+}
+
+fn dam_break(name: &str, params: FluidParams) {
+    let mut s = scenario::dam_break(params, 1000).unwrap();
+    let n0 = s.fluid.len();
+    let height = s
+        .fluid
+        .particles
+        .position
+        .iter()
+        .map(|p| p.y)
+        .fold(0.0_f32, f32::max) as f64;
+    let x0 = s
+        .fluid
+        .particles
+        .position
+        .iter()
+        .map(|p| p.x)
+        .fold(f32::MIN, f32::max);
+    let e0 = FluidStats::measure(&s.fluid, &s.container).mechanical_energy();
+    let wall = s.container.max.x;
+    let mut t_wall = None;
+    let mut monitor = HealthMonitor::default();
+    let mut solver = Solver::new();
+    let mut t = 0.0;
+    for _ in 0..50 {
+        t += 0.02;
+        run_with(
+            &mut solver,
+            &mut s.fluid,
+            &s.container,
+            &[],
+            t,
+            &mut monitor,
+        );
+        let st = FluidStats::measure(&s.fluid, &s.container);
+        let e = st.mechanical_energy();
+        // The lattice starts slightly over-dense against the walls; the stiffer methods turn
+        // that stored energy into motion in the first steps (Tait: +3 %), then it decays.
+        assert!(
+            e <= e0 * 1.05,
+            "{name}: energy grew to {:.4} E0 at t = {t:.2} s",
+            e / e0
+        );
+        let front = s
+            .fluid
+            .particles
+            .position
+            .iter()
+            .map(|p| p.x)
+            .fold(f32::MIN, f32::max);
+        if t_wall.is_none() && front >= wall - 1e-4 {
+            t_wall = Some(t);
+        }
+    }
+    assert_contained(name, "dam break", &s.fluid, &s.container, n0);
+    assert!(
+        monitor.is_healthy(),
+        "{name}: a dam break raised {:?}",
+        monitor.warnings()
+    );
+    let t_wall = t_wall.unwrap_or_else(|| panic!("{name}: the front never reached the wall"));
+    let speed = (wall - x0) as f64 / t_wall;
+    let c = (9.81 * height).sqrt();
+    assert!(
+        speed < 2.0 * c && speed > 0.5 * c,
+        "{name}: front speed {speed:.2} m/s, expected between {:.2} and {:.2} (√(gH) = {c:.2})",
+        0.5 * c,
+        2.0 * c
+    );
+}
+
+/// A small tank for the extreme cases: about 500 particles, 16 cm deep.
+fn small_tank(params: FluidParams) -> scenario::Scenario {
+    scenario::resting_tank(params, 500, 1.0).unwrap()
+}
+
+/// The bound on the speed a fluid of height `h` in gravity `g` can reach, with a margin for
+/// splashes: 3 √(2 g h) + 1 m/s.
+fn speed_bound(g: f32, h: f32) -> f64 {
+    3.0 * (2.0 * g as f64 * h as f64).sqrt() + 1.0
+}
+
+fn extremes_with_cfl(name: &str, base: FluidParams) {
+    let with_cfl = |p: FluidParams| FluidParams {
+        cfl: Some(0.4),
+        dt: p.dt.max(0.002),
+        ..p
+    };
+    type Edit = fn(&mut FluidParams);
+    let cases: Vec<(&str, Edit, bool, f64)> = vec![
+        // (case, edit, must not blow up: no density-error, Courant or non-finite warning,
+        // simulated seconds: the stiff cases take dt of tens of µs)
+        ("dt × 10", |p| p.dt *= 10.0, true, 0.3),
+        (
+            "stiffness × 1000",
+            |p| {
+                p.gas_constant *= 1000.0;
+                if let PressureMethod::Tait(t) = &mut p.method {
+                    t.speed_of_sound *= 1000f32.sqrt();
+                }
+            },
+            true,
+            0.05,
+        ),
+        (
+            "stiffness ÷ 1000",
+            |p| {
+                p.gas_constant /= 1000.0;
+                if let PressureMethod::Tait(t) = &mut p.method {
+                    t.speed_of_sound /= 1000f32.sqrt();
+                }
+            },
+            false,
+            0.3,
+        ),
+        ("viscosity 0", |p| p.viscosity = 0.0, true, 0.3),
+        ("viscosity × 1000", |p| p.viscosity *= 1000.0, true, 0.02),
+        (
+            "surface tension × 100",
+            |p| p.surface_tension *= 100.0,
+            true,
+            0.3,
+        ),
+        ("gravity 0", |p| p.gravity = Vec3::ZERO, true, 0.3),
+        ("gravity × 50", |p| p.gravity *= 50.0, false, 0.1),
+        (
+            "gravity sideways",
+            |p| p.gravity = Vec3::new(9.81, 0.0, 0.0),
+            true,
+            0.3,
+        ),
+    ];
+    for (case, edit, healthy, seconds) in cases {
+        let mut p = with_cfl(base.clone());
+        edit(&mut p);
+        let g = p.gravity.length().max(9.81);
+        let mut s = small_tank(p);
+        let n0 = s.fluid.len();
+        let mut monitor = HealthMonitor::default();
+        run(&mut s.fluid, &s.container, &[], seconds, &mut monitor);
+        assert_contained(name, case, &s.fluid, &s.container, n0);
+        let st = FluidStats::measure(&s.fluid, &s.container);
+        // A stiff fluid turns the lattice's small over-density at the walls into a violent
+        // but physical pop; it must stay below its own speed of sound.
+        let bound = match (
+            case,
+            tidepool::sph::pressure::eos::sound_speed(s.fluid.params()),
+        ) {
+            ("stiffness × 1000", Some(c)) => c as f64,
+            _ => speed_bound(g, s.container.max.y),
+        };
+        assert!(
+            st.max_speed < bound,
+            "{name}, {case}: max speed {:.1} m/s above {bound:.1}",
+            st.max_speed
+        );
+        if healthy {
+            assert!(
+                !monitor.warnings().iter().any(|(w, _)| matches!(
+                    w.kind,
+                    WarningKind::DensityError | WarningKind::Courant | WarningKind::NonFinite
+                )),
+                "{name}, {case}: blew up with cfl set: {:?}",
+                monitor.warnings()
+            );
+        }
+    }
+    // A force field of 10⁴ g over the whole tank, with adaptive steps.
+    let mut s = small_tank(with_cfl(base.clone()));
+    let n0 = s.fluid.len();
+    let centre = 0.5 * (s.container.min + s.container.max);
+    let field = ForceField::new(FieldKind::Radial, centre, 0.1, 9.81e4).unwrap();
+    let mut monitor = HealthMonitor::default();
+    run(&mut s.fluid, &s.container, &[field], 0.05, &mut monitor);
+    assert_contained(name, "field of 10⁴ g", &s.fluid, &s.container, n0);
+    // Coincident particles and overlapping blocks: 100 doubled particles.
+    let mut p = with_cfl(base.clone());
+    p.dt = p.dt.min(0.005);
+    let mut s = small_tank(p);
+    let doubles: Vec<Vec3> = s.fluid.particles.position[..100].to_vec();
+    s.fluid.add_particles(&doubles, Vec3::ZERO).unwrap();
+    let n0 = s.fluid.len();
+    let mut monitor = HealthMonitor::default();
+    run(&mut s.fluid, &s.container, &[], 0.3, &mut monitor);
+    assert_contained(name, "coincident particles", &s.fluid, &s.container, n0);
+    // One particle and none.
+    for n in [0, 1] {
+        let mut f = Fluid::new(
+            with_cfl(base.clone()),
+            vec![Vec3::splat(0.1); n],
+            Vec3::ZERO,
+        )
+        .unwrap();
+        let c = BoxContainer::new(Vec3::ZERO, Vec3::splat(0.2), 0.0).unwrap();
+        let mut monitor = HealthMonitor::default();
+        run(&mut f, &c, &[], 0.3, &mut monitor);
+        assert_contained(name, &format!("{n} particles"), &f, &c, n);
+        if n == 1 {
+            // Free fall for 0.3 s from 10 cm: it lands on the floor and stays.
+            assert!(
+                f.particles.position[0].y < 0.01,
+                "{name}: the lone particle is at {}",
+                f.particles.position[0]
+            );
+        }
+    }
+}
+
+fn too_long_fixed_step(name: &str, base: FluidParams) {
+    // Ten times the step each method is stable at, fixed: the run must say it blew up.
+    let mut p = FluidParams { cfl: None, ..base };
+    p.dt = match p.method {
+        PressureMethod::Muller2003 => 0.01,
+        PressureMethod::Tait(_) => 0.005,
+        PressureMethod::Dfsph(_) => 0.05,
+    };
+    let mut s = scenario::dam_break(p, 1000).unwrap();
+    let n0 = s.fluid.len();
+    let mut monitor = HealthMonitor::default();
+    run(&mut s.fluid, &s.container, &[], 0.5, &mut monitor);
+    assert_contained(name, "dt × 10", &s.fluid, &s.container, n0);
+    assert!(
+        !monitor.is_healthy(),
+        "{name}: a dam break at ten times its stable dt raised no warning"
+    );
+}
