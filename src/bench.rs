@@ -213,7 +213,7 @@ pub fn markdown(rows: &[BenchRow]) -> String {
         let t = &r.timings;
         let _ = write!(
             s,
-            "| {} | {} | {:.1} | {:.2} | {:.1} | {:.0} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.1} | {:.2} |",
+            "| {} | {} | {:.1} | {:.2} | {:.1} | {:.0} | {:.2} | {:.2} | {:.2} | {} | {:.2} | {:.1} | {:.2} |",
             r.solver,
             r.particles,
             r.neighbours_per_particle,
@@ -223,7 +223,11 @@ pub fn markdown(rows: &[BenchRow]) -> String {
             r.rate(t.neighbours) / 1e6,
             r.rate(t.density) / 1e6,
             r.rate(t.forces) / 1e6,
-            r.rate(t.pressure) / 1e6,
+            if t.pressure.is_zero() {
+                "—".to_string()
+            } else {
+                format!("{:.2}", r.rate(t.pressure) / 1e6)
+            },
             r.rate(t.integrate) / 1e6,
             r.iterations_per_step,
             r.density_error_mean_pct,

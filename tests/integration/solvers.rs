@@ -111,6 +111,11 @@ macro_rules! solver_tests {
             }
 
             #[test]
+            fn the_loosest_setting_holds_a_dam_break() {
+                loosest_setting_holds_a_dam_break(stringify!($module), params());
+            }
+
+            #[test]
             fn fixed_steps_ten_times_too_long_are_reported() {
                 too_long_fixed_step(stringify!($module), params());
             }
@@ -394,6 +399,35 @@ fn extremes_with_cfl(name: &str, base: FluidParams) {
             );
         }
     }
+}
+
+/// The loosest setting the method accepts, on a dam break (for the explicit methods, their
+/// softest state equation that still holds the column: Müller's k ÷ 4, Tait's c = 15 m/s).
+fn loosest_setting_holds_a_dam_break(name: &str, base: FluidParams) {
+    let mut p = FluidParams {
+        cfl: Some(0.4),
+        dt: base.dt.max(0.002),
+        ..base
+    };
+    match &mut p.method {
+        PressureMethod::Muller2003 => p.gas_constant /= 4.0,
+        PressureMethod::Tait(t) => t.speed_of_sound = 15.0,
+        PressureMethod::Dfsph(d) => {
+            d.density_tolerance_pct = tidepool::sph::pressure::MAX_TOLERANCE_PCT;
+            d.divergence_tolerance_pct = tidepool::sph::pressure::MAX_TOLERANCE_PCT;
+        }
+    }
+    p.validate().expect("the loosest setting is accepted");
+    let mut s = scenario::dam_break(p, 1000).unwrap();
+    let n0 = s.fluid.len();
+    let mut monitor = HealthMonitor::default();
+    run(&mut s.fluid, &s.container, &[], 0.6, &mut monitor);
+    assert_contained(name, "loosest setting", &s.fluid, &s.container, n0);
+    assert!(
+        monitor.is_healthy(),
+        "{name}: the loosest setting raised {:?}",
+        monitor.warnings()
+    );
 }
 
 fn too_long_fixed_step(name: &str, base: FluidParams) {

@@ -49,16 +49,20 @@ impl Default for TaitParams {
     }
 }
 
+/// The loosest tolerance DFSPH accepts, per cent (see [`PressureMethod::validate`]).
+pub const MAX_TOLERANCE_PCT: f32 = 0.5;
+
 /// Knobs of [`PressureMethod::Dfsph`] (Bender & Koschier 2017, "Divergence-free SPH for
 /// incompressible and viscous fluids", IEEE TVCG 23(3), algorithms 2 and 3).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DfsphParams {
     /// The constant-density solve stops when the mean predicted compression
     /// `max(ρ* − ρ0, 0) / ρ0` is below this, in per cent. Default 0.1 (Bender & Koschier use
-    /// 0.01-0.1 %).
+    /// 0.01-0.1 %); at most [`MAX_TOLERANCE_PCT`].
     pub density_tolerance_pct: f32,
     /// The divergence-free solve stops when the mean compression rate times dt,
-    /// `max(Dρ/Dt, 0) dt / ρ0`, is below this, in per cent. Default 0.1.
+    /// `max(Dρ/Dt, 0) dt / ρ0`, is below this, in per cent. Default 0.1; at most
+    /// [`MAX_TOLERANCE_PCT`].
     pub divergence_tolerance_pct: f32,
     /// Run the divergence-free solve (it keeps large steps stable). Default true.
     pub divergence: bool,
@@ -129,6 +133,22 @@ impl PressureMethod {
                     d.divergence_tolerance_pct,
                     "per cent",
                 )?;
+                for (field, v) in [
+                    ("dfsph.density_tolerance_pct", d.density_tolerance_pct),
+                    ("dfsph.divergence_tolerance_pct", d.divergence_tolerance_pct),
+                ] {
+                    if v > MAX_TOLERANCE_PCT {
+                        return Err(ParamError {
+                            field,
+                            value: v.to_string(),
+                            expected: format!(
+                                "at most {MAX_TOLERANCE_PCT} %: looser solves stop after one \
+                                 unrelaxed Jacobi iteration, which overshoots (both at 1 %, a \
+                                 2000-particle dam break at dt = 5 ms flew apart)"
+                            ),
+                        });
+                    }
+                }
                 if !(0.0..=1.0).contains(&d.warm_start) {
                     return Err(ParamError {
                         field: "dfsph.warm_start",
