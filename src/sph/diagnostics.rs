@@ -14,6 +14,9 @@ pub struct FluidStats {
     pub density_error_mean_pct: f64,
     /// Largest |ρ − ρ0| / ρ0, in per cent.
     pub density_error_max_pct: f64,
+    /// Mean of max(ρ − ρ0, 0) / ρ0 over all particles, in per cent: the compression alone
+    /// (the free surface's density deficit left out; a blow-up compresses).
+    pub compression_mean_pct: f64,
     /// Mean of |ρ − ρ0| / ρ0 over particles that are not surface particles, in per cent (the
     /// SPH density is deficient within h of a free surface or a wall by construction).
     pub density_error_interior_pct: f64,
@@ -52,6 +55,7 @@ impl FluidStats {
             let err = ((rho - rho0) / rho0).abs() * 100.0;
             s.mean_density += rho;
             s.density_error_mean_pct += err;
+            s.compression_mean_pct += ((rho - rho0) / rho0).max(0.0) * 100.0;
             s.density_error_max_pct = s.density_error_max_pct.max(err);
             if !p.surface[i] {
                 s.density_error_interior_pct += err;
@@ -76,6 +80,7 @@ impl FluidStats {
         if !p.is_empty() {
             s.mean_density /= p.len() as f64;
             s.density_error_mean_pct /= p.len() as f64;
+            s.compression_mean_pct /= p.len() as f64;
         }
         if interior > 0 {
             s.density_error_interior_pct /= interior as f64;

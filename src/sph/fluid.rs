@@ -23,6 +23,8 @@ pub struct Fluid {
     pub(crate) steps: u64,
     /// Whether the leap-frog half-step velocity has been started (first step kicks by dt/2).
     pub(crate) primed: bool,
+    /// The last step's dt (leap-frog with varying steps kicks by the mean of two).
+    pub(crate) last_dt: f32,
     /// Whether `normal`/`surface` hold the colour field of the last step.
     pub(crate) colour_field_valid: bool,
 }
@@ -93,6 +95,7 @@ impl Fluid {
             time: 0.0,
             steps: 0,
             primed: false,
+            last_dt: 0.0,
             colour_field_valid: false,
         })
     }

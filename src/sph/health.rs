@@ -8,9 +8,11 @@ use super::pressure::SolveStats;
 use super::timestep::DtChoice;
 use std::fmt;
 
-/// The mean density error above which a fluid counts as blown up, per cent. The explicit
-/// methods settle at 1-7 % with their defaults; 600-4000 % is what dt × 10 or k × 1000 give.
-pub const DENSITY_ERROR_LIMIT_PCT: f64 = 25.0;
+/// The mean compression, max(ρ − ρ0, 0)/ρ0, above which a fluid counts as blown up, per
+/// cent. The explicit methods compress a resting tank by 1-2 % with their defaults; mean
+/// density errors of 600-4000 % are what dt × 10 or k × 1000 give. Compression, not |ρ − ρ0|:
+/// a small block's free-surface deficit alone is a 25 % mean error at rest.
+pub const DENSITY_ERROR_LIMIT_PCT: f64 = 20.0;
 /// The Courant number `v_max dt / h` above which particles jump through their neighbours.
 pub const COURANT_LIMIT: f64 = 1.0;
 
@@ -19,8 +21,8 @@ pub const COURANT_LIMIT: f64 = 1.0;
 pub enum WarningKind {
     /// Positions, velocities or densities are NaN or infinite.
     NonFinite,
-    /// The mean density error is above [`DENSITY_ERROR_LIMIT_PCT`]: the pressure no longer
-    /// holds the fluid together.
+    /// The mean compression is above [`DENSITY_ERROR_LIMIT_PCT`]: the pressure no longer
+    /// holds the fluid.
     DensityError,
     /// The fastest particle moves more than [`COURANT_LIMIT`] smoothing radii per step.
     Courant,
@@ -98,13 +100,14 @@ pub fn check(input: &HealthInput) -> Vec<Warning> {
             ),
         );
     }
-    if s.density_error_mean_pct > DENSITY_ERROR_LIMIT_PCT {
+    if s.compression_mean_pct > DENSITY_ERROR_LIMIT_PCT {
         warn(
             WarningKind::DensityError,
             format!(
-                "unstable: mean density error {:.0} % (max {:.0} %), above {DENSITY_ERROR_LIMIT_PCT} %: \
-                 the pressure does not hold the fluid; lower solver.dt or set solver.cfl",
-                s.density_error_mean_pct, s.density_error_max_pct
+                "unstable: mean compression {:.0} % (density error max {:.0} %), above \
+                 {DENSITY_ERROR_LIMIT_PCT} %: the pressure does not hold the fluid; lower \
+                 solver.dt or set solver.cfl",
+                s.compression_mean_pct, s.density_error_max_pct
             ),
         );
     }
@@ -186,6 +189,7 @@ mod tests {
         let stats = FluidStats {
             particles: 100,
             density_error_mean_pct: 600.0,
+            compression_mean_pct: 590.0,
             density_error_max_pct: 4000.0,
             max_speed: 50.0,
             nan_count: 3,
@@ -215,9 +219,11 @@ mod tests {
         assert_eq!(m.record(w.clone()).len(), 3);
         assert_eq!(m.record(w).len(), 0, "repeats are counted, not printed");
         assert_eq!(m.warnings()[0].1, 2);
+        // A small block at rest: a large mean error from its free surface, no compression.
         let calm = FluidStats {
             particles: 100,
-            density_error_mean_pct: 2.0,
+            density_error_mean_pct: 25.0,
+            compression_mean_pct: 0.5,
             max_speed: 1.0,
             ..Default::default()
         };

@@ -427,9 +427,14 @@ impl Solver {
             Vec3::ZERO
         };
         let parallel = params.parallel;
-        // Leap-frog (kick-drift): v(t+dt/2) = v(t−dt/2) + a(t) dt, x(t+dt) = x(t) + v(t+dt/2) dt.
-        // The first step starts the half-step velocity from v(0) with a half kick.
-        let kick = if fluid.primed { dt } else { 0.5 * dt };
+        // Leap-frog (kick-drift): v(t+dt/2) = v(t−dt'/2) + a(t) (dt' + dt)/2,
+        // x(t+dt) = x(t) + v(t+dt/2) dt, with dt' the last step (= dt at fixed steps). The
+        // first step starts the half-step velocity from v(0) with a half kick.
+        let kick = if fluid.primed {
+            0.5 * (fluid.last_dt + dt)
+        } else {
+            0.5 * dt
+        };
         let mass = fluid.particle_mass();
         let p = &mut fluid.particles;
         let integrate = |(((x, v), vh), a): (((&mut Vec3, &mut Vec3), &mut Vec3), &mut Vec3)| {
@@ -516,6 +521,7 @@ impl Solver {
         self.total.integrate += self.last.integrate;
         self.density_done = false;
         fluid.primed = true;
+        fluid.last_dt = dt;
         fluid.time += dt as f64;
         fluid.steps += 1;
     }

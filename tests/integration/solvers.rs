@@ -140,8 +140,8 @@ solver_tests! {
 }
 
 fn resting_tank(name: &str, params: FluidParams, limit_pct: f64) {
-    // 2000 particles, 26 cm of water: settle for 1 s, then measure over 0.5 s.
-    let mut s = scenario::resting_tank(params, 2000, 1.0).unwrap();
+    // 3000 particles, 28 cm of water: settle for 1 s, then measure over 0.5 s.
+    let mut s = scenario::resting_tank(params, 3000, 1.0).unwrap();
     let n0 = s.fluid.len();
     let mut monitor = HealthMonitor::default();
     let mut solver = Solver::new();
@@ -195,7 +195,7 @@ fn resting_tank(name: &str, params: FluidParams, limit_pct: f64) {
 }
 
 fn dam_break(name: &str, params: FluidParams) {
-    let mut s = scenario::dam_break(params, 1000).unwrap();
+    let mut s = scenario::dam_break(params, 2000).unwrap();
     let n0 = s.fluid.len();
     let height = s
         .fluid
