@@ -23,7 +23,8 @@
 //! h = 2 spacings the spiky-gradient sums recover a pressure gradient only to
 //! [`super::fluid::lattice_gradient_factor`] (≈ 0.9), so the stored pressure is the computed
 //! one times that factor, the pressure whose gradient the force applied (a resting tank then
-//! reads `ρ0 g d` within a few per cent for every method, tested).
+//! reads `ρ0 g d`, in the time mean: within 5 % for Müller's method and DFSPH, 15 % for Tait's,
+//! whose slosh rings longest; tested).
 
 pub mod dfsph;
 pub mod eos;
