@@ -21,6 +21,7 @@ USAGE:
     tidepool check SCENE.ron [--set PATH=VALUE]...
         Checks a scene file: every problem with file:line:column, field and what was expected.
     tidepool bench [SCENE.ron] [--particles N]... [--steps K] [--warmup K] [--threads N] [--core ...]
+    tidepool bench trade [--quick] [--out DIR]
         Particle-steps per second of the step and of each stage, through the Bevy plugin.
     tidepool play SCENE.ron
         The sandbox window with that scene (hot reload: edit the file while it runs).
@@ -83,6 +84,10 @@ OPTIONS:
                         instead of the step
     --render            time what each render mode costs the CPU per frame (splat instances,
                         or the surface into the Bevy mesh) beside the SPH steps of a frame
+
+    tidepool bench trade [--quick] [--out DIR]
+                        the speed-versus-accuracy sweep of every pressure solver (resting
+                        tank and dam break): DIR/trade.csv, DIR/trade.svg (default DIR docs)
 
 EXAMPLE:
     tidepool bench --particles 50000 --steps 200";
@@ -492,6 +497,10 @@ fn shot(_: &[String]) -> Outcome {
 }
 
 fn bench_cmd(args: &[String]) -> Outcome {
+    if args.first().map(String::as_str) == Some("trade") {
+        tidepool::bench::trade::main(&args[1..]).map_err(|e| format!("bench trade: {e}"))?;
+        return Ok(ExitCode::SUCCESS);
+    }
     let mut a = Args { rest: args };
     let mut sizes = Vec::new();
     let mut file = None::<PathBuf>;

@@ -14,7 +14,7 @@ use crate::sph::emitter::Emitter;
 use crate::sph::fluid::MAX_PARTICLES;
 use crate::sph::{
     BoxContainer, CellOrdering, DfsphParams, FieldKind, Fluid, FluidParams, ForceField, Models,
-    PressureMethod, TaitParams,
+    PbfParams, PressureMethod, TaitParams,
 };
 use glam::Vec3;
 use locate::{Segment, format_path, parse_path};
@@ -277,6 +277,7 @@ pub fn fluid_params(scene: &Scene, i: usize) -> FluidParams {
                 / s.tait.speed_of_sound.max(1e-3))
             .min(0.1),
             MethodSpec::Dfsph => 0.2 * spacing,
+            MethodSpec::Pbf => PBF_DT_PER_SPACING * spacing,
         }),
         cfl: s.cfl,
         dt_min: s.dt_min,
@@ -297,6 +298,9 @@ pub fn fluid_params(scene: &Scene, i: usize) -> FluidParams {
     }
 }
 
+/// PBF's default step per metre of spacing, s/m (see docs/scenes.md).
+const PBF_DT_PER_SPACING: f32 = 0.4;
+
 /// The core's pressure method with its knobs from the solver section.
 fn method(s: &SolverSpec) -> PressureMethod {
     match s.method {
@@ -310,6 +314,13 @@ fn method(s: &SolverSpec) -> PressureMethod {
             divergence: s.dfsph.divergence,
             max_iterations: s.dfsph.max_iterations,
             warm_start: s.dfsph.warm_start,
+        }),
+        MethodSpec::Pbf => PressureMethod::Pbf(PbfParams {
+            iterations: s.pbf.iterations,
+            relaxation: s.pbf.relaxation,
+            tensile_k: s.pbf.tensile_k,
+            tensile_dq: s.pbf.tensile_dq,
+            xsph: s.pbf.xsph,
         }),
     }
 }

@@ -113,7 +113,7 @@ impl Default for ModelsSpec {
 }
 
 /// The pressure solver (see `sph::pressure`). Its knobs are the section of the same name
-/// (`tait`, `dfsph`); the sections of other methods are ignored.
+/// (`tait`, `dfsph`, `pbf`); the sections of other methods are ignored.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Deserialize)]
 pub enum MethodSpec {
     /// Müller et al. 2003: ideal-gas pressure k (ρ − ρ0), explicit. The default.
@@ -123,6 +123,8 @@ pub enum MethodSpec {
     Tait,
     /// Bender & Koschier 2015/2017: divergence-free SPH, implicit (knobs: `dfsph`).
     Dfsph,
+    /// Macklin & Müller 2013: position-based fluids, fixed iterations (knobs: `pbf`).
+    Pbf,
 }
 
 /// Knobs of `method: Tait`.
@@ -170,6 +172,35 @@ impl Default for DfsphSpec {
     }
 }
 
+/// Knobs of `method: Pbf`.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PbfSpec {
+    /// Jacobi iterations per step. Default 4.
+    pub iterations: u32,
+    /// Constraint-force mixing ε, relative to the rest state's constraint gradient. Default 0.1.
+    pub relaxation: f32,
+    /// Artificial-pressure strength k (tensile-instability term), 0..=1. Default 0.1.
+    pub tensile_k: f32,
+    /// Δq of the artificial pressure, a fraction of h in (0, 1). Default 0.2.
+    pub tensile_dq: f32,
+    /// XSPH viscosity c: the fraction of the relative velocity removed per step. Default 0.05.
+    pub xsph: f32,
+}
+
+impl Default for PbfSpec {
+    fn default() -> Self {
+        let d = crate::sph::PbfParams::default();
+        Self {
+            iterations: d.iterations,
+            relaxation: d.relaxation,
+            tensile_k: d.tensile_k,
+            tensile_dq: d.tensile_dq,
+            xsph: d.xsph,
+        }
+    }
+}
+
 /// SPH parameters (Müller et al. 2003); the defaults are `FluidParams::water()`.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -180,6 +211,8 @@ pub struct SolverSpec {
     pub tait: TaitSpec,
     /// Knobs of `method: Dfsph`.
     pub dfsph: DfsphSpec,
+    /// Knobs of `method: Pbf`.
+    pub pbf: PbfSpec,
     /// Time step in seconds (with `cfl`, the largest). Default per method: Muller2003
     /// 0.05 s/m × spacing (0.001 s at 2 cm, CFL 0.35); Tait 0.4 h / c; Dfsph 0.2 s/m ×
     /// spacing (0.004 s at 2 cm).
@@ -220,6 +253,7 @@ impl Default for SolverSpec {
             method: MethodSpec::default(),
             tait: TaitSpec::default(),
             dfsph: DfsphSpec::default(),
+            pbf: PbfSpec::default(),
             dt: None,
             cfl: None,
             dt_min: w.dt_min,

@@ -254,18 +254,27 @@ pub fn lattice(min: Vec3, max: Vec3, s: f32) -> Result<Vec<Vec3>, FluidError> {
 /// lattice sum would be off by the kernel's quadrature error (a few per cent at h = 2s) and the
 /// fluid would expand or shrink as it settles.
 pub fn lattice_mass(params: &FluidParams, kernels: &Kernels) -> f32 {
-    let s = params.spacing as f64;
-    let reach = (params.smoothing_radius as f64 / s).ceil() as i32;
+    let sum = lattice_sum(params.spacing, params.smoothing_radius, |r2| {
+        kernels.poly6(r2 as f32) as f64
+    });
+    (params.rest_density as f64 / sum) as f32
+}
+
+/// `Σ f(r²)` over the points of a cubic lattice of `spacing` within `reach` of one of them
+/// (itself included, r² = 0; a few points beyond `reach` too, where kernels vanish): the
+/// lattice sums that calibrate the kernels against the rest state.
+pub fn lattice_sum(spacing: f32, reach: f32, f: impl Fn(f64) -> f64) -> f64 {
+    let s = spacing as f64;
+    let n = (reach as f64 / s).ceil() as i32;
     let mut sum = 0.0_f64;
-    for i in -reach..=reach {
-        for j in -reach..=reach {
-            for k in -reach..=reach {
-                let r2 = ((i * i + j * j + k * k) as f64 * s * s) as f32;
-                sum += kernels.poly6(r2) as f64;
+    for i in -n..=n {
+        for j in -n..=n {
+            for k in -n..=n {
+                sum += f((i * i + j * j + k * k) as f64 * s * s);
             }
         }
     }
-    (params.rest_density as f64 / sum) as f32
+    sum
 }
 
 /// The spiky gradient's normalisation on the lattice of the parameters' spacing:
@@ -275,20 +284,15 @@ pub fn lattice_mass(params: &FluidParams, kernels: &Kernels) -> f32 {
 /// lattice samples the kernel coarsely). A settled tank's pressure, stored as `c` times what
 /// the force was computed from, then reads `ρ0 g d`.
 pub fn lattice_gradient_factor(params: &FluidParams, kernels: &Kernels, mass: f32) -> f32 {
-    let s = params.spacing as f64;
-    let reach = (params.smoothing_radius as f64 / s).ceil() as i32;
-    let mut sum = 0.0_f64;
-    for i in -reach..=reach {
-        for j in -reach..=reach {
-            for k in -reach..=reach {
-                let r = ((i * i + j * j + k * k) as f64).sqrt() * s;
-                if r > 0.0 {
-                    // (x_j − x_i)·∇_i W = −r W'(r), W' = spiky_grad_magnitude < 0.
-                    sum -= r * kernels.spiky_grad_magnitude(r as f32) as f64;
-                }
-            }
+    // (x_j − x_i)·∇_i W = −r W'(r), W' = spiky_grad_magnitude < 0.
+    let sum = lattice_sum(params.spacing, params.smoothing_radius, |r2| {
+        let r = r2.sqrt();
+        if r > 0.0 {
+            -r * kernels.spiky_grad_magnitude(r as f32) as f64
+        } else {
+            0.0
         }
-    }
+    });
     (sum * mass as f64 / params.rest_density as f64 / 3.0) as f32
 }
 

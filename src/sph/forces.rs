@@ -36,6 +36,51 @@ pub(crate) fn fill<T: Send>(parallel: bool, out: &mut [T], f: impl Fn(usize) -> 
     }
 }
 
+/// Writes `f(i, segment_i)` into `out[i]`, where `segment_i = buf[start[i]..start[i + 1]]`
+/// is particle i's own part of a per-pair buffer (its neighbour-list entries), which `f` may
+/// fill: per-pair data written in parallel without locks. `start` has `out.len() + 1` entries.
+pub(crate) fn fill_segments<T: Send, R: Send>(
+    parallel: bool,
+    out: &mut [R],
+    buf: &mut [T],
+    start: &[u32],
+    f: impl Fn(usize, &mut [T]) -> R + Sync + Send,
+) {
+    debug_assert_eq!(start.len(), out.len() + 1);
+    let mut segments: Vec<&mut [T]> = Vec::with_capacity(out.len());
+    let mut rest = buf;
+    for w in start.windows(2) {
+        let (a, b) = rest.split_at_mut((w[1] - w[0]) as usize);
+        segments.push(a);
+        rest = b;
+    }
+    let run = |(i, (o, seg)): (usize, (&mut R, &mut &mut [T]))| *o = f(i, seg);
+    if parallel {
+        out.par_iter_mut()
+            .zip(segments.par_iter_mut())
+            .enumerate()
+            .with_min_len(MIN_LEN)
+            .for_each(run);
+    } else {
+        out.iter_mut()
+            .zip(segments.iter_mut())
+            .enumerate()
+            .for_each(run);
+    }
+}
+
+/// `start` offsets of every particle's neighbour list in a per-pair buffer (prefix sums of
+/// the list lengths, `n + 1` entries), for [`fill_segments`].
+pub(crate) fn pair_offsets(grid: &NeighbourGrid, n: usize, start: &mut Vec<u32>) {
+    start.clear();
+    start.push(0);
+    let mut total = 0u32;
+    for i in 0..n {
+        total += grid.neighbours(i).len() as u32;
+        start.push(total);
+    }
+}
+
 /// Density `ρ_i = Σ_j m W_poly6(x_i − x_j)` with the self term (eq. 3) plus the walls' share
 /// `ρ0 D` (see [`BoxContainer::wall_terms`]), then the pressure of the state equation
 /// ([`eos::force_pressure`]: `p_i = k (ρ_i − ρ0)`, eq. 12, for Müller's method), clamped at

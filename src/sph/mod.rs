@@ -44,7 +44,7 @@ pub use health::{HealthMonitor, Warning, WarningKind};
 pub use kernel::Kernels;
 pub use params::{CellOrdering, FluidParams, Models, ParamError};
 pub use particles::ParticleSet;
-pub use pressure::{DfsphParams, PressureMethod, SolveStats, TaitParams};
+pub use pressure::{DfsphParams, PbfParams, PressureMethod, SolveStats, TaitParams};
 pub use rigid::{BodyForce, BodyMotion, BoundarySet, FreeBody, RigidBoundary, Shape, ShapeError};
 pub use step::{
     Solver, StageTimings, StepError, for_each_with_others, step_coupled, validate_inputs,

@@ -349,6 +349,24 @@ mod tests {
                 }),
             ),
         ];
+        type PbfEdit = fn(&mut crate::sph::PbfParams);
+        let pbf: Vec<(&str, PbfEdit)> = vec![
+            ("pbf.iterations", |b| b.iterations = 0),
+            ("pbf.relaxation", |b| b.relaxation = 0.0),
+            ("pbf.tensile_k", |b| b.tensile_k = -0.1),
+            ("pbf.tensile_dq", |b| b.tensile_dq = 1.0),
+            ("pbf.xsph", |b| b.xsph = f32::NAN),
+        ];
+        let cases = cases
+            .into_iter()
+            .chain(pbf.into_iter().map(|(field, edit)| {
+                let edit: Edit = Box::new(move |p: &mut FluidParams| {
+                    let mut b = crate::sph::PbfParams::default();
+                    edit(&mut b);
+                    p.method = PressureMethod::Pbf(b);
+                });
+                (field, edit)
+            }));
         for (field, edit) in cases {
             let mut p = FluidParams::water();
             edit(&mut p);

@@ -10,7 +10,7 @@ use super::fluid::Fluid;
 use super::forces::{FluidNeighbour, PassScratch, coupling_force_pass, density_pass, force_pass};
 use super::grid::NeighbourGrid;
 use super::particles::PermuteScratch;
-use super::pressure::{DfsphState, PressureMethod, SolveStats};
+use super::pressure::{DfsphState, PbfState, PressureMethod, SolveStats};
 use super::rigid::BoundarySet;
 use glam::Vec3;
 use rayon::prelude::*;
@@ -76,6 +76,7 @@ pub struct Solver {
     passes: PassScratch,
     bodies: BoundarySet,
     dfsph: DfsphState,
+    pbf: PbfState,
     /// Whether the density stage of the current step has run (the packed data are current).
     density_done: bool,
     /// What the pressure solve of the last step did (iterations, residual).
@@ -284,11 +285,13 @@ impl Solver {
         }
     }
 
-    /// Stage 4, pressure, for the implicit methods ([`PressureMethod::Dfsph`]): the
-    /// divergence-free solve on the velocities, then gravity, the `fields` and the forces of
-    /// stage 3 predict the velocities at `t + dt`, and the constant-density solve corrects
-    /// them ([`super::pressure::dfsph`]). Writes the physical pressure and the forces on the
-    /// rigid bodies. Does nothing for the explicit methods (their pressure acted in stage 3).
+    /// Stage 4, pressure, for the implicit methods: gravity, the `fields` and the forces of
+    /// stage 3 predict the velocities at `t + dt`, which the method's solve corrects
+    /// ([`PressureMethod::Dfsph`]: a divergence-free solve first, then the constant-density
+    /// solve, [`super::pressure::dfsph`]; [`PressureMethod::Pbf`]: density constraints on the
+    /// positions they lead to, [`super::pressure::pbf`]). Writes the physical pressure and the
+    /// forces on the rigid bodies. Does nothing for the explicit methods (their pressure acted
+    /// in stage 3).
     pub fn pressure(
         &mut self,
         fluid: &mut Fluid,
@@ -297,10 +300,8 @@ impl Solver {
         others: &[FluidNeighbour],
     ) {
         self.last_solve = SolveStats::default();
-        let PressureMethod::Dfsph(knobs) = fluid.params.method else {
-            return;
-        };
-        if !(fluid.params.models.pressure && self.density_done) {
+        let method = fluid.params.method;
+        if !(method.is_implicit() && fluid.params.models.pressure && self.density_done) {
             return;
         }
         let t0 = Instant::now();
@@ -312,7 +313,9 @@ impl Solver {
         } else {
             Vec3::ZERO
         };
-        let input = super::pressure::dfsph::DfsphInput {
+        let p = &mut fluid.particles;
+        let mut stats = SolveStats::default();
+        let dfsph_input = super::pressure::dfsph::DfsphInput {
             grid: &self.grid,
             kernels: &kernels,
             mass,
@@ -321,18 +324,18 @@ impl Solver {
             parallel: params.parallel,
             s_floor: super::pressure::dfsph::DfsphInput::floor_for(&kernels, mass, params.spacing),
         };
-        let p = &mut fluid.particles;
-        self.dfsph.prepare(&input, p, others);
-        let mut stats = SolveStats::default();
-        if knobs.divergence {
-            self.dfsph.divergence_solve(
-                &input,
-                &mut p.velocity,
-                dt,
-                knobs.divergence_tolerance_pct,
-                knobs.max_iterations,
-                &mut stats,
-            );
+        if let PressureMethod::Dfsph(knobs) = method {
+            self.dfsph.prepare(&dfsph_input, p, others);
+            if knobs.divergence {
+                self.dfsph.divergence_solve(
+                    &dfsph_input,
+                    &mut p.velocity,
+                    dt,
+                    knobs.divergence_tolerance_pct,
+                    knobs.max_iterations,
+                    &mut stats,
+                );
+            }
         }
         // v* = v + dt (a_non-pressure + g + fields); `velocity_half` keeps v(t) meanwhile.
         let predict = |((x, v), (vh, a)): ((&Vec3, &mut Vec3), (&mut Vec3, &mut Vec3))| {
@@ -361,10 +364,42 @@ impl Solver {
                 .zip(p.velocity_half.iter_mut().zip(p.acceleration.iter_mut()))
                 .for_each(predict);
         }
-        self.dfsph
-            .density_solve(&input, &p.density, &mut p.velocity, dt, &knobs, &mut stats);
+        // κ = p/ρ² per particle, of what the solve applied.
+        let kappa: Box<dyn Fn(usize) -> f32 + '_> = match method {
+            PressureMethod::Dfsph(knobs) => {
+                self.dfsph.density_solve(
+                    &dfsph_input,
+                    &p.density,
+                    &mut p.velocity,
+                    dt,
+                    &knobs,
+                    &mut stats,
+                );
+                let dfsph = &self.dfsph;
+                Box::new(move |i| dfsph.kappa_total(i))
+            }
+            PressureMethod::Pbf(knobs) => {
+                let input = super::pressure::pbf::PbfInput {
+                    grid: &self.grid,
+                    kernels: &kernels,
+                    mass,
+                    rest_density: params.rest_density,
+                    walls: &self.passes.walls,
+                    density: &p.density,
+                    s_rest: super::pressure::pbf::rest_s(&kernels, mass, params.spacing),
+                    parallel: params.parallel,
+                };
+                self.pbf
+                    .solve(&input, others, &mut p.velocity, dt, &knobs, &mut stats);
+                // Δx = −dt² Σ m (κ_i + κ_j) ∇W_ij against Δx = Σ m (λ_i + λ_j) ∇W_ij / ρ0.
+                let pbf = &self.pbf;
+                let scale = -1.0 / (params.rest_density * dt * dt);
+                Box::new(move |i| pbf.lambda_total(i) * scale)
+            }
+            PressureMethod::Muller2003 | PressureMethod::Tait(_) => unreachable!("explicit"),
+        };
         // The step's acceleration, everything included (v(t) was kept in `velocity_half`),
-        // and the physical pressure p = κ ρ² of what the solves applied.
+        // and the physical pressure p = κ ρ² of what the solve applied.
         let inv_dt = 1.0 / dt;
         for ((a, v), v0) in p
             .acceleration
@@ -375,7 +410,7 @@ impl Solver {
             *a = (*v - *v0) * inv_dt;
         }
         for (i, (pr, rho)) in p.pressure.iter_mut().zip(&p.density).enumerate() {
-            *pr = c * self.dfsph.kappa_total(i) * rho * rho;
+            *pr = c * kappa(i) * rho * rho;
         }
         if !self.bodies.is_empty() {
             // The bodies' reaction, through the packed pressure the explicit gather reads:
@@ -387,7 +422,7 @@ impl Solver {
                 .zip(&p.density)
                 .enumerate()
             {
-                x.w = 2.0 * self.dfsph.kappa_total(i) * rho;
+                x.w = 2.0 * kappa(i) * rho;
             }
             self.bodies.gather_forces(
                 &self.grid,

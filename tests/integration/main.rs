@@ -15,3 +15,4 @@ mod rigid;
 mod scenes;
 mod solvers;
 mod surface;
+mod trade;

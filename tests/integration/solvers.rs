@@ -1,12 +1,12 @@
 //! The same physical tests for every pressure solver of the ladder (Müller 2003, Tait,
-//! DFSPH), written once and run per solver: a resting tank (density error, hydrostatic
+//! DFSPH, PBF), written once and run per solver: a resting tank (density error, hydrostatic
 //! pressure), a dam break (front speed, energy), and stability at the extremes (no NaN, no
 //! particle lost or outside, bounded energy, and a warning where the input is unreasonable).
 
 use glam::Vec3;
 use tidepool::sph::health::{HealthInput, HealthMonitor, WarningKind, check};
 use tidepool::sph::{
-    BoxContainer, DfsphParams, FieldKind, Fluid, FluidParams, FluidStats, ForceField,
+    BoxContainer, DfsphParams, FieldKind, Fluid, FluidParams, FluidStats, ForceField, PbfParams,
     PressureMethod, Solver, TaitParams, max_dt, scenario,
 };
 
@@ -140,6 +140,14 @@ solver_tests! {
         dt: 0.005,
         ..FluidParams::water()
     }, density_limit_pct: 0.5, hydrostatic_tolerance: 0.05;
+    pbf: FluidParams {
+        method: PressureMethod::Pbf(PbfParams::default()),
+        cfl: Some(0.4),
+        dt: 0.008,
+        ..FluidParams::water()
+    },
+    // Four Jacobi iterations (the paper's real-time setting) leave about 2 % compression.
+    density_limit_pct: 4.0, hydrostatic_tolerance: 0.05;
 }
 
 fn resting_tank(name: &str, params: FluidParams, limit_pct: f64, tolerance: f64) {
@@ -420,6 +428,7 @@ fn loosest_setting_holds_a_dam_break(name: &str, base: FluidParams) {
             d.density_tolerance_pct = tidepool::sph::pressure::MAX_TOLERANCE_PCT;
             d.divergence_tolerance_pct = tidepool::sph::pressure::MAX_TOLERANCE_PCT;
         }
+        PressureMethod::Pbf(b) => b.iterations = 1,
     }
     p.validate().expect("the loosest setting is accepted");
     let mut s = scenario::dam_break(p, 1000).unwrap();
@@ -441,11 +450,14 @@ fn too_long_fixed_step(name: &str, base: FluidParams) {
         PressureMethod::Muller2003 => 0.01,
         PressureMethod::Tait(_) => 0.005,
         PressureMethod::Dfsph(_) => 0.05,
+        PressureMethod::Pbf(_) => 0.08,
     };
+    // At least 20 steps: health is checked every 10.
+    let seconds = (20.0 * p.dt as f64).max(0.5);
     let mut s = scenario::dam_break(p, 1000).unwrap();
     let n0 = s.fluid.len();
     let mut monitor = HealthMonitor::default();
-    run(&mut s.fluid, &s.container, &[], 0.5, &mut monitor);
+    run(&mut s.fluid, &s.container, &[], seconds, &mut monitor);
     assert_contained(name, "dt × 10", &s.fluid, &s.container, n0);
     assert!(
         !monitor.is_healthy(),

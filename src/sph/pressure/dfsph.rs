@@ -23,7 +23,7 @@
 //! through [`crate::sph::BoundarySet`]'s pressure gather.
 
 use crate::sph::boundary::WallTerms;
-use crate::sph::forces::{FluidNeighbour, fill};
+use crate::sph::forces::{FluidNeighbour, fill, fill_segments, pair_offsets};
 use crate::sph::grid::NeighbourGrid;
 use crate::sph::kernel::Kernels;
 use crate::sph::particles::ParticleSet;
@@ -199,39 +199,22 @@ impl DfsphState {
             self.boundary_flux[i] = f;
         }
         // The pairs' gradients, once per step.
-        self.pair_start.clear();
-        self.pair_start.push(0);
-        let mut total = 0u32;
-        for i in 0..n {
-            total += grid.neighbours(i).len() as u32;
-            self.pair_start.push(total);
-        }
-        self.pair_gradient.resize(total as usize, Vec3A::ZERO);
-        {
-            let mut slices: Vec<&mut [Vec3A]> = Vec::with_capacity(n);
-            let mut rest = self.pair_gradient.as_mut_slice();
-            for i in 0..n {
-                let (a, b) = rest.split_at_mut(grid.neighbours(i).len());
-                slices.push(a);
-                rest = b;
-            }
-            let per = |(i, out): (usize, &mut &mut [Vec3A])| {
+        pair_offsets(grid, n, &mut self.pair_start);
+        self.pair_gradient
+            .resize(self.pair_start[n] as usize, Vec3A::ZERO);
+        fill_segments(
+            parallel,
+            &mut self.error,
+            &mut self.pair_gradient,
+            &self.pair_start,
+            |i, out| {
                 let xi = position[i];
                 for (g, &j) in out.iter_mut().zip(grid.neighbours(i)) {
                     *g = grad(kernels, xi - position[j as usize]) * mass;
                 }
-            };
-            if parallel {
-                use rayon::prelude::*;
-                slices
-                    .par_iter_mut()
-                    .enumerate()
-                    .with_min_len(256)
-                    .for_each(per);
-            } else {
-                slices.iter_mut().enumerate().for_each(per);
-            }
-        }
+                0.0
+            },
+        );
         let (bgrad, pg, start) = (
             &self.boundary_gradient,
             &self.pair_gradient,

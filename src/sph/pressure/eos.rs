@@ -22,7 +22,7 @@ pub fn force_pressure(params: &FluidParams, rho: f32) -> f32 {
             let b = rho0 * t.speed_of_sound * t.speed_of_sound / 7.0;
             2.0 * b * ((rho / rho0).powi(7) - 1.0)
         }
-        PressureMethod::Dfsph(_) => 0.0,
+        PressureMethod::Dfsph(_) | PressureMethod::Pbf(_) => 0.0,
     };
     if params.clamp_negative_pressure {
         p.max(0.0)
@@ -43,7 +43,7 @@ pub fn sound_speed(params: &FluidParams) -> Option<f32> {
     match params.method {
         PressureMethod::Muller2003 => Some((0.5 * params.gas_constant).sqrt()),
         PressureMethod::Tait(t) => Some(t.speed_of_sound),
-        PressureMethod::Dfsph(_) => None,
+        PressureMethod::Dfsph(_) | PressureMethod::Pbf(_) => None,
     }
 }
 

@@ -9,10 +9,13 @@
 //! | [`PressureMethod::Muller2003`] | Müller, Charypar & Gross 2003 | ideal gas, `k (ρ − ρ0)` (eq. 12) | sound speed `√(k/2)` |
 //! | [`PressureMethod::Tait`] | Becker & Teschner 2007 | Tait, `B ((ρ/ρ0)⁷ − 1)` | sound speed `c` |
 //! | [`PressureMethod::Dfsph`] | Bender & Koschier 2015/2017 | implicit: divergence-free and constant-density solves | fluid speed only |
+//! | [`PressureMethod::Pbf`] | Macklin & Müller 2013 | implicit: density constraints on positions, fixed iterations | fluid speed only |
 //!
 //! The explicit methods ([`eos`]) compute the pressure from the density and apply it in the
 //! fused force pass of [`super::forces`]; DFSPH ([`dfsph`]) solves for it after the
-//! non-pressure forces, iterating until the predicted density error is below its tolerance.
+//! non-pressure forces, iterating until the predicted density error is below its tolerance;
+//! PBF ([`pbf`]) corrects the predicted positions a fixed number of times, whatever error is
+//! left (cheap and always stable, accurate only with enough iterations).
 //!
 //! **Pressure in the output.** [`super::ParticleSet::pressure`] is the physical pressure for
 //! every method: at rest it equals `ρ0 g d` at depth `d`. Eq. 10's symmetric form
@@ -28,8 +31,10 @@
 
 pub mod dfsph;
 pub mod eos;
+pub mod pbf;
 
 pub use dfsph::{DfsphState, SolveStats};
+pub use pbf::PbfState;
 
 use super::params::{ParamError, positive};
 
@@ -89,6 +94,43 @@ impl Default for DfsphParams {
     }
 }
 
+/// Knobs of [`PressureMethod::Pbf`] (Macklin & Müller 2013, "Position based fluids", ACM
+/// TOG 32(4)). ε and k are relative to the rest state's constraint gradient (see [`pbf`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PbfParams {
+    /// Jacobi iterations per step (algorithm 1's solverIterations). Default 4, the paper's
+    /// real-time setting ("2-4 iterations").
+    pub iterations: u32,
+    /// Constraint-force mixing ε (eq. 11), as a fraction of the rest state's
+    /// `Σ_k |∇_k C_i|²`: softens the constraint and damps the Jacobi iteration's overshoot.
+    /// Default 0.1.
+    pub relaxation: f32,
+    /// Artificial-pressure strength k (eq. 13, the tensile-instability term), as the
+    /// compression it corrects at distance Δq. Default 0.1 (the paper's k = 0.1); 0 turns it
+    /// off.
+    pub tensile_k: f32,
+    /// Δq of eq. 13 as a fraction of h, in (0, 1). Default 0.2 (the paper: 0.1-0.3 h).
+    pub tensile_dq: f32,
+    /// XSPH viscosity c (eq. 17), the fraction of each particle's velocity relative to its
+    /// neighbourhood's removed per step, in [0, 1]. Default 0.05: measured on a resting
+    /// 3000-particle tank at dt = 8 ms and 4 iterations, the unconverged projections keep it
+    /// jittering at 0 and 0.01 (kinetic energy 0.1-0.25 J after 1.5 s, 20 × DFSPH's) and
+    /// settle it at 0.05 (0.012 J, as DFSPH). The paper's c = 0.01 is for its unnormalised sum.
+    pub xsph: f32,
+}
+
+impl Default for PbfParams {
+    fn default() -> Self {
+        Self {
+            iterations: 4,
+            relaxation: 0.1,
+            tensile_k: 0.1,
+            tensile_dq: 0.2,
+            xsph: 0.05,
+        }
+    }
+}
+
 /// Which pressure solver a fluid uses, with its knobs. See the module documentation.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub enum PressureMethod {
@@ -100,6 +142,8 @@ pub enum PressureMethod {
     Tait(TaitParams),
     /// Divergence-free SPH; implicit (iterative), large time steps.
     Dfsph(DfsphParams),
+    /// Position-based fluids; implicit, a fixed number of iterations, large time steps.
+    Pbf(PbfParams),
 }
 
 impl PressureMethod {
@@ -109,13 +153,14 @@ impl PressureMethod {
             PressureMethod::Muller2003 => "Muller2003",
             PressureMethod::Tait(_) => "Tait",
             PressureMethod::Dfsph(_) => "Dfsph",
+            PressureMethod::Pbf(_) => "Pbf",
         }
     }
 
     /// Whether the pressure is found by an iterative solve (after the non-pressure forces)
     /// rather than from a state equation in the force pass.
     pub fn is_implicit(&self) -> bool {
-        matches!(self, PressureMethod::Dfsph(_))
+        matches!(self, PressureMethod::Dfsph(_) | PressureMethod::Pbf(_))
     }
 
     /// Checks the knobs; the error names `method.knob`.
@@ -162,6 +207,42 @@ impl PressureMethod {
                         field: "dfsph.max_iterations",
                         value: d.max_iterations.to_string(),
                         expected: "1 to 10000 iterations".into(),
+                    });
+                }
+                Ok(())
+            }
+            PressureMethod::Pbf(b) => {
+                if b.iterations == 0 || b.iterations > 1000 {
+                    return Err(ParamError {
+                        field: "pbf.iterations",
+                        value: b.iterations.to_string(),
+                        expected: "1 to 1000 iterations".into(),
+                    });
+                }
+                positive(
+                    "pbf.relaxation",
+                    b.relaxation,
+                    "units of the rest state's S",
+                )?;
+                if !(b.tensile_k >= 0.0 && b.tensile_k <= 1.0) {
+                    return Err(ParamError {
+                        field: "pbf.tensile_k",
+                        value: b.tensile_k.to_string(),
+                        expected: "a strength in [0, 1] (0 turns the term off)".into(),
+                    });
+                }
+                if !(b.xsph >= 0.0 && b.xsph <= 1.0) {
+                    return Err(ParamError {
+                        field: "pbf.xsph",
+                        value: b.xsph.to_string(),
+                        expected: "a fraction in [0, 1] (0 turns XSPH off)".into(),
+                    });
+                }
+                if !(b.tensile_dq > 0.0 && b.tensile_dq < 1.0) {
+                    return Err(ParamError {
+                        field: "pbf.tensile_dq",
+                        value: b.tensile_dq.to_string(),
+                        expected: "a fraction of h in (0, 1)".into(),
                     });
                 }
                 Ok(())

@@ -1,5 +1,9 @@
 //! The step benchmark: particle-steps per second of the whole step and of each stage, for a
-//! dam break of N particles (what `tidepool bench` prints and docs/benchmarks.md records).
+//! dam break of N particles (what `tidepool bench` prints and docs/benchmarks.md records), and
+//! the speed-versus-accuracy sweep of the pressure solvers ([`trade`]).
+
+pub mod svg;
+pub mod trade;
 
 use crate::sph::particles::PermuteScratch;
 use crate::sph::{

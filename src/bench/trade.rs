@@ -1,0 +1,698 @@
+//! The speed-versus-accuracy trade (`tidepool bench trade`): every pressure solver over a
+//! sweep of its knobs, on a resting tank and a dam break, measured for cost (wall seconds per
+//! simulated second) and error (density, hydrostatic pressure at the floor, the dam break's
+//! surge front against the finest run), written as CSV and as an SVG plot of cost against
+//! error with the Pareto front marked.
+
+use super::svg::{Plot, Series};
+use crate::sph::health::{HealthInput, HealthMonitor, check};
+use crate::sph::{
+    DfsphParams, FluidParams, FluidStats, PbfParams, PressureMethod, Solver, TaitParams, max_dt,
+    scenario,
+};
+use std::fmt::Write;
+
+/// The two scenes of the sweep.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TradeScene {
+    /// A tank that only has to settle: density and hydrostatic pressure.
+    RestingTank,
+    /// A dam break: density and the surge front.
+    DamBreak,
+}
+
+impl TradeScene {
+    /// The scene's name in the CSV.
+    pub fn name(self) -> &'static str {
+        match self {
+            TradeScene::RestingTank => "resting_tank",
+            TradeScene::DamBreak => "dam_break",
+        }
+    }
+}
+
+/// One setting of the sweep: a solver with its knobs.
+#[derive(Clone, Debug)]
+pub struct Setting {
+    /// What the CSV calls the swept knob (`gas_constant`, `speed_of_sound`, ...).
+    pub knob: &'static str,
+    /// Its value, as text.
+    pub value: String,
+    /// The parameters (spacing included).
+    pub params: FluidParams,
+}
+
+/// How big and long the runs are.
+#[derive(Clone, Copy, Debug)]
+pub struct TradeConfig {
+    /// Particles of each scene at the default 2 cm spacing (finer spacings keep the scene's
+    /// size and take more).
+    pub particles: usize,
+    /// Simulated seconds of the resting tank; its errors are averaged over the second half.
+    pub tank_seconds: f64,
+    /// Simulated seconds of the dam break; the front is compared every 0.02 s.
+    pub dam_seconds: f64,
+    /// Also sweep the spacing (each solver's default at 1.5 cm).
+    pub spacing_sweep: bool,
+}
+
+impl TradeConfig {
+    /// `tidepool bench trade --quick`: about a minute on 2 cores.
+    pub fn quick() -> Self {
+        Self {
+            particles: 1000,
+            tank_seconds: 0.6,
+            dam_seconds: 0.3,
+            spacing_sweep: false,
+        }
+    }
+
+    /// `tidepool bench trade`: the numbers of docs/benchmarks.md.
+    pub fn full() -> Self {
+        Self {
+            particles: 3000,
+            tank_seconds: 1.5,
+            dam_seconds: 0.4,
+            spacing_sweep: true,
+        }
+    }
+}
+
+/// What one run measured.
+#[derive(Clone, Debug)]
+pub struct TradeRow {
+    /// The scene.
+    pub scene: TradeScene,
+    /// The solver's name (`solver.method`).
+    pub solver: &'static str,
+    /// The swept knob and its value.
+    pub knob: &'static str,
+    /// Its value.
+    pub value: String,
+    /// Spacing in m.
+    pub spacing: f32,
+    /// Particles.
+    pub particles: usize,
+    /// Courant number, if adaptive.
+    pub cfl: Option<f32>,
+    /// Mean step, s.
+    pub dt_mean: f64,
+    /// Mean pressure-solve iterations per step.
+    pub iterations_mean: f64,
+    /// Wall seconds per simulated second (the cost).
+    pub wall_per_sim_second: f64,
+    /// Time mean of the mean density error |ρ − ρ0|/ρ0, per cent (tank: second half).
+    pub density_error_mean_pct: f64,
+    /// Largest mean density error of any sample, per cent.
+    pub density_error_max_pct: f64,
+    /// Time mean of the mean compression max(ρ − ρ0, 0)/ρ0, per cent.
+    pub compression_mean_pct: f64,
+    /// Time mean of the mean |ρ − ρ0|/ρ0 of the particles off the free surface, per cent.
+    pub density_error_interior_pct: f64,
+    /// Tank: |p_floor A / (M g) − 1|, the fluid's pressure at the floor against the water's
+    /// weight per unit area, time mean, per cent.
+    pub hydrostatic_error_pct: Option<f64>,
+    /// Dam break: mean |x_front − x_front,ref| over the samples, per cent of the column width,
+    /// against the finest run ([`reference_index`]).
+    pub front_error_pct: Option<f64>,
+    /// The front positions every 0.02 s (dam break), m.
+    pub front: Vec<f64>,
+    /// Warnings the health monitor raised.
+    pub warnings: usize,
+}
+
+/// The sweep: each solver over its knobs (and, with `spacing_sweep`, at 1.5 cm).
+pub fn settings(config: &TradeConfig) -> Vec<Setting> {
+    let water = FluidParams::water();
+    let mut out = Vec::new();
+    let mut push = |knob: &'static str, value: String, params: FluidParams| {
+        out.push(Setting {
+            knob,
+            value,
+            params,
+        });
+    };
+    let quick = !config.spacing_sweep;
+    // Müller 2003: the paper's fixed 1 ms, then adaptive steps over the stiffness.
+    push("dt", "0.001".into(), water.clone());
+    let ks: &[f32] = if quick {
+        &[400.0, 3200.0]
+    } else {
+        &[400.0, 1600.0, 6400.0]
+    };
+    for &k in ks {
+        push(
+            "gas_constant",
+            format!("{k}"),
+            FluidParams {
+                gas_constant: k,
+                cfl: Some(0.4),
+                dt: 0.002,
+                ..water.clone()
+            },
+        );
+    }
+    let cs: &[f32] = if quick {
+        &[15.0, 30.0]
+    } else {
+        &[15.0, 30.0, 60.0]
+    };
+    for &c in cs {
+        push(
+            "speed_of_sound",
+            format!("{c}"),
+            FluidParams {
+                method: PressureMethod::Tait(TaitParams { speed_of_sound: c }),
+                cfl: Some(0.4),
+                dt: 0.002,
+                ..water.clone()
+            },
+        );
+    }
+    let tols: &[f32] = if quick {
+        &[0.5, 0.05]
+    } else {
+        &[0.5, 0.1, 0.02]
+    };
+    for &t in tols {
+        push(
+            "density_tolerance_pct",
+            format!("{t}"),
+            FluidParams {
+                method: PressureMethod::Dfsph(DfsphParams {
+                    density_tolerance_pct: t,
+                    divergence_tolerance_pct: t.clamp(0.1, 0.5),
+                    ..DfsphParams::default()
+                }),
+                cfl: Some(0.4),
+                dt: 0.005,
+                ..water.clone()
+            },
+        );
+    }
+    let its: &[u32] = if quick { &[4, 12] } else { &[4, 8, 16] };
+    for &it in its {
+        push(
+            "iterations",
+            format!("{it}"),
+            FluidParams {
+                method: PressureMethod::Pbf(PbfParams {
+                    iterations: it,
+                    ..PbfParams::default()
+                }),
+                cfl: Some(0.4),
+                dt: 0.008,
+                ..water.clone()
+            },
+        );
+    }
+    if !quick {
+        for (method, dt) in [
+            (PressureMethod::Muller2003, 0.002),
+            (PressureMethod::Tait(TaitParams::default()), 0.002),
+            (PressureMethod::Dfsph(DfsphParams::default()), 0.005),
+            (PressureMethod::Pbf(PbfParams::default()), 0.008),
+        ] {
+            push(
+                "spacing",
+                "0.015".into(),
+                FluidParams {
+                    method,
+                    cfl: Some(0.4),
+                    dt,
+                    spacing: 0.015,
+                    smoothing_radius: 0.03,
+                    ..water.clone()
+                },
+            );
+        }
+    }
+    out
+}
+
+/// Particles of a scene at `spacing` that keep its size at `n` particles of 2 cm.
+fn particles_at(n: usize, spacing: f32) -> usize {
+    (n as f64 * (0.02 / spacing as f64).powi(3)).round() as usize
+}
+
+/// Runs one setting on one scene.
+pub fn run_one(
+    scene: TradeScene,
+    setting: &Setting,
+    config: &TradeConfig,
+) -> Result<TradeRow, String> {
+    let params = setting.params.clone();
+    let n = particles_at(config.particles, params.spacing);
+    let mut s = match scene {
+        TradeScene::RestingTank => scenario::resting_tank(params, n, 1.0),
+        TradeScene::DamBreak => scenario::dam_break(params, n),
+    }
+    .map_err(|e| e.to_string())?;
+    let (seconds, sample) = match scene {
+        TradeScene::RestingTank => (config.tank_seconds, 0.05),
+        TradeScene::DamBreak => (config.dam_seconds, 0.02),
+    };
+    let column = s
+        .fluid
+        .particles
+        .position
+        .iter()
+        .map(|p| p.x)
+        .fold(0.0_f32, f32::max) as f64;
+    let mut solver = Solver::new();
+    let mut monitor = HealthMonitor::default();
+    let (mut steps, mut dt_sum, mut iterations) = (0u64, 0.0_f64, 0u64);
+    let mut wall = 0.0_f64;
+    let (mut err_sum, mut err_max, mut comp_sum, mut hydro_sum, mut samples) =
+        (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64, 0usize);
+    let mut interior_sum = 0.0_f64;
+    let mut front = Vec::new();
+    let mut next = sample;
+    while s.fluid.time() < seconds - 1e-9 {
+        let t0 = web_time::Instant::now();
+        let choice = max_dt(&s.fluid);
+        solver
+            .step(&mut s.fluid, &s.container, &[])
+            .map_err(|e| e.to_string())?;
+        wall += t0.elapsed().as_secs_f64();
+        steps += 1;
+        dt_sum += choice.dt as f64;
+        let l = solver.last_solve;
+        iterations += (l.density_iterations + l.divergence_iterations) as u64;
+        if s.fluid.time() + 1e-9 < next {
+            continue;
+        }
+        next += sample;
+        let st = FluidStats::measure(&s.fluid, &s.container);
+        monitor.record(check(&HealthInput {
+            stats: &st,
+            dt: choice.dt,
+            h: s.fluid.kernels().h,
+            choice: s.fluid.params().cfl.map(|_| choice),
+            solve: &solver.last_solve,
+            time: s.fluid.time(),
+        }));
+        let measured = match scene {
+            TradeScene::RestingTank => s.fluid.time() >= 0.5 * seconds,
+            TradeScene::DamBreak => true,
+        };
+        if measured {
+            err_sum += st.density_error_mean_pct;
+            err_max = err_max.max(st.density_error_mean_pct);
+            comp_sum += st.compression_mean_pct;
+            interior_sum += st.density_error_interior_pct;
+            samples += 1;
+            match scene {
+                TradeScene::RestingTank => hydro_sum += floor_pressure_error(&s) * 100.0,
+                TradeScene::DamBreak => front.push(
+                    s.fluid
+                        .particles
+                        .position
+                        .iter()
+                        .map(|p| p.x)
+                        .fold(0.0_f32, f32::max) as f64
+                        / column,
+                ),
+            }
+        }
+    }
+    let k = samples.max(1) as f64;
+    let p = s.fluid.params();
+    Ok(TradeRow {
+        scene,
+        solver: p.method.name(),
+        knob: setting.knob,
+        value: setting.value.clone(),
+        spacing: p.spacing,
+        particles: s.fluid.len(),
+        cfl: p.cfl,
+        dt_mean: dt_sum / steps.max(1) as f64,
+        iterations_mean: iterations as f64 / steps.max(1) as f64,
+        wall_per_sim_second: wall / s.fluid.time().max(1e-9),
+        density_error_mean_pct: err_sum / k,
+        density_error_max_pct: err_max,
+        compression_mean_pct: comp_sum / k,
+        density_error_interior_pct: interior_sum / k,
+        hydrostatic_error_pct: (scene == TradeScene::RestingTank).then_some(hydro_sum / k),
+        front_error_pct: None,
+        front,
+        warnings: monitor.warnings().len(),
+    })
+}
+
+/// `|p_floor A / (M g) − 1|`: the pressure at the floor, from a least-squares line p(y)
+/// through the particles at least two spacings from the walls, the floor and the highest
+/// particle (the layers touching a wall read the wall model, not the fluid's pressure field),
+/// against the weight of the water per unit floor area (no free-surface estimate).
+fn floor_pressure_error(s: &scenario::Scenario) -> f64 {
+    let f = &s.fluid;
+    let p = f.params();
+    let c = &s.container;
+    let area = ((c.max.x - c.min.x) * (c.max.z - c.min.z)) as f64;
+    let g = p.gravity.length() as f64;
+    let weight = f.len() as f64 * f.particle_mass() as f64 * g / area;
+    let margin = 2.0 * p.spacing;
+    let top = f
+        .particles
+        .position
+        .iter()
+        .map(|x| x.y)
+        .fold(f32::MIN, f32::max);
+    let (mut sx, mut sy, mut sxx, mut sxy, mut n) = (0.0_f64, 0.0, 0.0, 0.0, 0.0);
+    for (x, pr) in f.particles.position.iter().zip(&f.particles.pressure) {
+        let inside = x.x > c.min.x + margin
+            && x.x < c.max.x - margin
+            && x.z > c.min.z + margin
+            && x.z < c.max.z - margin
+            && x.y > c.min.y + margin
+            && x.y < top - margin;
+        if inside {
+            let (y, pr) = ((x.y - c.min.y) as f64, *pr as f64);
+            sx += y;
+            sy += pr;
+            sxx += y * y;
+            sxy += y * pr;
+            n += 1.0;
+        }
+    }
+    let det = n * sxx - sx * sx;
+    if n < 10.0 || det.abs() < 1e-12 {
+        return f64::NAN;
+    }
+    // p(y) = a + b y; the floor is y = 0.
+    let a = (sy * sxx - sx * sxy) / det;
+    (a / weight - 1.0).abs()
+}
+
+/// The finest dam-break run: the smallest spacing, then the tightest DFSPH tolerance (the
+/// most accurate solver and setting of the sweep), else the first dam-break row.
+pub fn reference_index(rows: &[TradeRow]) -> Option<usize> {
+    let dam: Vec<usize> = (0..rows.len())
+        .filter(|&i| rows[i].scene == TradeScene::DamBreak)
+        .collect();
+    let finest = dam
+        .iter()
+        .map(|&i| rows[i].spacing)
+        .fold(f32::INFINITY, f32::min);
+    let at_finest: Vec<usize> = dam
+        .iter()
+        .copied()
+        .filter(|&i| rows[i].spacing == finest)
+        .collect();
+    at_finest
+        .iter()
+        .copied()
+        .filter(|&i| rows[i].solver == "Dfsph")
+        .min_by(|&a, &b| {
+            rows[a]
+                .compression_mean_pct
+                .total_cmp(&rows[b].compression_mean_pct)
+        })
+        .or_else(|| at_finest.first().copied())
+}
+
+/// Fills each dam-break row's [`TradeRow::front_error_pct`] against the reference run.
+pub fn compare_fronts(rows: &mut [TradeRow]) {
+    let Some(r) = reference_index(rows) else {
+        return;
+    };
+    let reference = rows[r].front.clone();
+    for row in rows.iter_mut().filter(|r| r.scene == TradeScene::DamBreak) {
+        let n = row.front.len().min(reference.len());
+        if n == 0 {
+            continue;
+        }
+        let sum: f64 = (0..n).map(|k| (row.front[k] - reference[k]).abs()).sum();
+        row.front_error_pct = Some(sum / n as f64 * 100.0);
+    }
+}
+
+/// Indices of the rows on the Pareto front of (cost, error): no other row is both cheaper
+/// and more accurate. Rows with a non-finite cost or error are never on it.
+pub fn pareto_front(points: &[(f64, f64)]) -> Vec<usize> {
+    let mut front = Vec::new();
+    for (i, &(c, e)) in points.iter().enumerate() {
+        if !(c.is_finite() && e.is_finite()) {
+            continue;
+        }
+        let dominated = points
+            .iter()
+            .enumerate()
+            .any(|(j, &(c2, e2))| j != i && c2 <= c && e2 <= e && (c2 < c || e2 < e));
+        if !dominated {
+            front.push(i);
+        }
+    }
+    front.sort_by(|&a, &b| points[a].0.total_cmp(&points[b].0));
+    front
+}
+
+/// The CSV columns, in order (a contract: scripts read them by name).
+pub const CSV_HEADER: &str = "scene,solver,knob,value,spacing,particles,cfl,dt_mean,iterations_mean,wall_per_sim_second,density_error_mean_pct,density_error_max_pct,compression_mean_pct,density_error_interior_pct,hydrostatic_error_pct,front_error_pct,warnings,pareto";
+
+/// The rows as CSV ([`CSV_HEADER`]); `pareto` is 1 for rows on their scene's Pareto front
+/// of cost against mean compression (see [`svg`]).
+pub fn csv(rows: &[TradeRow]) -> String {
+    let mut on_front = vec![false; rows.len()];
+    for scene in [TradeScene::RestingTank, TradeScene::DamBreak] {
+        let idx: Vec<usize> = (0..rows.len())
+            .filter(|&i| rows[i].scene == scene)
+            .collect();
+        let pts: Vec<(f64, f64)> = idx.iter().map(|&i| point(&rows[i])).collect();
+        for k in pareto_front(&pts) {
+            on_front[idx[k]] = true;
+        }
+    }
+    let opt = |v: Option<f64>| v.map(|v| format!("{v:.4}")).unwrap_or_default();
+    let mut s = String::from(CSV_HEADER);
+    s.push('\n');
+    for (r, front) in rows.iter().zip(on_front) {
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{},{},{:.6},{:.2},{:.4},{:.4},{:.4},{:.4},{:.4},{},{},{},{}",
+            r.scene.name(),
+            r.solver,
+            r.knob,
+            r.value,
+            r.spacing,
+            r.particles,
+            r.cfl.map(|c| c.to_string()).unwrap_or_default(),
+            r.dt_mean,
+            r.iterations_mean,
+            r.wall_per_sim_second,
+            r.density_error_mean_pct,
+            r.density_error_max_pct,
+            r.compression_mean_pct,
+            r.density_error_interior_pct,
+            opt(r.hydrostatic_error_pct),
+            opt(r.front_error_pct),
+            r.warnings,
+            u8::from(front)
+        );
+    }
+    s
+}
+
+/// A point's label in the plot: the swept knob in a few characters.
+fn short_label(r: &TradeRow) -> String {
+    match r.knob {
+        "gas_constant" => format!("k={}", r.value),
+        "speed_of_sound" => format!("c={}", r.value),
+        "density_tolerance_pct" => format!("tol={}%", r.value),
+        "iterations" => format!("{} it", r.value),
+        "dt" => format!("dt={} s", r.value),
+        "spacing" => format!("s={} m", r.value),
+        k => format!("{k}={}", r.value),
+    }
+}
+
+/// (cost, error) of a row as plotted and ranked: wall s per simulated s, and the mean
+/// compression, the density error a pressure solver is responsible for (the free surface's
+/// density deficit, a property of SPH's sampling that no solver removes, is left out; it is
+/// in `density_error_mean_pct`).
+fn point(r: &TradeRow) -> (f64, f64) {
+    (r.wall_per_sim_second, r.compression_mean_pct)
+}
+
+/// The plot: one panel per scene, cost against mean density error (both logarithmic), a
+/// colour per solver, the Pareto front drawn as a line.
+pub fn svg(rows: &[TradeRow]) -> String {
+    let solvers = ["Muller2003", "Tait", "Dfsph", "Pbf"];
+    let panels: Vec<Plot> = [TradeScene::RestingTank, TradeScene::DamBreak]
+        .into_iter()
+        .map(|scene| {
+            let idx: Vec<usize> = (0..rows.len())
+                .filter(|&i| rows[i].scene == scene)
+                .collect();
+            let pts: Vec<(f64, f64)> = idx.iter().map(|&i| point(&rows[i])).collect();
+            let front: Vec<(f64, f64)> = pareto_front(&pts).into_iter().map(|k| pts[k]).collect();
+            let series = solvers
+                .iter()
+                .map(|name| Series {
+                    name: name.to_string(),
+                    points: idx
+                        .iter()
+                        .filter(|&&i| rows[i].solver == *name)
+                        .map(|&i| {
+                            let r = &rows[i];
+                            (point(r), short_label(r))
+                        })
+                        .collect(),
+                })
+                .collect();
+            Plot {
+                title: match scene {
+                    TradeScene::RestingTank => "resting tank".into(),
+                    TradeScene::DamBreak => "dam break".into(),
+                },
+                x_label: "wall seconds per simulated second (log)".into(),
+                y_label: "mean compression max(ρ − ρ0, 0)/ρ0, % (log)".into(),
+                series,
+                front,
+            }
+        })
+        .collect();
+    super::svg::render(
+        &panels,
+        "the speed-versus-accuracy trade: lower left is better; line: Pareto front",
+    )
+}
+
+/// Runs the whole sweep, printing a line per run to `log`.
+pub fn run(config: &TradeConfig, mut log: impl FnMut(&TradeRow)) -> Result<Vec<TradeRow>, String> {
+    let mut rows = Vec::new();
+    for setting in settings(config) {
+        for scene in [TradeScene::RestingTank, TradeScene::DamBreak] {
+            let row = run_one(scene, &setting, config)?;
+            log(&row);
+            rows.push(row);
+        }
+    }
+    compare_fronts(&mut rows);
+    Ok(rows)
+}
+
+/// The headline of docs/benchmarks.md: for each solver and scene, the cheapest setting whose
+/// mean compression (the solver's density error, see [`csv`]) is at most each limit, in
+/// per cent, as a Markdown table.
+pub fn cheapest_markdown(rows: &[TradeRow], limits: &[f64]) -> String {
+    let mut s = String::from(
+        "| scene | solver | compression ≤ | cheapest setting | wall s / sim s | mean compression % | mean \\|ρ − ρ0\\|/ρ0 % | iterations/step | dt mean ms |\n|---|---|---:|---|---:|---:|---:|---:|---:|\n",
+    );
+    for scene in [TradeScene::RestingTank, TradeScene::DamBreak] {
+        for solver in ["Muller2003", "Tait", "Dfsph", "Pbf"] {
+            for &limit in limits {
+                let best = rows
+                    .iter()
+                    .filter(|r| {
+                        r.scene == scene
+                            && r.solver == solver
+                            && r.warnings == 0
+                            && r.compression_mean_pct <= limit
+                    })
+                    .min_by(|a, b| a.wall_per_sim_second.total_cmp(&b.wall_per_sim_second));
+                let _ = match best {
+                    Some(r) => writeln!(
+                        s,
+                        "| {} | {solver} | {limit} % | {}={} (spacing {}) | {:.2} | {:.3} | {:.2} | {:.1} | {:.2} |",
+                        scene.name(),
+                        r.knob,
+                        r.value,
+                        r.spacing,
+                        r.wall_per_sim_second,
+                        r.compression_mean_pct,
+                        r.density_error_mean_pct,
+                        r.iterations_mean,
+                        r.dt_mean * 1e3
+                    ),
+                    None => writeln!(
+                        s,
+                        "| {} | {solver} | {limit} % | none in the sweep | | | | | |",
+                        scene.name()
+                    ),
+                };
+            }
+        }
+    }
+    s
+}
+
+/// `tidepool bench trade [--quick] [--out DIR]`: runs the sweep, prints a line per run to
+/// stderr and the headline table to stdout, writes `DIR/trade.csv` and `DIR/trade.svg`
+/// (default DIR: `docs`).
+pub fn main(args: &[String]) -> Result<(), String> {
+    let mut config = TradeConfig::full();
+    let mut out = std::path::PathBuf::from("docs");
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--quick" => config = TradeConfig::quick(),
+            "--out" => {
+                out = it.next().ok_or("--out needs a directory")?.into();
+            }
+            "-h" | "--help" => {
+                println!(
+                    "tidepool bench trade [--quick] [--out DIR]\n\nEvery pressure solver over a \
+                     sweep of its knobs on a resting tank and a dam break; writes DIR/trade.csv \
+                     and DIR/trade.svg (default DIR: docs) and prints the cheapest setting per \
+                     accuracy. --quick: smaller and shorter runs (about a minute)."
+                );
+                return Ok(());
+            }
+            other => return Err(format!("unknown option `{other}` (see --help)")),
+        }
+    }
+    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let rows = run(&config, |r| {
+        eprintln!(
+            "{:<12} {:<10} {}={:<6} spacing {} n {:>6}: {:>8.2} wall s/sim s, density error {:.3} % (max {:.3}, interior {:.3}), compression {:.3} %, hydrostatic {:.1} %, dt {:.2} ms, {:.1} it/step, {} warnings",
+            r.scene.name(),
+            r.solver,
+            r.knob,
+            r.value,
+            r.spacing,
+            r.particles,
+            r.wall_per_sim_second,
+            r.density_error_mean_pct,
+            r.density_error_max_pct,
+            r.density_error_interior_pct,
+            r.compression_mean_pct,
+            r.hydrostatic_error_pct.unwrap_or(f64::NAN),
+            r.dt_mean * 1e3,
+            r.iterations_mean,
+            r.warnings
+        );
+    })?;
+    for (name, text) in [("trade.csv", csv(&rows)), ("trade.svg", svg(&rows))] {
+        let path = out.join(name);
+        std::fs::write(&path, text).map_err(|e| format!("{}: {e}", path.display()))?;
+        eprintln!("wrote {}", path.display());
+    }
+    print!("{}", cheapest_markdown(&rows, &[1.0, 0.1]));
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pareto_front_keeps_only_undominated_points() {
+        // (cost, error): b dominates c; a and b trade; d is worst; e is not finite.
+        let pts = [
+            (1.0, 5.0),
+            (2.0, 1.0),
+            (3.0, 2.0),
+            (4.0, 6.0),
+            (f64::NAN, 0.1),
+            (0.5, 9.0),
+        ];
+        assert_eq!(pareto_front(&pts), vec![5, 0, 1]);
+    }
+
+    #[test]
+    fn particles_scale_with_spacing_to_keep_the_scene_size() {
+        assert_eq!(particles_at(1000, 0.02), 1000);
+        assert_eq!(particles_at(1000, 0.01), 8000);
+    }
+}
