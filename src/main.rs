@@ -21,7 +21,7 @@ USAGE:
     tidepool check SCENE.ron [--set PATH=VALUE]...
         Checks a scene file: every problem with file:line:column, field and what was expected.
     tidepool bench [SCENE.ron] [--particles N]... [--steps K] [--warmup K] [--threads N] [--core ...]
-    tidepool bench trade [--quick] [--out DIR]
+    tidepool bench trade [--quick] [--out DIR] | tidepool bench models [--particles N]
         Particle-steps per second of the step and of each stage, through the Bevy plugin.
     tidepool play SCENE.ron
         The sandbox window with that scene (hot reload: edit the file while it runs).
@@ -88,6 +88,9 @@ OPTIONS:
     tidepool bench trade [--quick] [--out DIR]
                         the speed-versus-accuracy sweep of every pressure solver (resting
                         tank and dam break): DIR/trade.csv, DIR/trade.svg (default DIR docs)
+    tidepool bench models [--particles N] [--steps K]
+                        what each model costs: the dam break with the models on one at a time,
+                        then with a rigid ball, a force field and an emitter
 
 EXAMPLE:
     tidepool bench --particles 50000 --steps 200";
@@ -499,6 +502,10 @@ fn shot(_: &[String]) -> Outcome {
 fn bench_cmd(args: &[String]) -> Outcome {
     if args.first().map(String::as_str) == Some("trade") {
         tidepool::bench::trade::main(&args[1..]).map_err(|e| format!("bench trade: {e}"))?;
+        return Ok(ExitCode::SUCCESS);
+    }
+    if args.first().map(String::as_str) == Some("models") {
+        tidepool::bench::models::main(&args[1..]).map_err(|e| format!("bench models: {e}"))?;
         return Ok(ExitCode::SUCCESS);
     }
     let mut a = Args { rest: args };

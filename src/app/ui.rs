@@ -334,17 +334,27 @@ fn panel(
                 "t = {:.2} s   {particles} particles   {:.0} fps",
                 report.time, *fps
             ));
+            // The trade at a glance: solver and knobs beside what they buy and cost.
+            let knobs = fluids
+                .iter()
+                .next()
+                .map(|f| {
+                    let p = f.0.params();
+                    p.method.knobs(p.gas_constant)
+                })
+                .unwrap_or_default();
             ui.label(format!(
-                "solver {}   real time x{:.2}",
-                report.solver, report.real_time_factor
+                "solver {} ({knobs})   density error {:.2} % (max {:.1} %)   real time x{:.2}",
+                report.solver,
+                report.density_error_mean_pct,
+                report.density_error_max_pct,
+                report.real_time_factor
             ));
             ui.label(format!(
-                "dt {:.2} ms x {} per tick ({})   density error {:.2} % (max {:.1} %)",
+                "dt {:.2} ms x {} per tick ({})",
                 report.dt * 1e3,
                 report.substeps,
-                report.dt_limit,
-                report.density_error_mean_pct,
-                report.density_error_max_pct
+                report.dt_limit
             ));
             if report.iterations_last > 0 {
                 ui.label(format!(

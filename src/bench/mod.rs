@@ -1,7 +1,9 @@
 //! The step benchmark: particle-steps per second of the whole step and of each stage, for a
 //! dam break of N particles (what `tidepool bench` prints and docs/benchmarks.md records), and
-//! the speed-versus-accuracy sweep of the pressure solvers ([`trade`]).
+//! the speed-versus-accuracy sweep of the pressure solvers ([`trade`]) and the price of each
+//! model ([`models`]).
 
+pub mod models;
 pub mod svg;
 pub mod trade;
 

@@ -617,7 +617,7 @@ pub fn cheapest_markdown(rows: &[TradeRow], limits: &[f64]) -> String {
     s
 }
 
-/// `tidepool bench trade [--quick] [--out DIR]`: runs the sweep, prints a line per run to
+/// `tidepool bench trade [--quick] [--out DIR]` (also `examples/bench.rs`): runs the sweep, prints a line per run to
 /// stderr and the headline table to stdout, writes `DIR/trade.csv` and `DIR/trade.svg`
 /// (default DIR: `docs`).
 pub fn main(args: &[String]) -> Result<(), String> {

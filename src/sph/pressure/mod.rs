@@ -157,6 +157,27 @@ impl PressureMethod {
         }
     }
 
+    /// The knobs in a few words, for panels and logs (`gas_constant` is the fluid's, given).
+    pub fn knobs(&self, gas_constant: f32) -> String {
+        match self {
+            PressureMethod::Muller2003 => format!("k = {gas_constant} m²/s²"),
+            PressureMethod::Tait(t) => format!("c = {} m/s", t.speed_of_sound),
+            PressureMethod::Dfsph(d) => format!(
+                "tolerance {} %, divergence {}",
+                d.density_tolerance_pct,
+                if d.divergence {
+                    format!("{} %", d.divergence_tolerance_pct)
+                } else {
+                    "off".into()
+                }
+            ),
+            PressureMethod::Pbf(b) => format!(
+                "{} iterations, ε {}, k {}, XSPH {}",
+                b.iterations, b.relaxation, b.tensile_k, b.xsph
+            ),
+        }
+    }
+
     /// Whether the pressure is found by an iterative solve (after the non-pressure forces)
     /// rather than from a state equation in the force pass.
     pub fn is_implicit(&self) -> bool {
