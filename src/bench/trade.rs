@@ -121,110 +121,96 @@ pub struct TradeRow {
     pub warnings: usize,
 }
 
+/// A knob of the sweep: its CSV name, its values (quick, full), and the parameters at a value.
+type Knob = (
+    &'static str,
+    &'static [f32],
+    &'static [f32],
+    fn(f32) -> FluidParams,
+);
+
 /// The sweep: each solver over its knobs (and, with `spacing_sweep`, at 1.5 cm).
 pub fn settings(config: &TradeConfig) -> Vec<Setting> {
-    let water = FluidParams::water();
-    let mut out = Vec::new();
-    let mut push = |knob: &'static str, value: String, params: FluidParams| {
-        out.push(Setting {
-            knob,
-            value,
-            params,
-        });
-    };
-    let quick = !config.spacing_sweep;
-    // Müller 2003: the paper's fixed 1 ms, then adaptive steps over the stiffness.
-    push("dt", "0.001".into(), water.clone());
-    let ks: &[f32] = if quick {
-        &[400.0, 3200.0]
-    } else {
-        &[400.0, 1600.0, 6400.0]
-    };
-    for &k in ks {
-        push(
+    // Adaptive steps (Courant 0.4) within each method's largest dt.
+    fn adaptive(method: PressureMethod, dt: f32) -> FluidParams {
+        FluidParams {
+            method,
+            cfl: Some(0.4),
+            dt,
+            ..FluidParams::water()
+        }
+    }
+    let knobs: [Knob; 5] = [
+        // Müller 2003 as the paper runs it: fixed 1 ms.
+        ("dt", &[0.001], &[0.001], |dt| FluidParams {
+            dt,
+            ..FluidParams::water()
+        }),
+        (
             "gas_constant",
-            format!("{k}"),
-            FluidParams {
+            &[400.0, 3200.0],
+            &[400.0, 1600.0, 6400.0],
+            |k| FluidParams {
                 gas_constant: k,
-                cfl: Some(0.4),
-                dt: 0.002,
-                ..water.clone()
+                ..adaptive(PressureMethod::Muller2003, 0.002)
             },
-        );
-    }
-    let cs: &[f32] = if quick {
-        &[15.0, 30.0]
-    } else {
-        &[15.0, 30.0, 60.0]
-    };
-    for &c in cs {
-        push(
-            "speed_of_sound",
-            format!("{c}"),
-            FluidParams {
-                method: PressureMethod::Tait(TaitParams { speed_of_sound: c }),
-                cfl: Some(0.4),
-                dt: 0.002,
-                ..water.clone()
-            },
-        );
-    }
-    let tols: &[f32] = if quick {
-        &[0.5, 0.05]
-    } else {
-        &[0.5, 0.1, 0.02]
-    };
-    for &t in tols {
-        push(
+        ),
+        ("speed_of_sound", &[15.0, 30.0], &[15.0, 30.0, 60.0], |c| {
+            adaptive(
+                PressureMethod::Tait(TaitParams { speed_of_sound: c }),
+                0.002,
+            )
+        }),
+        (
             "density_tolerance_pct",
-            format!("{t}"),
-            FluidParams {
-                method: PressureMethod::Dfsph(DfsphParams {
-                    density_tolerance_pct: t,
-                    divergence_tolerance_pct: t.clamp(0.1, 0.5),
-                    ..DfsphParams::default()
-                }),
-                cfl: Some(0.4),
-                dt: 0.005,
-                ..water.clone()
+            &[0.5, 0.05],
+            &[0.5, 0.1, 0.02],
+            |t| {
+                adaptive(
+                    PressureMethod::Dfsph(DfsphParams {
+                        density_tolerance_pct: t,
+                        divergence_tolerance_pct: t.clamp(0.1, 0.5),
+                        ..DfsphParams::default()
+                    }),
+                    0.005,
+                )
             },
-        );
-    }
-    let its: &[u32] = if quick { &[4, 12] } else { &[4, 8, 16] };
-    for &it in its {
-        push(
-            "iterations",
-            format!("{it}"),
-            FluidParams {
-                method: PressureMethod::Pbf(PbfParams {
-                    iterations: it,
+        ),
+        ("iterations", &[4.0, 12.0], &[4.0, 8.0, 16.0], |it| {
+            adaptive(
+                PressureMethod::Pbf(PbfParams {
+                    iterations: it as u32,
                     ..PbfParams::default()
                 }),
-                cfl: Some(0.4),
-                dt: 0.008,
-                ..water.clone()
-            },
-        );
+                0.008,
+            )
+        }),
+    ];
+    let mut out = Vec::new();
+    for (knob, quick, full, params) in knobs {
+        let values = if config.spacing_sweep { full } else { quick };
+        out.extend(values.iter().map(|&v| Setting {
+            knob,
+            value: format!("{v}"),
+            params: params(v),
+        }));
     }
-    if !quick {
+    if config.spacing_sweep {
         for (method, dt) in [
             (PressureMethod::Muller2003, 0.002),
             (PressureMethod::Tait(TaitParams::default()), 0.002),
             (PressureMethod::Dfsph(DfsphParams::default()), 0.005),
             (PressureMethod::Pbf(PbfParams::default()), 0.008),
         ] {
-            push(
-                "spacing",
-                "0.015".into(),
-                FluidParams {
-                    method,
-                    cfl: Some(0.4),
-                    dt,
+            out.push(Setting {
+                knob: "spacing",
+                value: "0.015".into(),
+                params: FluidParams {
                     spacing: 0.015,
                     smoothing_radius: 0.03,
-                    ..water.clone()
+                    ..adaptive(method, dt)
                 },
-            );
+            });
         }
     }
     out

@@ -338,32 +338,14 @@ impl Solver {
             }
         }
         // v* = v + dt (a_non-pressure + g + fields); `velocity_half` keeps v(t) meanwhile.
-        let predict = |((x, v), (vh, a)): ((&Vec3, &mut Vec3), (&mut Vec3, &mut Vec3))| {
+        for_each_particle(p, params.parallel, |x, v, vh, a| {
             let mut acc = *a + gravity;
             for f in fields {
                 acc += f.acceleration(*x);
             }
             *vh = *v;
             *v += acc * dt;
-        };
-        if params.parallel {
-            p.position
-                .par_iter()
-                .zip(p.velocity.par_iter_mut())
-                .zip(
-                    p.velocity_half
-                        .par_iter_mut()
-                        .zip(p.acceleration.par_iter_mut()),
-                )
-                .with_min_len(1024)
-                .for_each(predict);
-        } else {
-            p.position
-                .iter()
-                .zip(p.velocity.iter_mut())
-                .zip(p.velocity_half.iter_mut().zip(p.acceleration.iter_mut()))
-                .for_each(predict);
-        }
+        });
         // κ = p/ρ² per particle, of what the solve applied.
         let kappa: Box<dyn Fn(usize) -> f32 + '_> = match method {
             PressureMethod::Dfsph(knobs) => {
@@ -470,9 +452,7 @@ impl Solver {
         } else {
             0.5 * dt
         };
-        let mass = fluid.particle_mass();
-        let p = &mut fluid.particles;
-        let integrate = |(((x, v), vh), a): (((&mut Vec3, &mut Vec3), &mut Vec3), &mut Vec3)| {
+        for_each_particle(&mut fluid.particles, parallel, |x, v, vh, a| {
             let mut acc = *a + gravity;
             for f in fields {
                 acc += f.acceleration(*x);
@@ -484,33 +464,8 @@ impl Solver {
             // viscosity and reported to users): v(t+dt) ≈ v(t+dt/2) + a dt/2.
             *v = *vh + acc * (0.5 * dt);
             container.resolve(x, v, vh);
-        };
-        if parallel {
-            p.position
-                .par_iter_mut()
-                .zip(p.velocity.par_iter_mut())
-                .zip(p.velocity_half.par_iter_mut())
-                .zip(p.acceleration.par_iter_mut())
-                .with_min_len(1024)
-                .for_each(integrate);
-        } else {
-            p.position
-                .iter_mut()
-                .zip(p.velocity.iter_mut())
-                .zip(p.velocity_half.iter_mut())
-                .zip(p.acceleration.iter_mut())
-                .for_each(integrate);
-        }
-        self.bodies.resolve_particles(
-            &mut p.position,
-            &mut p.velocity,
-            &mut p.velocity_half,
-            mass,
-            dt,
-            container,
-            parallel,
-        );
-        self.finish(fluid, t0, dt);
+        });
+        self.end_step(fluid, container, t0, dt);
     }
 
     /// Stage 5 of the implicit methods: `x += v dt` with the solved velocity, container, the
@@ -518,27 +473,18 @@ impl Solver {
     fn drift(&mut self, fluid: &mut Fluid, container: &BoxContainer, dt: f32) {
         let t0 = Instant::now();
         let parallel = fluid.params.parallel;
-        let mass = fluid.particle_mass();
-        let p = &mut fluid.particles;
-        let drift = |((x, v), vh): ((&mut Vec3, &mut Vec3), &mut Vec3)| {
+        for_each_particle(&mut fluid.particles, parallel, |x, v, vh, _| {
             *x += *v * dt;
             *vh = *v;
             container.resolve(x, v, vh);
-        };
-        if parallel {
-            p.position
-                .par_iter_mut()
-                .zip(p.velocity.par_iter_mut())
-                .zip(p.velocity_half.par_iter_mut())
-                .with_min_len(1024)
-                .for_each(drift);
-        } else {
-            p.position
-                .iter_mut()
-                .zip(p.velocity.iter_mut())
-                .zip(p.velocity_half.iter_mut())
-                .for_each(drift);
-        }
+        });
+        self.end_step(fluid, container, t0, dt);
+    }
+
+    /// The bodies' safety net ([`BoundarySet::resolve_particles`]), then the step's end.
+    fn end_step(&mut self, fluid: &mut Fluid, container: &BoxContainer, t0: Instant, dt: f32) {
+        let (mass, parallel) = (fluid.particle_mass(), fluid.params.parallel);
+        let p = &mut fluid.particles;
         self.bodies.resolve_particles(
             &mut p.position,
             &mut p.velocity,
@@ -559,6 +505,31 @@ impl Solver {
         fluid.last_dt = dt;
         fluid.time += dt as f64;
         fluid.steps += 1;
+    }
+}
+
+/// Runs `f(x, v, v_half, a)` on every particle of `p`, on rayon's pool or on this thread.
+fn for_each_particle(
+    p: &mut super::particles::ParticleSet,
+    parallel: bool,
+    f: impl Fn(&mut Vec3, &mut Vec3, &mut Vec3, &mut Vec3) + Sync + Send,
+) {
+    let run = |(((x, v), vh), a): (((&mut Vec3, &mut Vec3), &mut Vec3), &mut Vec3)| f(x, v, vh, a);
+    if parallel {
+        p.position
+            .par_iter_mut()
+            .zip(p.velocity.par_iter_mut())
+            .zip(p.velocity_half.par_iter_mut())
+            .zip(p.acceleration.par_iter_mut())
+            .with_min_len(1024)
+            .for_each(run);
+    } else {
+        p.position
+            .iter_mut()
+            .zip(p.velocity.iter_mut())
+            .zip(p.velocity_half.iter_mut())
+            .zip(p.acceleration.iter_mut())
+            .for_each(run);
     }
 }
 
