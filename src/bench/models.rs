@@ -42,7 +42,7 @@ enum Extra {
 }
 
 /// Runs the configurations on a dam break of about `n` particles: `warmup` untimed steps,
-/// then `steps` timed ones each.
+/// then `steps` timed ones each, three times, keeping the fastest.
 pub fn run(n: usize, warmup: usize, steps: usize) -> Result<Vec<ModelRow>, String> {
     let off = Models {
         pressure: true,
@@ -85,7 +85,19 @@ pub fn run(n: usize, warmup: usize, steps: usize) -> Result<Vec<ModelRow>, Strin
     ];
     let mut rows = Vec::new();
     for (name, models, extra) in configs {
-        rows.push(run_one(name, models, extra, n, warmup, steps)?);
+        // The fastest of three runs: the differences between rows are a few per cent of a
+        // step, below the run-to-run noise of one run on a shared machine.
+        let mut best: Option<ModelRow> = None;
+        for _ in 0..3 {
+            let row = run_one(name, models, extra, n, warmup, steps)?;
+            if best
+                .as_ref()
+                .is_none_or(|b| row.ns_per_particle_step() < b.ns_per_particle_step())
+            {
+                best = Some(row);
+            }
+        }
+        rows.extend(best);
     }
     Ok(rows)
 }

@@ -603,30 +603,133 @@ pub fn cheapest_markdown(rows: &[TradeRow], limits: &[f64]) -> String {
     s
 }
 
+/// The real-time setting of each solver: the cheapest of the sweep at ≤ 1 % mean compression
+/// on the resting tank (docs/benchmarks.md), as (name, parameters).
+pub fn realtime_settings() -> Vec<(&'static str, FluidParams)> {
+    let adaptive = |method, dt| FluidParams {
+        method,
+        cfl: Some(0.4),
+        dt,
+        ..FluidParams::water()
+    };
+    vec![
+        ("Muller2003 (k = 400, dt 1 ms)", FluidParams::water()),
+        (
+            "Tait (c = 15 m/s, cfl 0.4)",
+            adaptive(
+                PressureMethod::Tait(TaitParams {
+                    speed_of_sound: 15.0,
+                }),
+                0.002,
+            ),
+        ),
+        (
+            "Dfsph (tolerance 0.5 %, cfl 0.4)",
+            adaptive(
+                PressureMethod::Dfsph(DfsphParams {
+                    density_tolerance_pct: 0.5,
+                    divergence_tolerance_pct: 0.5,
+                    ..DfsphParams::default()
+                }),
+                0.005,
+            ),
+        ),
+        (
+            "Pbf (8 iterations, cfl 0.4)",
+            adaptive(
+                PressureMethod::Pbf(PbfParams {
+                    iterations: 8,
+                    ..PbfParams::default()
+                }),
+                0.008,
+            ),
+        ),
+    ]
+}
+
+/// The most particles of a resting tank that `params` steps in real time (wall seconds ≤
+/// simulated seconds over `seconds`), by doubling from 250 and then bisecting in particle
+/// count to within 10 %; with the wall seconds per simulated second at that count.
+pub fn realtime_particles(params: &FluidParams, seconds: f64) -> Result<(usize, f64), String> {
+    let cost = |n: usize| -> Result<f64, String> {
+        let config = TradeConfig {
+            particles: n,
+            tank_seconds: seconds,
+            dam_seconds: seconds,
+            spacing_sweep: false,
+        };
+        let setting = Setting {
+            knob: "realtime",
+            value: n.to_string(),
+            params: params.clone(),
+        };
+        Ok(run_one(TradeScene::RestingTank, &setting, &config)?.wall_per_sim_second)
+    };
+    let (mut lo, mut hi) = (0usize, 250usize);
+    let mut lo_cost = f64::NAN;
+    loop {
+        let c = cost(hi)?;
+        if c > 1.0 {
+            break;
+        }
+        (lo, lo_cost) = (hi, c);
+        hi *= 2;
+        if hi > 2_000_000 {
+            return Ok((lo, lo_cost));
+        }
+    }
+    while lo > 0 && (hi - lo) as f64 > 0.1 * lo as f64 {
+        let mid = (lo + hi) / 2;
+        let c = cost(mid)?;
+        if c <= 1.0 {
+            (lo, lo_cost) = (mid, c);
+        } else {
+            hi = mid;
+        }
+    }
+    Ok((lo, lo_cost))
+}
+
 /// `tidepool bench trade [--quick] [--out DIR]` (also `examples/bench.rs`): runs the sweep, prints a line per run to
 /// stderr and the headline table to stdout, writes `DIR/trade.csv` and `DIR/trade.svg`
 /// (default DIR: `docs`).
 pub fn main(args: &[String]) -> Result<(), String> {
     let mut config = TradeConfig::full();
     let mut out = std::path::PathBuf::from("docs");
+    let mut realtime = false;
     let mut it = args.iter();
     while let Some(a) = it.next() {
         match a.as_str() {
             "--quick" => config = TradeConfig::quick(),
+            "--realtime" => realtime = true,
             "--out" => {
                 out = it.next().ok_or("--out needs a directory")?.into();
             }
             "-h" | "--help" => {
                 println!(
-                    "tidepool bench trade [--quick] [--out DIR]\n\nEvery pressure solver over a \
+                    "tidepool bench trade [--quick] [--out DIR] [--realtime]\n\nEvery pressure solver over a \
                      sweep of its knobs on a resting tank and a dam break; writes DIR/trade.csv \
                      and DIR/trade.svg (default DIR: docs) and prints the cheapest setting per \
-                     accuracy. --quick: smaller and shorter runs (about a minute)."
+                     accuracy. --quick: smaller and shorter runs (about a minute). --realtime: \
+                     instead, the most particles of a resting tank each solver's real-time \
+                     setting steps in real time (1 s runs; 0.3 s with --quick)."
                 );
                 return Ok(());
             }
             other => return Err(format!("unknown option `{other}` (see --help)")),
         }
+    }
+    if realtime {
+        println!("| solver (setting) | particles in real time | wall s / sim s |\n|---|---:|---:|");
+        for (name, params) in realtime_settings() {
+            let (n, c) = realtime_particles(&params, if config.spacing_sweep { 1.0 } else { 0.3 })?;
+            if n == 0 {
+                println!("| {name} | fewer than 250 | |");
+            } else {
+                println!("| {name} | {n} | {c:.2} |");
+            }
+        }
+        return Ok(());
     }
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
     let rows = run(&config, |r| {
