@@ -604,7 +604,8 @@ pub fn cheapest_markdown(rows: &[TradeRow], limits: &[f64]) -> String {
 }
 
 /// The real-time setting of each solver: the cheapest of the sweep at ≤ 1 % mean compression
-/// on the resting tank (docs/benchmarks.md), as (name, parameters).
+/// on the resting tank (docs/benchmarks.md), and DFSPH's default (whose dam-break front is
+/// right, unlike its 0.5 % setting's), as (name, parameters).
 pub fn realtime_settings() -> Vec<(&'static str, FluidParams)> {
     let adaptive = |method, dt| FluidParams {
         method,
@@ -635,6 +636,10 @@ pub fn realtime_settings() -> Vec<(&'static str, FluidParams)> {
             ),
         ),
         (
+            "Dfsph (tolerance 0.1 %, cfl 0.4: the dam break's front right)",
+            adaptive(PressureMethod::Dfsph(DfsphParams::default()), 0.005),
+        ),
+        (
             "Pbf (8 iterations, cfl 0.4)",
             adaptive(
                 PressureMethod::Pbf(PbfParams {
@@ -649,7 +654,8 @@ pub fn realtime_settings() -> Vec<(&'static str, FluidParams)> {
 
 /// The most particles of a resting tank that `params` steps in real time (wall seconds ≤
 /// simulated seconds over `seconds`), by doubling from 250 and then bisecting in particle
-/// count to within 10 %; with the wall seconds per simulated second at that count.
+/// count to within 10 % (each count the faster of two runs); with the wall seconds per
+/// simulated second at that count.
 pub fn realtime_particles(params: &FluidParams, seconds: f64) -> Result<(usize, f64), String> {
     let cost = |n: usize| -> Result<f64, String> {
         let config = TradeConfig {
@@ -663,7 +669,11 @@ pub fn realtime_particles(params: &FluidParams, seconds: f64) -> Result<(usize, 
             value: n.to_string(),
             params: params.clone(),
         };
-        Ok(run_one(TradeScene::RestingTank, &setting, &config)?.wall_per_sim_second)
+        // The faster of two runs: the first run of a process also pays for the thread pool
+        // and the first allocations.
+        let a = run_one(TradeScene::RestingTank, &setting, &config)?.wall_per_sim_second;
+        let b = run_one(TradeScene::RestingTank, &setting, &config)?.wall_per_sim_second;
+        Ok(a.min(b))
     };
     let (mut lo, mut hi) = (0usize, 250usize);
     let mut lo_cost = f64::NAN;

@@ -378,6 +378,50 @@ fn very_light_and_very_heavy_balls_thrown_fast_stay_bounded() {
 }
 
 #[test]
+fn a_body_of_a_hundred_thousand_times_the_waters_mass_sinks_to_the_floor_and_loses_nothing() {
+    // The pool's water is 0.6 × 0.36 × 0.6 m³ ≈ 129 kg; the ball weighs 10⁵ times that.
+    let water_mass = 0.6 * 0.36 * 0.6 * 998.29_f64;
+    let radius = 0.05_f64;
+    let density = 1e5 * water_mass / (4.0 / 3.0 * std::f64::consts::PI * radius.powi(3));
+    let mut app = pool(
+        &format!(
+            "(name: \"ball\", shape: Ball(radius: {radius}), density: {density:.6e},
+              position: (0.3, 0.5, 0.3))"
+        ),
+        &[],
+    );
+    let n0 = fluid(&mut app).len();
+    let mut max_particle = 0.0_f32;
+    for _ in 0..(0.6 / TICK) as usize {
+        app.update();
+        let (t, v) = body(&mut app, "ball");
+        assert!(t.translation.is_finite() && v.is_finite(), "NaN body");
+        let f = fluid(&mut app);
+        assert_eq!(f.len(), n0, "particles lost");
+        for (x, u) in f.particles.position.iter().zip(&f.particles.velocity) {
+            assert!(x.is_finite() && u.is_finite(), "NaN particle");
+            assert!(
+                x.cmpge(Vec3::ZERO).all() && x.cmple(Vec3::new(0.6, 0.72, 0.6)).all(),
+                "a particle left the container: {x}"
+            );
+            max_particle = max_particle.max(u.length());
+        }
+    }
+    let (t, _) = body(&mut app, "ball");
+    assert!(
+        t.translation.y < (radius + 0.02) as f32,
+        "the ball of 10⁵ × the water's mass did not reach the floor: centre at y = {:.3} m",
+        t.translation.y
+    );
+    // Free fall from 0.5 m reaches 3 m/s; the water it displaces may splash several times
+    // faster, not without bound.
+    assert!(
+        max_particle < 40.0,
+        "particles reached {max_particle:.1} m/s under the falling ball"
+    );
+}
+
+#[test]
 fn far_bodies_and_colliders_filtering_out_the_fluid_group_cost_the_fluid_nothing() {
     use bevy_rapier3d::prelude::{CollisionGroups, Group};
     use tidepool::plugin::FLUID_GROUP;

@@ -116,6 +116,11 @@ macro_rules! solver_tests {
             }
 
             #[test]
+            fn two_hundred_thousand_particles_step_without_loss() {
+                huge_tank(stringify!($module), params(), $limit);
+            }
+
+            #[test]
             fn fixed_steps_ten_times_too_long_are_reported() {
                 too_long_fixed_step(stringify!($module), params());
             }
@@ -440,6 +445,48 @@ fn loosest_setting_holds_a_dam_break(name: &str, base: FluidParams) {
         monitor.is_healthy(),
         "{name}: the loosest setting raised {:?}",
         monitor.warnings()
+    );
+}
+
+/// The largest case: a tank of 200k particles (58 × 58 × 58 cm of water) for a few
+/// adaptive steps from rest: nothing lost, nothing outside, no warning, and the mean
+/// compression within the solver's resting-tank limit (PBF's 4 iterations let the 58 cm column
+/// settle by 1.8 % in its first 80 ms).
+fn huge_tank(name: &str, base: FluidParams, limit_pct: f64) {
+    let p = FluidParams {
+        cfl: Some(0.4),
+        dt: base.dt.max(0.002),
+        ..base
+    };
+    let mut s = scenario::resting_tank(p, 200_000, 1.0).unwrap();
+    let n0 = s.fluid.len();
+    assert!(n0 >= 190_000, "{name}: only {n0} particles");
+    let mut monitor = HealthMonitor::default();
+    let mut solver = Solver::new();
+    for _ in 0..10 {
+        solver
+            .step(&mut s.fluid, &s.container, &[])
+            .expect("valid step");
+    }
+    let st = FluidStats::measure(&s.fluid, &s.container);
+    monitor.record(check(&HealthInput {
+        stats: &st,
+        dt: max_dt(&s.fluid).dt,
+        h: s.fluid.kernels().h,
+        choice: None,
+        solve: &solver.last_solve,
+        time: s.fluid.time(),
+    }));
+    assert_contained(name, "200k particles", &s.fluid, &s.container, n0);
+    assert!(
+        monitor.is_healthy(),
+        "{name}: 200k particles raised {:?}",
+        monitor.warnings()
+    );
+    assert!(
+        st.compression_mean_pct < limit_pct,
+        "{name}: 200k particles at rest compressed by {:.3} % on average (limit {limit_pct} %)",
+        st.compression_mean_pct
     );
 }
 
