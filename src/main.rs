@@ -21,8 +21,10 @@ USAGE:
     tidepool check SCENE.ron [--set PATH=VALUE]...
         Checks a scene file: every problem with file:line:column, field and what was expected.
     tidepool bench [SCENE.ron] [--particles N]... [--steps K] [--warmup K] [--threads N] [--core ...]
-    tidepool bench trade [--quick] [--out DIR] | tidepool bench models [--particles N]
         Particle-steps per second of the step and of each stage, through the Bevy plugin.
+    tidepool bench trade [--quick] [--out DIR] [--realtime] | tidepool bench models [--particles N]
+        The solvers' cost against accuracy (CSV, SVG plot), their real-time particle counts;
+        what each model costs.
     tidepool play SCENE.ron
         The sandbox window with that scene (hot reload: edit the file while it runs).
     tidepool shot SCENE.ron [--seconds S] [--out DIR] [--mode M]... [--colour C] [--size WxH]
