@@ -71,7 +71,7 @@ impl TradeConfig {
     pub fn full() -> Self {
         Self {
             particles: 3000,
-            tank_seconds: 1.5,
+            tank_seconds: 3.0,
             dam_seconds: 0.4,
             spacing_sweep: true,
         }
@@ -129,6 +129,10 @@ type Knob = (
     fn(f32) -> FluidParams,
 );
 
+/// PBF's largest step in the sweep, s: the scene default at 2 cm (`solver.dt` 0.25 s/m ×
+/// spacing). At 8 ms a resting tank keeps jittering (rms 0.06-0.12 m/s) even at 8 iterations.
+const PBF_DT: f32 = 0.005;
+
 /// The sweep: each solver over its knobs (and, with `spacing_sweep`, at 1.5 cm).
 pub fn settings(config: &TradeConfig) -> Vec<Setting> {
     // Adaptive steps (Courant 0.4) within each method's largest dt.
@@ -140,7 +144,7 @@ pub fn settings(config: &TradeConfig) -> Vec<Setting> {
             ..FluidParams::water()
         }
     }
-    let knobs: [Knob; 5] = [
+    let knobs: [Knob; 6] = [
         // Müller 2003 as the paper runs it: fixed 1 ms.
         ("dt", &[0.001], &[0.001], |dt| FluidParams {
             dt,
@@ -164,7 +168,7 @@ pub fn settings(config: &TradeConfig) -> Vec<Setting> {
         (
             "density_tolerance_pct",
             &[0.5, 0.05],
-            &[0.5, 0.1, 0.02],
+            &[0.5, 0.3, 0.1, 0.02],
             |t| {
                 adaptive(
                     PressureMethod::Dfsph(DfsphParams {
@@ -176,14 +180,18 @@ pub fn settings(config: &TradeConfig) -> Vec<Setting> {
                 )
             },
         ),
-        ("iterations", &[4.0, 12.0], &[4.0, 8.0, 16.0], |it| {
+        ("iterations", &[4.0, 12.0], &[2.0, 4.0, 8.0, 16.0], |it| {
             adaptive(
                 PressureMethod::Pbf(PbfParams {
                     iterations: it as u32,
                     ..PbfParams::default()
                 }),
-                0.008,
+                PBF_DT,
             )
+        }),
+        // PBF's jitter grows with dt whatever the iterations (docs/scenes.md).
+        ("dt", &[], &[0.004, 0.008], |dt| {
+            adaptive(PressureMethod::Pbf(PbfParams::default()), dt)
         }),
     ];
     let mut out = Vec::new();
@@ -200,7 +208,7 @@ pub fn settings(config: &TradeConfig) -> Vec<Setting> {
             (PressureMethod::Muller2003, 0.002),
             (PressureMethod::Tait(TaitParams::default()), 0.002),
             (PressureMethod::Dfsph(DfsphParams::default()), 0.005),
-            (PressureMethod::Pbf(PbfParams::default()), 0.008),
+            (PressureMethod::Pbf(PbfParams::default()), PBF_DT),
         ] {
             out.push(Setting {
                 knob: "spacing",
@@ -278,6 +286,14 @@ pub fn run_one(
             solve: &solver.last_solve,
             time: s.fluid.time(),
         }));
+        monitor.record_energy(
+            &st,
+            true,
+            s.fluid.total_mass(),
+            s.fluid.params().gravity.length() as f64,
+            s.fluid.kernels().h as f64,
+            s.fluid.time(),
+        );
         let measured = match scene {
             TradeScene::RestingTank => s.fluid.time() >= 0.5 * seconds,
             TradeScene::DamBreak => true,
@@ -604,8 +620,10 @@ pub fn cheapest_markdown(rows: &[TradeRow], limits: &[f64]) -> String {
 }
 
 /// The real-time setting of each solver: the cheapest of the sweep at ≤ 1 % mean compression
-/// on the resting tank (docs/benchmarks.md), and DFSPH's default (whose dam-break front is
-/// right, unlike its 0.5 % setting's), as (name, parameters).
+/// on the resting tank that stays healthy over 3 s (docs/benchmarks.md), and DFSPH's default
+/// (whose dam-break front is right), as (name, parameters), after Müller's paper setting
+/// without the neighbour-list skin (the step as it was when the solver issue was filed).
+/// DFSPH at 0.5 % is left out: its tank blows up after 1.4 s (the energy watch says so).
 pub fn realtime_settings() -> Vec<(&'static str, FluidParams)> {
     let adaptive = |method, dt| FluidParams {
         method,
@@ -614,6 +632,13 @@ pub fn realtime_settings() -> Vec<(&'static str, FluidParams)> {
         ..FluidParams::water()
     };
     vec![
+        (
+            "Muller2003 (k = 400, dt 1 ms, lists rebuilt every step: the issue's baseline)",
+            FluidParams {
+                neighbour_skin: 0.0,
+                ..FluidParams::water()
+            },
+        ),
         ("Muller2003 (k = 400, dt 1 ms)", FluidParams::water()),
         (
             "Tait (c = 15 m/s, cfl 0.4)",
@@ -625,11 +650,11 @@ pub fn realtime_settings() -> Vec<(&'static str, FluidParams)> {
             ),
         ),
         (
-            "Dfsph (tolerance 0.5 %, cfl 0.4)",
+            "Dfsph (tolerance 0.3 %, cfl 0.4)",
             adaptive(
                 PressureMethod::Dfsph(DfsphParams {
-                    density_tolerance_pct: 0.5,
-                    divergence_tolerance_pct: 0.5,
+                    density_tolerance_pct: 0.3,
+                    divergence_tolerance_pct: 0.3,
                     ..DfsphParams::default()
                 }),
                 0.005,
@@ -640,24 +665,31 @@ pub fn realtime_settings() -> Vec<(&'static str, FluidParams)> {
             adaptive(PressureMethod::Dfsph(DfsphParams::default()), 0.005),
         ),
         (
-            "Pbf (8 iterations, cfl 0.4)",
-            adaptive(
-                PressureMethod::Pbf(PbfParams {
-                    iterations: 8,
-                    ..PbfParams::default()
-                }),
-                0.008,
-            ),
+            "Pbf (4 iterations, dt 5 ms, cfl 0.4)",
+            adaptive(PressureMethod::Pbf(PbfParams::default()), PBF_DT),
         ),
     ]
 }
 
+/// What one real-time probe found: the wall seconds per simulated second, or why the count
+/// does not qualify.
+enum Probe {
+    Cost(f64),
+    /// Warned (blew up) or compressed more than 1 % (the reason is kept in `unfit`).
+    Unfit,
+}
+
 /// The most particles of a resting tank that `params` steps in real time (wall seconds ≤
-/// simulated seconds over `seconds`), by doubling from 250 and then bisecting in particle
-/// count to within 10 % (each count the faster of two runs); with the wall seconds per
-/// simulated second at that count.
-pub fn realtime_particles(params: &FluidParams, seconds: f64) -> Result<(usize, f64), String> {
-    let cost = |n: usize| -> Result<f64, String> {
+/// simulated seconds over `seconds`, healthy and at ≤ 1 % mean compression over the second
+/// half), by doubling from 250 and then bisecting in particle count to within 10 % (each
+/// count the faster of two runs); with the wall seconds per simulated second at that count,
+/// and, if a count failed for accuracy or health rather than speed, why.
+pub fn realtime_particles(
+    params: &FluidParams,
+    seconds: f64,
+) -> Result<(usize, f64, Option<String>), String> {
+    let mut unfit = None;
+    let mut probe = |n: usize| -> Result<Probe, String> {
         let config = TradeConfig {
             particles: n,
             tank_seconds: seconds,
@@ -671,33 +703,42 @@ pub fn realtime_particles(params: &FluidParams, seconds: f64) -> Result<(usize, 
         };
         // The faster of two runs: the first run of a process also pays for the thread pool
         // and the first allocations.
-        let a = run_one(TradeScene::RestingTank, &setting, &config)?.wall_per_sim_second;
+        let a = run_one(TradeScene::RestingTank, &setting, &config)?;
+        if a.warnings > 0 || a.compression_mean_pct > 1.0 {
+            let why = format!(
+                "{} particles: {} warnings, {:.2} % compression",
+                a.particles, a.warnings, a.compression_mean_pct
+            );
+            unfit = Some(why);
+            return Ok(Probe::Unfit);
+        }
         let b = run_one(TradeScene::RestingTank, &setting, &config)?.wall_per_sim_second;
-        Ok(a.min(b))
+        Ok(Probe::Cost(a.wall_per_sim_second.min(b)))
     };
+    let fits = |p: &Probe| matches!(p, Probe::Cost(c) if *c <= 1.0);
     let (mut lo, mut hi) = (0usize, 250usize);
     let mut lo_cost = f64::NAN;
     loop {
-        let c = cost(hi)?;
-        if c > 1.0 {
+        let p = probe(hi)?;
+        if !fits(&p) {
             break;
         }
-        (lo, lo_cost) = (hi, c);
+        if let Probe::Cost(c) = p {
+            (lo, lo_cost) = (hi, c);
+        }
         hi *= 2;
         if hi > 2_000_000 {
-            return Ok((lo, lo_cost));
+            return Ok((lo, lo_cost, unfit));
         }
     }
     while lo > 0 && (hi - lo) as f64 > 0.1 * lo as f64 {
         let mid = (lo + hi) / 2;
-        let c = cost(mid)?;
-        if c <= 1.0 {
-            (lo, lo_cost) = (mid, c);
-        } else {
-            hi = mid;
+        match probe(mid)? {
+            Probe::Cost(c) if c <= 1.0 => (lo, lo_cost) = (mid, c),
+            _ => hi = mid,
         }
     }
-    Ok((lo, lo_cost))
+    Ok((lo, lo_cost, unfit))
 }
 
 /// `tidepool bench trade [--quick] [--out DIR]` (also `examples/bench.rs`): runs the sweep, prints a line per run to
@@ -722,7 +763,8 @@ pub fn main(args: &[String]) -> Result<(), String> {
                      and DIR/trade.svg (default DIR: docs) and prints the cheapest setting per \
                      accuracy. --quick: smaller and shorter runs (about a minute). --realtime: \
                      instead, the most particles of a resting tank each solver's real-time \
-                     setting steps in real time (1 s runs; 0.3 s with --quick)."
+                     setting steps in real time, healthy and at ≤ 1 % compression (3 s runs; 0.5 s \
+                     with --quick)."
                 );
                 return Ok(());
             }
@@ -730,13 +772,17 @@ pub fn main(args: &[String]) -> Result<(), String> {
         }
     }
     if realtime {
-        println!("| solver (setting) | particles in real time | wall s / sim s |\n|---|---:|---:|");
+        println!(
+            "| solver (setting) | particles in real time | wall s / sim s | a larger count failed on |\n|---|---:|---:|---|"
+        );
         for (name, params) in realtime_settings() {
-            let (n, c) = realtime_particles(&params, if config.spacing_sweep { 1.0 } else { 0.3 })?;
+            let seconds = if config.spacing_sweep { 3.0 } else { 0.5 };
+            let (n, c, unfit) = realtime_particles(&params, seconds)?;
+            let why = unfit.unwrap_or_else(|| "speed".into());
             if n == 0 {
-                println!("| {name} | fewer than 250 | |");
+                println!("| {name} | fewer than 250 | | {why} |");
             } else {
-                println!("| {name} | {n} | {c:.2} |");
+                println!("| {name} | {n} | {c:.2} | {why} |");
             }
         }
         return Ok(());

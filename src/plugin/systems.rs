@@ -493,3 +493,21 @@ pub(crate) fn report(
         diagnostics.add_measurement(&path, || v);
     }
 }
+    fields: Query<&FluidForceField>,
+    // The energy watch needs a fluid that nothing does work on: one fluid, no rigid body
+    // and no active force field.
+    let alone = q.iter().count() == 1;
+    let no_fields = !fields
+        .iter()
+        .any(|f| f.0.active(clock.time) && f.0.field.validate().is_ok());
+            if alone {
+                let closed = no_fields && w.0.bodies().is_empty();
+                found.extend(r.health.energy_watch().update(
+                    &st,
+                    closed,
+                    s.0.total_mass(),
+                    s.0.params().gravity.length() as f64,
+                    s.0.kernels().h as f64,
+                    clock.time,
+                ));
+            }

@@ -289,6 +289,7 @@ pub fn fluid_params(scene: &Scene, i: usize) -> FluidParams {
             track_surface: m.track_surface,
             gravity: m.gravity,
         },
+        neighbour_skin: s.neighbour_skin,
         ordering: match s.ordering {
             OrderingSpec::ZOrder => CellOrdering::ZOrder,
             OrderingSpec::RowMajor => CellOrdering::RowMajor,
@@ -299,7 +300,7 @@ pub fn fluid_params(scene: &Scene, i: usize) -> FluidParams {
 }
 
 /// PBF's default step per metre of spacing, s/m (see docs/scenes.md).
-const PBF_DT_PER_SPACING: f32 = 0.4;
+const PBF_DT_PER_SPACING: f32 = 0.25;
 
 /// The core's pressure method with its knobs from the solver section.
 fn method(s: &SolverSpec) -> PressureMethod {

@@ -240,6 +240,8 @@ pub struct SolverSpec {
     pub clamp_negative_pressure: bool,
     /// Which models act.
     pub models: ModelsSpec,
+    /// Skin of the neighbour lists as a fraction of h (0: rebuilt every step). Default 0.2.
+    pub neighbour_skin: f32,
     /// Grid cell ordering. Default ZOrder.
     pub ordering: OrderingSpec,
     /// Run the passes on all cores. Default true.
@@ -266,6 +268,7 @@ impl Default for SolverSpec {
             surface_threshold: w.surface_threshold,
             clamp_negative_pressure: w.clamp_negative_pressure,
             models: ModelsSpec::default(),
+            neighbour_skin: w.neighbour_skin,
             ordering: OrderingSpec::default(),
             parallel: w.parallel,
         }

@@ -6,6 +6,13 @@ use super::particles::ParticleSet;
 use glam::Vec3;
 use std::fmt;
 
+/// Below this many particles a fluid steps on one thread whatever
+/// [`FluidParams::parallel`] says: a parallel pass costs ~15-20 µs of dispatch and wake-up on
+/// this 2-core machine (measured: 23 µs for 2744 trivial writes against 5 µs serial), and a
+/// step has 10-50 of them. Measured on a resting tank (Müller, dt 1 ms): one thread is as
+/// fast or faster at 216 and 512 particles, even at 1000, and 10-40 % slower at 1728.
+pub const PARALLEL_MIN_PARTICLES: usize = 1000;
+
 /// The most particles one fluid may hold (≈ 6 GB of state and neighbour lists): more is
 /// refused with an error instead of exhausting memory.
 pub const MAX_PARTICLES: usize = 20_000_000;
@@ -139,6 +146,11 @@ impl Fluid {
         self.mass
     }
 
+    /// Mass of all particles in kg.
+    pub fn total_mass(&self) -> f64 {
+        self.mass as f64 * self.len() as f64
+    }
+
     /// How much of a pressure gradient the spiky-gradient sums of the pressure force feel
     /// inside the fluid's lattice ([`lattice_gradient_factor`]); the stored pressure is
     /// scaled by it, so that it is the pressure whose gradient the force applies.
@@ -187,6 +199,12 @@ impl Fluid {
     /// Steps taken.
     pub fn steps(&self) -> u64 {
         self.steps
+    }
+
+    /// Whether this step runs its passes on rayon's pool: [`FluidParams::parallel`] and at
+    /// least [`PARALLEL_MIN_PARTICLES`] particles.
+    pub fn threads(&self) -> bool {
+        self.params.parallel && self.len() >= PARALLEL_MIN_PARTICLES
     }
 
     /// Number of particles.

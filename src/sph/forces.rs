@@ -36,6 +36,26 @@ pub(crate) fn fill<T: Send>(parallel: bool, out: &mut [T], f: impl Fn(usize) -> 
     }
 }
 
+/// Writes `f(i)` into `(a[i], b[i])`, on rayon's pool or on this thread (two outputs of one
+/// pass: one parallel region instead of two).
+pub(crate) fn fill2<A: Send, B: Send>(
+    parallel: bool,
+    a: &mut [A],
+    b: &mut [B],
+    f: impl Fn(usize) -> (A, B) + Sync + Send,
+) {
+    let run = |(i, (x, y)): (usize, (&mut A, &mut B))| (*x, *y) = f(i);
+    if parallel {
+        a.par_iter_mut()
+            .zip(b.par_iter_mut())
+            .enumerate()
+            .with_min_len(MIN_LEN)
+            .for_each(run);
+    } else {
+        a.iter_mut().zip(b.iter_mut()).enumerate().for_each(run);
+    }
+}
+
 /// Writes `f(i, segment_i)` into `out[i]`, where `segment_i = buf[start[i]..start[i + 1]]`
 /// is particle i's own part of a per-pair buffer (its neighbour-list entries), which `f` may
 /// fill: per-pair data written in parallel without locks. `start` has `out.len() + 1` entries.

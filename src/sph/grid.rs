@@ -13,6 +13,14 @@
 //!    once per cell into a flat candidate buffer, and each particle of the cell gets the list
 //!    of candidates closer than h.
 //!
+//! With a skin s (`FluidParams::neighbour_skin`, Verlet's lists), steps 1-4 run with cells and
+//! candidate lists of radius h + s, and while no particle has moved s/2 since, later steps
+//! skip them: each particle's exact list (closer than h now) is filtered out of its candidate
+//! list, a scan of ~1.7× its neighbours instead of the ~200 particles of 27 cells, and the
+//! particles are not resorted. The lists are the same exact lists either way. Whether a skin
+//! pays is decided at each build from how far the particles moved per step: a flow that
+//! would outrun it within two steps gets exact lists rebuilt every step, as without one.
+//!
 //! [`brute_force_neighbours`] is the O(n²) oracle the tests compare against.
 
 use super::params::CellOrdering;
@@ -39,6 +47,10 @@ struct NeighbourChunk {
     /// Positions and particle indices of the current cell's candidates.
     cand_position: Vec<Vec3A>,
     cand_index: Vec<u32>,
+    /// With a skin: the lists within h + s of the last build (offsets and entries as above),
+    /// from which each step's exact lists are filtered.
+    skin_offsets: Vec<u32>,
+    skin_list: Vec<u32>,
 }
 
 /// The index runs of the (at most 27) non-empty cells around one cell.
@@ -53,6 +65,17 @@ struct CellRuns {
 #[derive(Clone, Debug, Default)]
 pub struct NeighbourGrid {
     h: f32,
+    /// Cell width and list radius of the last build: h + skin.
+    cell: f32,
+    /// The skin of the last build (0: exact lists, rebuilt every step).
+    skin: f32,
+    /// Positions at the last build with a skin, by particle index.
+    built_at: Vec<Vec3A>,
+    /// Steps the lists of the last build have served.
+    served: u32,
+    /// Rebuilds and reuses since creation (see [`NeighbourGrid::reuse_stats`]).
+    builds: u64,
+    reuses: u64,
     ordering: CellOrdering,
     /// (cell key, particle index), sorted by key (stable, so ties keep their order).
     sorted: Vec<(u64, u32)>,
@@ -82,20 +105,64 @@ impl NeighbourGrid {
     }
 
     /// Sorts `particles` into cell order (unless `ordering` is `Unsorted`) and builds the grid
-    /// and the neighbour lists for radius `h`. After this call, [`NeighbourGrid::neighbours`]
-    /// refers to the particles' new indices. Only the integrated state (ids, positions,
-    /// velocities) is reordered: the derived fields are stale until the step's passes rewrite
-    /// them, which [`crate::sph::Solver::step`] always does.
+    /// and the neighbour lists for radius `h`, or, with a `skin` (metres, ≥ 0) and while
+    /// the lists of the last build still hold every pair closer than `h`, only refreshes the
+    /// exact lists from them (see the module docs). Returns whether the particles were
+    /// resorted (then [`NeighbourGrid::order`] is the permutation). After this call,
+    /// [`NeighbourGrid::neighbours`] refers to the particles' current indices. Only the
+    /// integrated state (ids, positions, velocities) is reordered: the derived fields are
+    /// stale until the step's passes rewrite them, which [`crate::sph::Solver::step`] always
+    /// does.
     pub(crate) fn rebuild(
         &mut self,
         particles: &mut ParticleSet,
         h: f32,
+        skin: f32,
         ordering: CellOrdering,
         parallel: bool,
         scratch: &mut PermuteScratch,
-    ) {
+    ) -> bool {
+        let positions = &particles.position;
+        // How far the particles moved since the last build (only where its lists could serve
+        // again: same particles, radius and layout).
+        let same = self.h == h
+            && self.ordering == ordering
+            && ordering != CellOrdering::Unsorted
+            && self.built_at.len() == positions.len()
+            && self.aligned.len() == positions.len()
+            && !positions.is_empty();
+        let moved = if same {
+            max_displacement(&self.built_at, positions, parallel)
+        } else {
+            f32::INFINITY
+        };
+        if self.skin > 0.0 && moved < 0.5 * self.skin {
+            self.served += 1;
+            self.reuses += 1;
+            self.refresh(positions, parallel);
+            return false;
+        }
+        // A skin pays if it lasts at least two steps at the pace the particles moved since the
+        // last build; a first build tries one, a change of particles (an emitter, a drain)
+        // says nothing about the pace and gets exact lists.
+        let pace = if same {
+            moved / (self.served + 1) as f32
+        } else if self.builds == 0 {
+            0.0
+        } else {
+            f32::INFINITY
+        };
+        let skin = if skin > 0.0 && pace * 4.0 <= skin && ordering != CellOrdering::Unsorted {
+            skin
+        } else {
+            0.0
+        };
+        self.served = 0;
+        self.builds += 1;
+        self.skin = skin;
         self.sort(&particles.position, h, ordering, parallel);
-        if ordering != CellOrdering::Unsorted {
+        let sorted = ordering != CellOrdering::Unsorted;
+        if sorted {
             particles.permute_state(&self.order, scratch, parallel);
             // The arrays are now in sorted order: the sorted index of a particle is its index.
             for (k, e) in self.sorted.iter_mut().enumerate() {
@@ -103,6 +170,56 @@ impl NeighbourGrid {
             }
         }
         self.build(&particles.position, parallel, true);
+        self.built_at.clear();
+        if ordering != CellOrdering::Unsorted {
+            self.built_at.extend_from_slice(&self.aligned);
+        }
+        if skin > 0.0 {
+            self.filter_lists(parallel);
+        }
+        sorted
+    }
+
+    /// (Builds of the lists, steps that reused the last build's) since creation.
+    pub fn reuse_stats(&self) -> (u64, u64) {
+        (self.builds, self.reuses)
+    }
+
+    /// The skin of the last build, m (0: exact lists).
+    pub fn skin(&self) -> f32 {
+        self.skin
+    }
+
+    /// A reuse: the current positions, and the exact lists filtered from the skin's.
+    fn refresh(&mut self, positions: &[Vec3], parallel: bool) {
+        if parallel {
+            self.aligned
+                .par_iter_mut()
+                .zip(positions.par_iter())
+                .with_min_len(1024)
+                .for_each(|(a, &p)| *a = Vec3A::from(p));
+        } else {
+            for (a, &p) in self.aligned.iter_mut().zip(positions) {
+                *a = Vec3A::from(p);
+            }
+        }
+        self.filter_lists(parallel);
+    }
+
+    /// Each particle's exact list: the entries of its skin list closer than h now.
+    fn filter_lists(&mut self, parallel: bool) {
+        let (h2, aligned) = (self.h * self.h, &self.aligned);
+        let run = |(ci, chunk): (usize, &mut NeighbourChunk)| chunk.filter(ci, aligned, h2);
+        if parallel {
+            self.chunks.par_iter_mut().enumerate().for_each(run);
+        } else {
+            self.chunks.iter_mut().enumerate().for_each(run);
+        }
+        self.neighbour_pairs = self
+            .chunks
+            .iter()
+            .map(|c| *c.offsets.last().unwrap_or(&0) as usize)
+            .sum();
     }
 
     /// The permutation of the last [`NeighbourGrid::rebuild`]: new index `k` held old
@@ -114,6 +231,8 @@ impl NeighbourGrid {
     /// Builds the grid and neighbour lists over `positions` as they are (no reordering), for
     /// radius `h`. Neighbour indices refer to `positions`.
     pub fn build_unsorted(&mut self, positions: &[Vec3], h: f32, parallel: bool) {
+        self.skin = 0.0;
+        self.built_at.clear();
         self.sort(positions, h, CellOrdering::Unsorted, parallel);
         self.build(positions, parallel, true);
     }
@@ -122,6 +241,8 @@ impl NeighbourGrid {
     /// queries with radius up to `h` (no neighbour lists: [`NeighbourGrid::neighbours`] must
     /// not be called). Indices refer to `positions`. Used for the boundary particles of rigid bodies.
     pub fn build_cells(&mut self, positions: &[Vec3], h: f32, parallel: bool) {
+        self.skin = 0.0;
+        self.built_at.clear();
         self.sort(positions, h, CellOrdering::Unsorted, parallel);
         self.build(positions, parallel, false);
     }
@@ -135,8 +256,8 @@ impl NeighbourGrid {
         &c.list[c.offsets[l] as usize..c.offsets[l + 1] as usize]
     }
 
-    /// The positions of the last build by particle index, as aligned vectors (for the passes'
-    /// neighbour loops).
+    /// The current positions by particle index (those of the last build or refresh), as
+    /// aligned vectors (for the passes' neighbour loops).
     pub fn aligned_positions(&self) -> &[Vec3A] {
         &self.aligned
     }
@@ -164,9 +285,12 @@ impl NeighbourGrid {
         if self.table.is_empty() || r.is_nan() || r <= 0.0 || !p.is_finite() {
             return;
         }
-        let inv_cell = 1.0 / (self.h as f64 * (1.0 + 1e-6));
-        let lo = cell_coord(p - Vec3::splat(r), inv_cell);
-        let hi = cell_coord(p + Vec3::splat(r), inv_cell);
+        let inv_cell = 1.0 / (self.cell as f64 * (1.0 + 1e-6));
+        // The cells hold the positions of the last build: a particle within r now was within
+        // r + s/2 then.
+        let reach = r + 0.5 * self.skin;
+        let lo = cell_coord(p - Vec3::splat(reach), inv_cell);
+        let hi = cell_coord(p + Vec3::splat(reach), inv_cell);
         let morton = self.ordering != CellOrdering::RowMajor;
         let mask = self.table.len() - 1;
         let (r2, pa) = (r * r, Vec3A::from(p));
@@ -189,7 +313,7 @@ impl NeighbourGrid {
         };
         // Within a cell's width of a point in a non-empty cell: that cell's 27 runs, built with
         // the grid in the same (z, y, x) order, cost one hash lookup instead of 27.
-        if r <= self.h {
+        if reach <= self.cell {
             let c = cell_coord(p, inv_cell);
             if let Some(c) = lookup(&self.table, mask, cell_key(c, morton)) {
                 let runs = &self.cell_runs[c];
@@ -214,10 +338,11 @@ impl NeighbourGrid {
     /// Step 1 and 2: cell keys and the sorted order.
     fn sort(&mut self, positions: &[Vec3], h: f32, ordering: CellOrdering, parallel: bool) {
         self.h = h;
+        self.cell = h + self.skin;
         self.ordering = ordering;
-        // A cell a hair wider than h, with coordinates computed in f64: a pair the f32 distance
-        // test accepts is then never two cells apart.
-        let inv_cell = 1.0 / (h as f64 * (1.0 + 1e-6));
+        // A cell a hair wider than h + s, with coordinates computed in f64: a pair the f32
+        // distance test accepts is then never two cells apart.
+        let inv_cell = 1.0 / (self.cell as f64 * (1.0 + 1e-6));
         let morton = ordering != CellOrdering::RowMajor;
         let key = |(i, p): (usize, &Vec3)| (cell_key(cell_coord(*p, inv_cell), morton), i as u32);
         self.sorted.clear();
@@ -240,7 +365,7 @@ impl NeighbourGrid {
     /// Steps 3 and 4, over positions in either sorted order (reordered arrays) or original order.
     fn build(&mut self, positions: &[Vec3], parallel: bool, lists: bool) {
         let n = positions.len();
-        let inv_cell = 1.0 / (self.h as f64 * (1.0 + 1e-6));
+        let inv_cell = 1.0 / (self.cell as f64 * (1.0 + 1e-6));
 
         // Cells: runs of equal keys.
         self.cell_key.clear();
@@ -345,7 +470,7 @@ impl NeighbourGrid {
         self.chunks.resize_with(chunk_count, Default::default);
         self.chunks.truncate(chunk_count);
         let ctx = ListContext {
-            h2: self.h * self.h,
+            h2: self.cell * self.cell,
             aligned: &self.aligned,
             sorted_position: if unsorted {
                 &self.sorted_aligned
@@ -366,12 +491,67 @@ impl NeighbourGrid {
                 ctx.fill(ci, chunk);
             }
         }
+        if self.skin > 0.0 {
+            // These are the lists within h + s; the exact ones are filtered from them.
+            for chunk in &mut self.chunks {
+                std::mem::swap(&mut chunk.offsets, &mut chunk.skin_offsets);
+                std::mem::swap(&mut chunk.list, &mut chunk.skin_list);
+            }
+        }
         self.neighbour_pairs = self
             .chunks
             .iter()
             .map(|c| *c.offsets.last().unwrap_or(&0) as usize)
             .sum();
     }
+}
+
+impl NeighbourChunk {
+    /// The exact lists of the chunk `ci` (entries closer than `√h2` at `aligned`), filtered
+    /// from its skin lists with the same branch-free compaction as [`ListContext::fill`].
+    fn filter(&mut self, ci: usize, aligned: &[Vec3A], h2: f32) {
+        let start = ci * CHUNK;
+        let count = self.skin_offsets.len().saturating_sub(1);
+        self.offsets.clear();
+        self.offsets.push(0);
+        let total = self.skin_offsets.last().copied().unwrap_or(0) as usize;
+        if self.list.len() < total {
+            self.list.resize(total, 0);
+        }
+        let mut used = 0;
+        for l in 0..count {
+            let xi = aligned[start + l];
+            let (a, b) = (
+                self.skin_offsets[l] as usize,
+                self.skin_offsets[l + 1] as usize,
+            );
+            for &j in &self.skin_list[a..b] {
+                let d2 = (xi - aligned[j as usize]).length_squared();
+                self.list[used] = j;
+                used += (d2 < h2) as usize;
+            }
+            self.offsets.push(used as u32);
+        }
+    }
+}
+
+/// How far any particle is from where it was: max |x − x0|, m (∞ if any is not finite).
+fn max_displacement(before: &[Vec3A], now: &[Vec3], parallel: bool) -> f32 {
+    let d2 = |(a, b): (&Vec3A, &Vec3)| {
+        let d = (*a - Vec3A::from(*b)).length_squared();
+        if d.is_nan() { f32::INFINITY } else { d }
+    };
+    let max2 = if parallel {
+        before
+            .par_iter()
+            .zip(now.par_iter())
+            .with_min_len(4096)
+            .map(d2)
+            .reduce(|| 0.0, f32::max)
+    } else {
+        before.iter().zip(now).map(d2).fold(0.0, f32::max)
+    };
+    max2.sqrt()
 }
 
 /// What a chunk's neighbour-list fill reads.
@@ -563,7 +743,14 @@ mod tests {
         ] {
             let mut g = NeighbourGrid::new();
             let mut set = ParticleSet::new(positions.clone(), Vec3::ZERO);
-            g.rebuild(&mut set, h, ordering, false, &mut PermuteScratch::default());
+            g.rebuild(
+                &mut set,
+                h,
+                0.0,
+                ordering,
+                false,
+                &mut PermuteScratch::default(),
+            );
             // Indices refer to the reordered arrays (or the original ones, unsorted).
             let positions = &set.position;
             // Radii below, at and above the cell size (another fluid's h may be larger).
@@ -676,6 +863,79 @@ mod tests {
         assert!(g.neighbours(1).is_empty(), "NaN has no neighbours");
     }
 
+    /// With a skin, steps of small moves reuse the lists and steps of large ones rebuild them;
+    /// either way every list equals the oracle's at the current positions, and so do point
+    /// queries (which search the cells of the last build).
+    #[test]
+    fn lists_reused_within_the_skin_match_the_oracle() {
+        let (h, skin) = (0.05, 0.01);
+        let mut seed = 5;
+        let pos: Vec<Vec3> = (0..3000)
+            .map(|_| Vec3::new(lcg(&mut seed), lcg(&mut seed), lcg(&mut seed)) * 0.5)
+            .collect();
+        let mut p = ParticleSet::new(pos, Vec3::ZERO);
+        let mut g = NeighbourGrid::new();
+        let mut scratch = PermuteScratch::default();
+        // Moves per step as a fraction of the skin: reuses, then a jump that forces a build,
+        // then the fast pace that turns the skin off, then slow again.
+        let paces = [
+            0.1, 0.1, 0.1, 0.1, 0.8, 0.1, 0.3, 0.3, 0.3, 0.05, 0.05, 0.05,
+        ];
+        let mut reuses_seen = 0;
+        for (step, pace) in paces.iter().enumerate() {
+            let (builds0, reuses0) = g.reuse_stats();
+            let sorted = g.rebuild(
+                &mut p,
+                h,
+                skin,
+                CellOrdering::ZOrder,
+                step % 2 == 0,
+                &mut scratch,
+            );
+            let (builds1, reuses1) = g.reuse_stats();
+            assert_eq!(
+                builds1 + reuses1,
+                builds0 + reuses0 + 1,
+                "step {step}: one of the two"
+            );
+            assert_eq!(
+                sorted,
+                builds1 > builds0,
+                "step {step}: resorted only on a build"
+            );
+            reuses_seen += reuses1 - reuses0;
+            let expected = brute_force_neighbours(&p.position, h);
+            let mut pairs = 0;
+            for (i, want) in expected.iter().enumerate() {
+                let mut got = g.neighbours(i).to_vec();
+                got.sort_unstable();
+                assert_eq!(
+                    &got, want,
+                    "step {step} (pace {pace}): list of particle {i}"
+                );
+                pairs += got.len();
+                let mut queried = Vec::new();
+                g.for_each_within(p.position[i], h, |j, _| queried.push(j as u32));
+                queried.retain(|&j| j as usize != i);
+                queried.sort_unstable();
+                assert_eq!(&queried, want, "step {step}: point query at particle {i}");
+            }
+            assert_eq!(pairs, g.neighbour_pairs(), "step {step}: pair count");
+            // Move every particle by `pace` × skin in a pseudo-random direction.
+            for x in p.position.iter_mut() {
+                let d = Vec3::new(lcg(&mut seed), lcg(&mut seed), lcg(&mut seed)) - 0.5;
+                *x += d.normalize_or_zero() * (pace * skin);
+            }
+        }
+        assert!(
+            reuses_seen >= 4,
+            "slow steps reused the lists: {reuses_seen} reuses"
+        );
+        // The 0.8 jump forced a build and the 0.3 pace outruns the skin within two steps, so
+        // exact lists follow; the slow pace at the end brings the skin back.
+        assert_eq!(g.skin(), skin, "the skin returns at a slow pace");
+    }
+
     #[test]
     fn reordering_keeps_neighbour_sets() {
         let mut seed = 11;
@@ -690,7 +950,14 @@ mod tests {
         ] {
             let mut p = ParticleSet::new(pos.clone(), Vec3::ZERO);
             let mut g = NeighbourGrid::new();
-            g.rebuild(&mut p, 0.05, ordering, true, &mut PermuteScratch::default());
+            g.rebuild(
+                &mut p,
+                0.05,
+                0.0,
+                ordering,
+                true,
+                &mut PermuteScratch::default(),
+            );
             for k in 0..p.len() {
                 let mut got: Vec<u32> = g.neighbours(k).iter().map(|&j| p.id[j as usize]).collect();
                 got.sort_unstable();

@@ -13,6 +13,15 @@ use std::fmt;
 /// density errors of 600-4000 % are what dt × 10 or k × 1000 give. Compression, not |ρ − ρ0|:
 /// a small block's free-surface deficit alone is a 25 % mean error at rest.
 pub const DENSITY_ERROR_LIMIT_PCT: f64 = 20.0;
+/// How far the mechanical energy of a fluid that nothing does work on may rise above the
+/// lowest it has been, as a fraction of `M g h` (the energy of lifting the whole fluid by one
+/// smoothing radius; `g` at least 1 m/s²). Viscosity only ever removes energy; a solve that
+/// adds it is unstable. Measured on a 2744-particle resting tank over 3 s: every solver's
+/// calm settings (Müller, Tait, DFSPH at 0.1 %, PBF at 4 iterations) rebound from the
+/// released lattice by up to 0.09 M g h (elastic energy given back); DFSPH at 0.5 % tolerances
+/// blows up and gains 2.2 M g h (rms speed 0.8 m/s).
+pub const ENERGY_GROWTH_LIMIT: f64 = 0.5;
+
 /// The Courant number `v_max dt / h` above which particles jump through their neighbours.
 pub const COURANT_LIMIT: f64 = 1.0;
 
@@ -30,11 +39,14 @@ pub enum WarningKind {
     DtAtMinimum,
     /// An implicit solve stopped at its iteration limit above its tolerance.
     NotConverged,
+    /// The mechanical energy of a fluid nothing does work on rose by more than
+    /// [`ENERGY_GROWTH_LIMIT`] (see [`EnergyWatch`]).
+    EnergyGrowth,
 }
 
 impl WarningKind {
     /// A short name (`"non_finite"`, `"density_error"`, `"courant"`, `"dt_min"`,
-    /// `"not_converged"`).
+    /// `"not_converged"`, `"energy_growth"`).
     pub fn name(&self) -> &'static str {
         match self {
             WarningKind::NonFinite => "non_finite",
@@ -42,6 +54,7 @@ impl WarningKind {
             WarningKind::Courant => "courant",
             WarningKind::DtAtMinimum => "dt_min",
             WarningKind::NotConverged => "not_converged",
+            WarningKind::EnergyGrowth => "energy_growth",
         }
     }
 }
@@ -148,10 +161,58 @@ pub fn check(input: &HealthInput) -> Vec<Warning> {
     out
 }
 
+/// Energy-growth detection for one fluid: the lowest mechanical energy (kinetic +
+/// gravitational) seen while nothing did work on the fluid, and a warning when it rises more
+/// than [`ENERGY_GROWTH_LIMIT`] × `M g h` above it. Whatever can do work (force fields, rigid
+/// bodies, other fluids, particles added or removed) makes a step "open" and restarts the
+/// watch.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EnergyWatch {
+    lowest: Option<f64>,
+    particles: usize,
+}
+
+impl EnergyWatch {
+    /// Looks at the fluid after a step: `closed` says nothing did work on it during the step,
+    /// `mass` is its total mass (kg), `gravity` |g| (m/s²), `h` its smoothing radius (m),
+    /// `time` the simulated time (s).
+    pub fn update(
+        &mut self,
+        stats: &FluidStats,
+        closed: bool,
+        mass: f64,
+        gravity: f64,
+        h: f64,
+        time: f64,
+    ) -> Option<Warning> {
+        let e = stats.mechanical_energy();
+        if !closed || stats.particles != self.particles || !e.is_finite() {
+            *self = Self {
+                lowest: e.is_finite().then_some(e),
+                particles: stats.particles,
+            };
+            return None;
+        }
+        let lowest = self.lowest.map_or(e, |l| l.min(e));
+        self.lowest = Some(lowest);
+        let scale = mass * gravity.max(1.0) * h;
+        let rise = e - lowest;
+        (scale > 0.0 && rise > ENERGY_GROWTH_LIMIT * scale).then(|| Warning {
+            kind: WarningKind::EnergyGrowth,
+            time,
+            message: format!(
+                "unstable: the fluid's mechanical energy rose by {rise:.3} J ({:.2} M g h,                  above {ENERGY_GROWTH_LIMIT}) with nothing doing work on it: the solver adds                  energy; tighten its tolerance, lower solver.dt or set solver.cfl",
+                rise / scale
+            ),
+        })
+    }
+}
+
 /// The first warning of each kind and how often each recurred.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct HealthMonitor {
     first: Vec<(Warning, u64)>,
+    energy: EnergyWatch,
 }
 
 impl HealthMonitor {
@@ -167,6 +228,31 @@ impl HealthMonitor {
             }
         }
         new
+    }
+
+    /// The monitor's [`EnergyWatch`] (a monitor watches the energy of one fluid): feed it
+    /// with [`EnergyWatch::update`] and pass what it finds to [`HealthMonitor::record`], or
+    /// use [`HealthMonitor::record_energy`].
+    pub fn energy_watch(&mut self) -> &mut EnergyWatch {
+        &mut self.energy
+    }
+
+    /// [`EnergyWatch::update`] on the monitor's watch, recorded; returns the warning if new.
+    pub fn record_energy(
+        &mut self,
+        stats: &FluidStats,
+        closed: bool,
+        mass: f64,
+        gravity: f64,
+        h: f64,
+        time: f64,
+    ) -> Vec<Warning> {
+        let found = self
+            .energy
+            .update(stats, closed, mass, gravity, h, time)
+            .into_iter()
+            .collect();
+        self.record(found)
     }
 
     /// The first warning of each kind, in the order seen, with how many checks found it.
@@ -232,5 +318,39 @@ mod tests {
             ..input
         };
         assert!(check(&input).is_empty(), "a calm fluid raises nothing");
+    }
+
+    #[test]
+    fn energy_that_rises_in_a_closed_fluid_is_named_and_open_steps_restart_the_watch() {
+        let at = |ke: f64, pe: f64, particles: usize| FluidStats {
+            particles,
+            kinetic_energy: ke,
+            potential_energy: pe,
+            ..Default::default()
+        };
+        // 10 kg, g = 10, h = 0.05: M g h = 5 J, the limit 2.5 J.
+        let mut w = EnergyWatch::default();
+        let mut step = |s: FluidStats, closed: bool| w.update(&s, closed, 10.0, 10.0, 0.05, 1.0);
+        assert!(step(at(0.0, 30.0, 100), true).is_none());
+        assert!(
+            step(at(2.0, 27.0, 100), true).is_none(),
+            "falling loses energy"
+        );
+        assert!(
+            step(at(2.0, 28.9, 100), true).is_none(),
+            "1.9 J above the lowest, 29 J"
+        );
+        let warn = step(at(3.6, 28.0, 100), true).expect("2.6 J above the lowest");
+        assert_eq!(warn.kind, WarningKind::EnergyGrowth);
+        assert!(warn.message.contains("2.600 J"), "{}", warn.message);
+        // A force field did work: the watch restarts from there.
+        assert!(step(at(9.0, 29.0, 100), false).is_none());
+        assert!(
+            step(at(10.0, 29.0, 100), true).is_none(),
+            "1 J above the new lowest"
+        );
+        // Particles added: restart too.
+        assert!(step(at(20.0, 29.0, 120), true).is_none());
+        assert!(step(at(23.0, 29.0, 120), true).is_some());
     }
 }

@@ -40,7 +40,7 @@ pub use fields::{FieldKind, ForceField};
 pub use fluid::{Fluid, FluidError};
 pub use forces::FluidNeighbour;
 pub use grid::NeighbourGrid;
-pub use health::{HealthMonitor, Warning, WarningKind};
+pub use health::{EnergyWatch, HealthMonitor, Warning, WarningKind};
 pub use kernel::Kernels;
 pub use params::{CellOrdering, FluidParams, Models, ParamError};
 pub use particles::ParticleSet;

@@ -114,6 +114,12 @@ pub struct FluidParams {
     pub method: PressureMethod,
     /// Which models act.
     pub models: Models,
+    /// Skin of the neighbour lists, as a fraction of h (Verlet lists, see [`super::grid`]):
+    /// lists of radius h (1 + skin) serve later steps until a particle has moved skin h / 2,
+    /// so slow flows skip most of the cell sort and the search; the passes see the same exact
+    /// lists. 0 turns it off. Default 0.2 (measured in docs/benchmarks.md, "Neighbour lists
+    /// with a skin").
+    pub neighbour_skin: f32,
     /// Memory layout of the neighbour grid.
     pub ordering: CellOrdering,
     /// Run the passes on rayon's thread pool (falls back to one thread on the web).
@@ -138,6 +144,7 @@ impl FluidParams {
             dt_min: 1e-5,
             method: PressureMethod::Muller2003,
             models: Models::default(),
+            neighbour_skin: 0.2,
             ordering: CellOrdering::default(),
             parallel: true,
         }
@@ -215,6 +222,14 @@ impl FluidParams {
                 field: "dt_min",
                 value: self.dt_min.to_string(),
                 expected: format!("at most dt = {} s (the largest adaptive step)", self.dt),
+            });
+        }
+        if !(self.neighbour_skin.is_finite() && (0.0..=1.0).contains(&self.neighbour_skin)) {
+            return Err(ParamError {
+                field: "neighbour_skin",
+                value: self.neighbour_skin.to_string(),
+                expected: "a fraction of h in [0, 1] (0 turns the reuse off; 0.1-0.3 is usual)"
+                    .into(),
             });
         }
         self.method.validate()?;
@@ -322,6 +337,8 @@ mod tests {
             ("smoothing_radius", Box::new(|p| p.smoothing_radius = 1e6)),
             ("cfl", Box::new(|p| p.cfl = Some(0.0))),
             ("cfl", Box::new(|p| p.cfl = Some(2.0))),
+            ("neighbour_skin", Box::new(|p| p.neighbour_skin = -0.1)),
+            ("neighbour_skin", Box::new(|p| p.neighbour_skin = f32::NAN)),
             ("dt_min", Box::new(|p| p.dt_min = -1.0)),
             (
                 "dt_min",

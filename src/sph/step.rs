@@ -79,6 +79,9 @@ pub struct Solver {
     pbf: PbfState,
     /// Whether the density stage of the current step has run (the packed data are current).
     density_done: bool,
+    /// Whether this step's passes run on rayon's pool ([`Fluid::threads`], set by
+    /// [`Solver::neighbours`]).
+    threads: bool,
     /// What the pressure solve of the last step did (iterations, residual).
     pub last_solve: SolveStats,
     /// Timings of the last step.
@@ -162,25 +165,27 @@ impl Solver {
     pub fn neighbours(&mut self, fluid: &mut Fluid) {
         self.last = StageTimings::default();
         self.density_done = false;
+        self.threads = fluid.threads();
         let params = fluid.params();
         if !params.models.needs_density() {
             return;
         }
-        let (h, ordering, parallel) = (fluid.kernels().h, params.ordering, params.parallel);
+        let (h, ordering, parallel) = (fluid.kernels().h, params.ordering, self.threads);
+        let skin = params.neighbour_skin * h;
         let implicit = params.method.is_implicit();
         let t0 = Instant::now();
-        self.grid.rebuild(
+        let sorted = self.grid.rebuild(
             &mut fluid.particles,
             h,
+            skin,
             ordering,
             parallel,
             &mut self.scratch,
         );
         if implicit {
             // The solver's warm start follows the cell sort.
-            let order =
-                (ordering != super::params::CellOrdering::Unsorted).then(|| self.grid.order());
-            self.dfsph.follow(fluid.particles.len(), order);
+            self.dfsph
+                .follow(fluid.particles.len(), sorted.then(|| self.grid.order()));
         }
         self.last.neighbours = t0.elapsed();
         self.total.neighbours += self.last.neighbours;
@@ -198,13 +203,14 @@ impl Solver {
         }
         let t0 = Instant::now();
         let (kernels, mass) = (*fluid.kernels(), fluid.particle_mass());
-        self.bodies.prepare(kernels.h, fluid.params.parallel);
+        self.bodies.prepare(kernels.h, self.threads);
+        let params = self.run_params(fluid);
         density_pass(
             &mut fluid.particles,
             &self.grid,
             &kernels,
             mass,
-            &fluid.params,
+            &params,
             container,
             &self.bodies,
             others,
@@ -224,12 +230,13 @@ impl Solver {
         if runs_forces && self.density_done {
             let t0 = Instant::now();
             let (kernels, mass) = (*fluid.kernels(), fluid.particle_mass());
+            let params = self.run_params(fluid);
             force_pass(
                 &mut fluid.particles,
                 &self.grid,
                 &kernels,
                 mass,
-                &fluid.params,
+                &params,
                 &self.passes,
             );
             let others: Vec<FluidNeighbour> =
@@ -237,7 +244,7 @@ impl Solver {
             coupling_force_pass(
                 &mut fluid.particles,
                 &kernels,
-                &fluid.params,
+                &params,
                 &others,
                 &self.passes,
             );
@@ -247,7 +254,7 @@ impl Solver {
                     (&self.passes.position_pw, &self.passes.velocity_w),
                     &kernels,
                     mass,
-                    &fluid.params,
+                    &params,
                 );
             }
             if !fluid.params.method.is_implicit() {
@@ -307,7 +314,7 @@ impl Solver {
         let t0 = Instant::now();
         let (kernels, mass) = (*fluid.kernels(), fluid.particle_mass());
         let c = fluid.gradient_factor();
-        let params = &fluid.params;
+        let params = &self.run_params(fluid);
         let gravity = if params.models.gravity {
             params.gravity
         } else {
@@ -443,7 +450,7 @@ impl Solver {
         } else {
             Vec3::ZERO
         };
-        let parallel = params.parallel;
+        let parallel = self.threads;
         // Leap-frog (kick-drift): v(t+dt/2) = v(t−dt'/2) + a(t) (dt' + dt)/2,
         // x(t+dt) = x(t) + v(t+dt/2) dt, with dt' the last step (= dt at fixed steps). The
         // first step starts the half-step velocity from v(0) with a half kick.
@@ -472,7 +479,7 @@ impl Solver {
     /// bodies' safety net.
     fn drift(&mut self, fluid: &mut Fluid, container: &BoxContainer, dt: f32) {
         let t0 = Instant::now();
-        let parallel = fluid.params.parallel;
+        let parallel = self.threads;
         for_each_particle(&mut fluid.particles, parallel, |x, v, vh, _| {
             *x += *v * dt;
             *vh = *v;
@@ -481,9 +488,17 @@ impl Solver {
         self.end_step(fluid, container, t0, dt);
     }
 
+    /// The fluid's parameters with this step's threading (`threads`).
+    fn run_params(&self, fluid: &Fluid) -> super::params::FluidParams {
+        super::params::FluidParams {
+            parallel: self.threads,
+            ..fluid.params.clone()
+        }
+    }
+
     /// The bodies' safety net ([`BoundarySet::resolve_particles`]), then the step's end.
     fn end_step(&mut self, fluid: &mut Fluid, container: &BoxContainer, t0: Instant, dt: f32) {
-        let (mass, parallel) = (fluid.particle_mass(), fluid.params.parallel);
+        let (mass, parallel) = (fluid.particle_mass(), self.threads);
         let p = &mut fluid.particles;
         self.bodies.resolve_particles(
             &mut p.position,

@@ -37,7 +37,7 @@ pub struct DtChoice {
 pub fn extremes(fluid: &Fluid) -> (f32, f32) {
     let p = &fluid.particles;
     let max2 = |v: &[glam::Vec3]| -> f32 {
-        if fluid.params().parallel {
+        if fluid.threads() {
             v.par_iter()
                 .with_min_len(4096)
                 .map(|x| x.length_squared())

@@ -47,6 +47,14 @@ fn run_with(
                 solve: &solver.last_solve,
                 time: fluid.time(),
             }));
+            monitor.record_energy(
+                &st,
+                fields.is_empty(),
+                fluid.total_mass(),
+                fluid.params().gravity.length() as f64,
+                fluid.kernels().h as f64,
+                fluid.time(),
+            );
         }
     }
 }
@@ -148,7 +156,7 @@ solver_tests! {
     pbf: FluidParams {
         method: PressureMethod::Pbf(PbfParams::default()),
         cfl: Some(0.4),
-        dt: 0.008,
+        dt: 0.005,
         ..FluidParams::water()
     },
     // Four Jacobi iterations (the paper's real-time setting) leave about 2 % compression.

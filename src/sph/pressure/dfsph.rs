@@ -23,7 +23,7 @@
 //! through [`crate::sph::BoundarySet`]'s pressure gather.
 
 use crate::sph::boundary::WallTerms;
-use crate::sph::forces::{FluidNeighbour, fill, fill_segments, pair_offsets};
+use crate::sph::forces::{FluidNeighbour, fill, fill_segments, fill2, pair_offsets};
 use crate::sph::grid::NeighbourGrid;
 use crate::sph::kernel::Kernels;
 use crate::sph::particles::ParticleSet;
@@ -235,14 +235,18 @@ impl DfsphState {
     fn density_rate(&self, input: &DfsphInput, v: &[Vec3A], i: usize) -> f32 {
         let vi = v[i];
         let range = self.pair_start[i] as usize..self.pair_start[i + 1] as usize;
-        let mut rate = 0.0;
-        for (g, &j) in self.pair_gradient[range]
-            .iter()
-            .zip(input.grid.neighbours(i))
-        {
-            rate += (vi - v[j as usize]).dot(*g);
+        // Σ_j (v_i − v_j)·g_ij as a vector sum reduced once (a scalar sum of dot products
+        // waits on a horizontal add per pair), in two chains for the adder's latency.
+        let (g, nb) = (&self.pair_gradient[range], input.grid.neighbours(i));
+        let mut acc = [Vec3A::ZERO; 2];
+        for (g2, j2) in g.chunks_exact(2).zip(nb.chunks_exact(2)) {
+            acc[0] += (vi - v[j2[0] as usize]) * g2[0];
+            acc[1] += (vi - v[j2[1] as usize]) * g2[1];
         }
-        rate + vi.dot(self.boundary_gradient[i]) - self.boundary_flux[i]
+        if g.len() % 2 == 1 {
+            acc[0] += (vi - v[nb[g.len() - 1] as usize]) * g[g.len() - 1];
+        }
+        (acc[0] + acc[1]).element_sum() + vi.dot(self.boundary_gradient[i]) - self.boundary_flux[i]
     }
 
     /// `v_i −= dt (Σ_j m (κ_i + κ_j) ∇W_ij + κ_i B_i)` for the current κ (Jacobi: every
@@ -252,12 +256,18 @@ impl DfsphState {
         let (pg, start) = (&self.pair_gradient, &self.pair_start);
         fill(input.parallel, &mut self.next_velocity, |i| {
             let ki = kappa[i];
-            let mut a = Vec3A::ZERO;
             let range = start[i] as usize..start[i + 1] as usize;
-            for (g, &j) in pg[range].iter().zip(input.grid.neighbours(i)) {
-                a += *g * (ki + kappa[j as usize]);
+            let (g, nb) = (&pg[range], input.grid.neighbours(i));
+            // Two chains, as in `density_rate`.
+            let mut a = [Vec3A::ZERO; 2];
+            for (g2, j2) in g.chunks_exact(2).zip(nb.chunks_exact(2)) {
+                a[0] += g2[0] * (ki + kappa[j2[0] as usize]);
+                a[1] += g2[1] * (ki + kappa[j2[1] as usize]);
             }
-            v[i] - (a + bgrad[i] * ki) * dt
+            if g.len() % 2 == 1 {
+                a[0] += g[g.len() - 1] * (ki + kappa[nb[g.len() - 1] as usize]);
+            }
+            v[i] - (a[0] + a[1] + bgrad[i] * ki) * dt
         });
         std::mem::swap(&mut self.velocity, &mut self.next_velocity);
         let total = if density {
@@ -267,6 +277,43 @@ impl DfsphState {
         };
         for (t, k) in total.iter_mut().zip(kappa) {
             *t += *k;
+        }
+    }
+
+    /// The Jacobi loop both solves share: each iteration computes every particle's error
+    /// `e_i = error(i, v)` (≥ 0) and `κ_i = e_i α_i · scale` in one pass, stops once the
+    /// mean error is at most `tolerance` (in the error's units) and `min_iterations` are
+    /// done, or at `max_iterations`, and otherwise applies κ ([`DfsphState::apply`]).
+    /// Returns (iterations, mean error).
+    #[allow(clippy::too_many_arguments)]
+    fn jacobi(
+        &mut self,
+        input: &DfsphInput,
+        dt: f32,
+        scale: f32,
+        tolerance: f64,
+        min_iterations: u32,
+        max_iterations: u32,
+        density: bool,
+        error: impl Fn(&Self, &[Vec3A], usize) -> f32 + Sync + Send,
+    ) -> (u32, f64) {
+        let n = self.velocity.len();
+        let mut iterations = 0;
+        loop {
+            let mut kappa = std::mem::take(&mut self.kappa);
+            let mut err = std::mem::take(&mut self.error);
+            fill2(input.parallel, &mut err, &mut kappa, |i| {
+                let e = error(self, &self.velocity, i).max(0.0);
+                (e, e * self.alpha[i] * scale)
+            });
+            let mean = err.iter().map(|&e| e as f64).sum::<f64>() / n.max(1) as f64;
+            self.kappa = kappa;
+            self.error = err;
+            if (mean <= tolerance && iterations >= min_iterations) || iterations >= max_iterations {
+                return (iterations, mean);
+            }
+            self.apply(input, dt, density);
+            iterations += 1;
         }
     }
 
@@ -289,37 +336,29 @@ impl DfsphState {
         for (w, v) in self.velocity.iter_mut().zip(velocity.iter()) {
             *w = (*v).into();
         }
-        let rho0 = input.rest_density;
-        let mut iterations = 0;
-        let mut residual;
-        loop {
-            let v = std::mem::take(&mut self.velocity);
-            let mut kappa = std::mem::take(&mut self.kappa);
-            let mut err = std::mem::take(&mut self.error);
-            fill(input.parallel, &mut err, |i| {
+        // Error: the compression rate Dρ/Dt (kg/(m³ s)); tolerance: its mean × dt, per cent
+        // of ρ0.
+        let tolerance = tolerance_pct as f64 / 100.0 * input.rest_density as f64 / dt as f64;
+        let (iterations, mean) = self.jacobi(
+            input,
+            dt,
+            1.0 / dt,
+            tolerance,
+            0,
+            max_iterations,
+            false,
+            |s, v, i| {
                 if input.grid.neighbours(i).len() < MIN_NEIGHBOURS_DIVERGENCE {
                     0.0
                 } else {
-                    self.density_rate(input, &v, i).max(0.0)
+                    s.density_rate(input, v, i)
                 }
-            });
-            let alpha = &self.alpha;
-            fill(input.parallel, &mut kappa, |i| err[i] * alpha[i] / dt);
-            residual = err.iter().map(|&e| e as f64).sum::<f64>() / n as f64 * dt as f64
-                / rho0 as f64
-                * 100.0;
-            self.velocity = v;
-            self.kappa = kappa;
-            self.error = err;
-            if residual <= tolerance_pct as f64 || iterations >= max_iterations {
-                break;
-            }
-            self.apply(input, dt, false);
-            iterations += 1;
-        }
+            },
+        );
+        let residual = (mean * dt as f64 / input.rest_density as f64 * 100.0) as f32;
         stats.divergence_iterations = iterations;
-        stats.divergence_residual_pct = residual as f32;
-        stats.hit_iteration_limit |= residual > tolerance_pct as f64;
+        stats.divergence_residual_pct = residual;
+        stats.hit_iteration_limit |= residual > tolerance_pct;
         for (v, w) in velocity.iter_mut().zip(&self.velocity) {
             *v = (*w).into();
         }
@@ -354,33 +393,22 @@ impl DfsphState {
         self.kappa_density.iter_mut().for_each(|k| *k = 0.0);
         self.apply(input, dt, true);
         let rho0 = input.rest_density;
-        let mut iterations = 0;
-        let mut residual;
-        loop {
-            let v = std::mem::take(&mut self.velocity);
-            let mut kappa = std::mem::take(&mut self.kappa);
-            let mut err = std::mem::take(&mut self.error);
-            fill(input.parallel, &mut err, |i| {
-                (density[i] + dt * self.density_rate(input, &v, i) - rho0).max(0.0)
-            });
-            let alpha = &self.alpha;
-            let inv_dt2 = 1.0 / (dt * dt);
-            fill(input.parallel, &mut kappa, |i| err[i] * alpha[i] * inv_dt2);
-            residual = err.iter().map(|&e| e as f64).sum::<f64>() / n as f64 / rho0 as f64 * 100.0;
-            self.velocity = v;
-            self.kappa = kappa;
-            self.error = err;
-            // At least one correction (Bender & Koschier iterate at least twice).
-            if (residual <= tolerance_pct as f64 && iterations >= 1) || iterations >= max_iterations
-            {
-                break;
-            }
-            self.apply(input, dt, true);
-            iterations += 1;
-        }
+        // Error: the predicted compression ρ* − ρ0 (kg/m³); at least one correction (Bender
+        // & Koschier iterate at least twice).
+        let (iterations, mean) = self.jacobi(
+            input,
+            dt,
+            1.0 / (dt * dt),
+            tolerance_pct as f64 / 100.0 * rho0 as f64,
+            1,
+            max_iterations,
+            true,
+            |s, v, i| density[i] + dt * s.density_rate(input, v, i) - rho0,
+        );
+        let residual = (mean / rho0 as f64 * 100.0) as f32;
         stats.density_iterations = iterations;
-        stats.density_residual_pct = residual as f32;
-        stats.hit_iteration_limit |= residual > tolerance_pct as f64;
+        stats.density_residual_pct = residual;
+        stats.hit_iteration_limit |= residual > tolerance_pct;
         for (v, w) in velocity.iter_mut().zip(&self.velocity) {
             *v = (*w).into();
         }
