@@ -2,11 +2,14 @@
 //! an egui panel (render and colour modes, ranges, surface settings, stats), pause, throwing
 //! balls, and exporting the surface (OBJ) and particles (PLY).
 //!
-//! Keys: 1-4 render modes, C colour modes, Space pause, E export, B throw a ball, F frame the
-//! container; drag with the left or right mouse button to orbit, wheel to zoom.
+//! Keys: 1-4 render modes, C colour modes, Space pause, . one step while paused, T tool
+//! (orbit, push, pull, stir: left drag in the water uses it), E export, B throw a ball, F frame
+//! the container; drag with the right mouse button (or the left one without a tool) to orbit,
+//! wheel to zoom.
 
 use super::{ColourMode, FluidViewPlugin, RenderMode, StagePlugin, ViewSettings, scene_camera};
-use crate::plugin::{ActiveScene, FluidClock, FluidContainer, FluidReport, FluidState};
+use crate::plugin::tools::{FluidTool, ToolAction, water_hit};
+use crate::plugin::{ActiveScene, FluidClock, FluidContainer, FluidReport, FluidState, SlowMotion};
 use crate::surface::{SurfaceMesh, SurfaceMesher};
 use bevy::input::mouse::{AccumulatedMouseMotion, AccumulatedMouseScroll};
 use bevy::prelude::*;
@@ -41,12 +44,19 @@ impl Plugin for SandboxAppPlugin {
                 meshers: Vec::new(),
                 mesh: SurfaceMesh::default(),
             })
+            // The sandbox slows its clock down rather than stall when the machine cannot keep
+            // up (the panel's "slow motion" badge).
+            .init_resource::<SlowMotion>()
+            .init_resource::<FluidTool>()
+            .init_resource::<ToolSelection>()
             .add_systems(Startup, spawn_camera)
             .add_systems(
                 Update,
                 (
                     keys,
+                    pick_tool,
                     orbit,
+                    use_tool,
                     frame_new_containers,
                     throw_ball,
                     export.run_if(export_requested),
@@ -160,6 +170,9 @@ fn keys(
     if input.just_pressed(KeyCode::Space) {
         clock.paused = !clock.paused;
     }
+    if input.just_pressed(KeyCode::Period) && clock.paused {
+        clock.step_once = true;
+    }
     if input.just_pressed(KeyCode::KeyE) {
         export.requested = true;
     }
@@ -180,13 +193,16 @@ fn orbit(
     scroll: Res<AccumulatedMouseScroll>,
     mut contexts: EguiContexts,
     mut cameras: Query<(&mut Transform, &mut OrbitCamera)>,
+    selection: Res<ToolSelection>,
 ) {
     if let Ok(ctx) = contexts.ctx_mut()
         && (ctx.egui_wants_pointer_input() || ctx.is_pointer_over_egui())
     {
         return;
     }
-    let drag = buttons.pressed(MouseButton::Left) || buttons.pressed(MouseButton::Right);
+    // With a tool selected the left button is the hand in the water (`use_tool`).
+    let drag = (buttons.pressed(MouseButton::Left) && selection.0.is_none())
+        || buttons.pressed(MouseButton::Right);
     for (mut t, mut o) in &mut cameras {
         let mut moved = false;
         if drag && motion.delta != Vec2::ZERO {
@@ -201,6 +217,63 @@ fn orbit(
         if moved {
             *t = o.transform();
         }
+    }
+}
+
+/// The tool the left mouse button uses (`None`: it orbits the camera). T cycles it.
+#[derive(Resource, Clone, Copy, Debug, Default, PartialEq)]
+pub struct ToolSelection(pub Option<ToolAction>);
+
+impl ToolSelection {
+    /// None → push → pull → stir → none.
+    fn next(self) -> Self {
+        Self(match self.0 {
+            None => Some(ToolAction::Push),
+            Some(ToolAction::Push) => Some(ToolAction::Pull),
+            Some(ToolAction::Pull) => Some(ToolAction::Stir),
+            Some(ToolAction::Stir) => None,
+        })
+    }
+}
+
+/// T cycles the tool.
+fn pick_tool(input: Res<ButtonInput<KeyCode>>, mut selection: ResMut<ToolSelection>) {
+    if input.just_pressed(KeyCode::KeyT) {
+        *selection = selection.next();
+    }
+}
+
+/// The selected tool acts where the cursor ray meets the water while the left button is
+/// held (a [`FluidTool`] the plugin turns into a force field), and not at all otherwise.
+fn use_tool(
+    buttons: Res<ButtonInput<MouseButton>>,
+    selection: Res<ToolSelection>,
+    mut tool: ResMut<FluidTool>,
+    mut contexts: EguiContexts,
+    windows: Query<&Window>,
+    cameras: Query<(&Camera, &GlobalTransform), With<OrbitCamera>>,
+    fluids: Query<&FluidState>,
+) {
+    let over_ui = contexts
+        .ctx_mut()
+        .is_ok_and(|ctx| ctx.egui_wants_pointer_input() || ctx.is_pointer_over_egui());
+    let mut held = false;
+    if let Some(action) = selection.0
+        && buttons.pressed(MouseButton::Left)
+        && !over_ui
+        && let (Some(window), Some((camera, at))) = (windows.iter().next(), cameras.iter().next())
+        && let Some(cursor) = window.cursor_position()
+        && let Ok(ray) = camera.viewport_to_world(at, cursor)
+    {
+        let reach = fluids.iter().next().map_or(0.02, |f| f.0.params().spacing);
+        if let Some(hit) = water_hit(fluids.iter(), ray.origin, *ray.direction, reach) {
+            tool.action = action;
+            tool.point = hit;
+            held = true;
+        }
+    }
+    if tool.held != held {
+        tool.held = held;
     }
 }
 
@@ -283,6 +356,9 @@ fn panel(
     mut clock: ResMut<FluidClock>,
     mut export: ResMut<Export>,
     report: Res<FluidReport>,
+    slow: Res<SlowMotion>,
+    mut selection: ResMut<ToolSelection>,
+    mut tool: ResMut<FluidTool>,
     fluids: Query<&FluidState>,
     time: Res<Time<Real>>,
     mut fps: Local<f32>,
@@ -363,6 +439,16 @@ fn panel(
                     report.iterations_last as f64 / report.substeps.max(1) as f64
                 ));
             }
+            if slow.speed < 0.98 && !clock.paused {
+                // The machine cannot step this scene in real time: say so.
+                ui.colored_label(
+                    egui::Color32::from_rgb(240, 200, 60),
+                    format!(
+                        "slow motion x{:.2}: this machine steps the scene at {:.2} x real time",
+                        slow.speed, report.real_time_factor
+                    ),
+                );
+            }
             for w in report.warnings.iter().take(3) {
                 ui.colored_label(egui::Color32::from_rgb(230, 120, 60), w);
             }
@@ -375,14 +461,40 @@ fn panel(
                 if ui.button(label).clicked() {
                     clock.paused = !clock.paused;
                 }
+                if ui
+                    .add_enabled(clock.paused, egui::Button::new("Step (.)"))
+                    .clicked()
+                {
+                    clock.step_once = true;
+                }
                 if ui.button("Export OBJ + PLY (E)").clicked() {
                     export.requested = true;
                 }
             });
+            ui.horizontal(|ui| {
+                ui.label("tool (T):");
+                for (label, choice) in [
+                    ("orbit", None),
+                    ("push", Some(ToolAction::Push)),
+                    ("pull", Some(ToolAction::Pull)),
+                    ("stir", Some(ToolAction::Stir)),
+                ] {
+                    ui.radio_value(&mut selection.0, choice, label);
+                }
+            });
+            if selection.0.is_some() {
+                ui.add(egui::Slider::new(&mut tool.radius, 0.02..=0.5).text("tool radius m"));
+                ui.add(
+                    egui::Slider::new(&mut tool.strength, 1.0..=400.0).text("tool strength m/s²"),
+                );
+            }
             if let Some(m) = &export.last {
                 ui.label(m);
             }
-            ui.small("B throws a ball, F frames the tank, drag to orbit, wheel to zoom");
+            ui.small(
+                "B throws a ball, F frames the tank, Space pauses, . steps, T picks a tool \
+                 (left drag uses it), right drag orbits, wheel zooms",
+            );
         });
     Ok(())
 }

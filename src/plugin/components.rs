@@ -67,8 +67,13 @@ pub struct FluidClock {
     pub substeps: u32,
     /// SPH steps since the start.
     pub steps: u64,
-    /// When set, ticks do not advance the fluids.
+    /// When set, ticks advance neither the fluids nor rapier's bodies (the plugin turns
+    /// rapier's pipeline off, see [`super::FluidSystems::Settings`]): everything holds still,
+    /// bit for bit, and no time is owed on resume.
     pub paused: bool,
+    /// While paused: run exactly the next tick (fluids and bodies), then hold again. Cleared
+    /// by that tick.
+    pub step_once: bool,
 }
 
 /// Spawns one fluid entity with all its components; returns it.

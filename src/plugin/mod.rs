@@ -8,7 +8,8 @@
 //! runs, in order:
 //!
 //! 1. [`FluidSystems::Settings`]: edited settings are checked and applied (or refused, with the
-//!    message in [`FluidStatus`], keeping the last good ones);
+//!    message in [`FluidStatus`], keeping the last good ones); rapier's pipeline follows the
+//!    pause of [`FluidClock`]; the player's tool ([`tools::FluidTool`]) becomes a force field;
 //! 2. [`FluidSystems::Bodies`]: the rapier bodies' state for this tick (see [`coupling`]);
 //! 3. [`FluidSystems::Step`]: as many SPH steps as fit in the tick (substeps of the fluids'
 //!    common dt), each running the [`FluidSubstep`] schedule, whose sets are chained:
@@ -18,7 +19,8 @@
 //!    one neighbour loop) → [`FluidSystems::Pressure`] (the implicit methods' solve) →
 //!    [`FluidSystems::Integrate`] → [`FluidSystems::Coupling`] (forces to the bodies);
 //! 4. [`FluidSystems::Apply`]: the fluids' impulses to the dynamic bodies, before rapier steps;
-//! 5. [`FluidSystems::Diagnostics`]: [`FluidReport`] and the Bevy diagnostics.
+//! 5. [`FluidSystems::Diagnostics`]: [`FluidReport`] and the Bevy diagnostics, then, if the
+//!    app has a [`SlowMotion`], the virtual clock's speed.
 //!
 //! A stage that no fluid needs does not run (run conditions on [`FluidModelsInUse`]); inside a
 //! stage, a model a fluid does not use costs nothing (the core compiles one pass per model set).
@@ -28,13 +30,14 @@ mod components;
 mod coupling;
 mod scene;
 mod systems;
+pub mod tools;
 
 pub use components::*;
 pub use coupling::{
     BodyKind, CoupledBodies, FLUID_GROUP, FluidBoundary, IgnoreBodies, NoFluidContact, shape_of,
 };
 pub use scene::*;
-pub use systems::{FluidModelsInUse, FluidReport, FluidStageRuns, StageMillis};
+pub use systems::{FluidModelsInUse, FluidReport, FluidStageRuns, SlowMotion, StageMillis};
 
 use bevy::app::{PluginGroup, PluginGroupBuilder};
 use bevy::diagnostic::{Diagnostic, DiagnosticPath, RegisterDiagnostic};
@@ -201,7 +204,13 @@ impl Plugin for FluidPlugin {
         .add_systems(
             self.schedule,
             (
-                systems::apply_settings.in_set(FluidSystems::Settings),
+                (
+                    systems::apply_settings,
+                    systems::follow_pause,
+                    tools::sync_tool.run_if(resource_exists::<tools::FluidTool>),
+                )
+                    .chain()
+                    .in_set(FluidSystems::Settings),
                 coupling::read_bodies
                     .in_set(FluidSystems::Bodies)
                     .run_if(coupling::has_colliders),
@@ -209,7 +218,12 @@ impl Plugin for FluidPlugin {
                 coupling::apply_impulses
                     .in_set(FluidSystems::Apply)
                     .run_if(coupling::has_boundaries),
-                systems::report.in_set(FluidSystems::Diagnostics),
+                (
+                    systems::report,
+                    systems::slow_motion.run_if(resource_exists::<systems::SlowMotion>),
+                )
+                    .chain()
+                    .in_set(FluidSystems::Diagnostics),
             ),
         );
 

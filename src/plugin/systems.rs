@@ -233,10 +233,11 @@ pub(crate) fn run_substeps(world: &mut World) {
     }
     let mut clock = *world.resource::<FluidClock>();
     clock.substeps = 0;
-    if clock.paused {
+    if clock.paused && !clock.step_once {
         world.insert_resource(clock);
         return;
     }
+    clock.step_once = false;
     clock.target += delta;
     if !fixed_dt.is_finite() {
         // No fluid: nothing to step, time just passes.
@@ -277,6 +278,89 @@ pub(crate) fn run_substeps(world: &mut World) {
         clock.target = clock.time;
     }
     world.insert_resource(clock);
+}
+
+/// [`super::FluidSystems::Settings`]: rapier's pipeline follows [`FluidClock::paused`] (and
+/// runs the tick of a [`FluidClock::step_once`]), so that pausing freezes the bodies with the
+/// water instead of letting them sink through it. Written only when the clock's state
+/// changes, so an app that turns rapier off for its own reasons is not overridden each tick.
+pub(crate) fn follow_pause(
+    clock: Res<FluidClock>,
+    mut configs: Query<&mut bevy_rapier3d::plugin::RapierConfiguration>,
+    mut applied: Local<Option<bool>>,
+) {
+    let active = !clock.paused || clock.step_once;
+    if *applied == Some(active) || configs.is_empty() {
+        return;
+    }
+    *applied = Some(active);
+    for mut c in &mut configs {
+        c.physics_pipeline_active = active;
+    }
+}
+
+/// Slow motion instead of a stalled sandbox: with this resource present (the windowed app
+/// inserts it; headless runs do not), the plugin runs Bevy's virtual clock slower when the
+/// fluid steps cannot keep up, so that they take at most `budget` of the wall time and input,
+/// camera and rendering keep their frame rate. `speed` is what the clock runs at (1: real
+/// time), for a "slow motion ×0.4" badge.
+#[derive(Resource, Clone, Copy, Debug, PartialEq)]
+pub struct SlowMotion {
+    /// The share of wall time the fluid steps may take, (0, 1]. Default 0.6.
+    pub budget: f64,
+    /// The virtual clock's speed now, in (0, 1].
+    pub speed: f64,
+}
+
+impl Default for SlowMotion {
+    fn default() -> Self {
+        Self {
+            budget: 0.6,
+            speed: 1.0,
+        }
+    }
+}
+
+impl SlowMotion {
+    /// The slowest the clock is run, so that a pathological scene still moves.
+    pub const MIN_SPEED: f64 = 0.02;
+
+    /// The next speed from the current one and the last tick's real-time factor (simulated
+    /// seconds per wall second of the fluid steps): the steps cost `speed / factor` of the
+    /// wall time, so `budget × factor` keeps them within budget. Eased (a third of the way
+    /// per tick) so that one slow tick does not jerk the clock; never above real time.
+    pub fn next_speed(&self, real_time_factor: f64) -> f64 {
+        if !(real_time_factor.is_finite() && real_time_factor > 0.0) {
+            return self.speed;
+        }
+        let want = (self.budget * real_time_factor).clamp(Self::MIN_SPEED, 1.0);
+        let eased = self.speed + (want - self.speed) / 3.0;
+        if (eased - want).abs() < 1e-3 {
+            return want;
+        }
+        // Slowing down must not lag a collapse in speed by much; speeding up may.
+        eased
+            .min(want.max(self.speed / 2.0))
+            .clamp(Self::MIN_SPEED, 1.0)
+    }
+}
+
+/// [`super::FluidSystems::Diagnostics`], with [`SlowMotion`]: sets the virtual clock's
+/// speed from the tick just stepped.
+pub(crate) fn slow_motion(
+    report: Res<FluidReport>,
+    clock: Res<FluidClock>,
+    mut slow: ResMut<SlowMotion>,
+    mut time: ResMut<Time<Virtual>>,
+) {
+    if clock.paused || clock.substeps == 0 {
+        return;
+    }
+    let speed = slow.next_speed(report.real_time_factor);
+    if speed != slow.speed {
+        slow.speed = speed;
+        time.set_relative_speed_f64(speed);
+    }
 }
 
 pub(crate) fn uses_density(m: Res<FluidModelsInUse>) -> bool {
@@ -417,6 +501,7 @@ pub(crate) fn integrate(
 /// [`super::FluidSystems::Diagnostics`]: fills [`FluidReport`] and the Bevy diagnostics.
 pub(crate) fn report(
     q: Query<(&FluidState, &FluidWorkspace, &FluidContainer)>,
+    fields: Query<&FluidForceField>,
     clock: Res<FluidClock>,
     mut report: ResMut<FluidReport>,
     mut diagnostics: Diagnostics,
@@ -429,6 +514,12 @@ pub(crate) fn report(
     r.density_error_max_pct = 0.0;
     let (mut err_sum, mut pairs) = (0.0, 0usize);
     let mut found = Vec::new();
+    // The energy watch needs a fluid that nothing does work on: one fluid, no rigid body
+    // and no active force field.
+    let alone = q.iter().count() == 1;
+    let no_fields = !fields
+        .iter()
+        .any(|f| f.0.active(clock.time) && f.0.field.validate().is_ok());
     for (s, w, c) in &q {
         let st = FluidStats::measure(&s.0, &c.0);
         if clock.substeps > 0 {
@@ -440,6 +531,17 @@ pub(crate) fn report(
                 solve: &w.0.last_solve,
                 time: clock.time,
             }));
+            if alone {
+                let closed = no_fields && w.0.bodies().is_empty();
+                found.extend(r.health.energy_watch().update(
+                    &st,
+                    closed,
+                    s.0.total_mass(),
+                    s.0.params().gravity.length() as f64,
+                    s.0.kernels().h as f64,
+                    clock.time,
+                ));
+            }
         }
         r.fluids += 1;
         r.particles += st.particles;
@@ -493,21 +595,3 @@ pub(crate) fn report(
         diagnostics.add_measurement(&path, || v);
     }
 }
-    fields: Query<&FluidForceField>,
-    // The energy watch needs a fluid that nothing does work on: one fluid, no rigid body
-    // and no active force field.
-    let alone = q.iter().count() == 1;
-    let no_fields = !fields
-        .iter()
-        .any(|f| f.0.active(clock.time) && f.0.field.validate().is_ok());
-            if alone {
-                let closed = no_fields && w.0.bodies().is_empty();
-                found.extend(r.health.energy_watch().update(
-                    &st,
-                    closed,
-                    s.0.total_mass(),
-                    s.0.params().gravity.length() as f64,
-                    s.0.kernels().h as f64,
-                    clock.time,
-                ));
-            }

@@ -4,6 +4,7 @@
 use crate::rigid::{cube_corners, submerged_fraction, water_level};
 use bevy::prelude::*;
 use tidepool::headless;
+use tidepool::plugin::FluidClock;
 use tidepool::plugin::prelude::*;
 use tidepool::scene;
 use tidepool::sph::BodyMotion;
@@ -575,4 +576,81 @@ fn a_kinematic_paddle_pushes_the_water_it_moves_through() {
         with - without > 0.1,
         "water beside a paddle moving at 0.5 m/s moves at {with:.3} m/s (without it: {without:.3})"
     );
+}
+
+/// A small pool (1350 particles) with a ball falling into it, as a headless app.
+fn small_pool() -> App {
+    let text = "Scene(container: (min: (0, 0, 0), max: (0.3, 0.4, 0.3)),
+           fluids: [(blocks: [(min: (0, 0, 0), max: (0.3, 0.12, 0.3))])],
+           bodies: [(name: \"ball\", shape: Ball(radius: 0.04), density: 700,
+                     position: (0.15, 0.3, 0.15))])";
+    let s = scene::load_str(text, "small_pool.ron", &[]).expect("valid scene");
+    headless::app(&s, TICK).expect("app")
+}
+
+/// Pause freezes everything (issue 11): rapier's bodies as well as the water, bit for bit over
+/// 100 paused ticks; a single step then advances both by exactly one tick.
+#[test]
+fn pause_freezes_bodies_and_water_and_a_single_step_advances_one_tick() {
+    let mut app = small_pool();
+    // 8 ticks: the ball has fallen 9 cm, still above the water.
+    for _ in 0..8 {
+        app.update();
+    }
+    let (t0, v0) = body(&mut app, "ball");
+    assert!(
+        v0.length() > 0.5,
+        "the ball should be falling when paused (v = {v0}), or the test proves nothing"
+    );
+    app.world_mut().resource_mut::<FluidClock>().paused = true;
+    app.update();
+    let frozen = (
+        body(&mut app, "ball"),
+        fluid(&mut app).particles.position.clone(),
+    );
+    let time = app.world().resource::<FluidClock>().time;
+    for _ in 0..100 {
+        app.update();
+    }
+    let (t1, v1) = body(&mut app, "ball");
+    assert_eq!(
+        (t1.translation, t1.rotation, v1),
+        (frozen.0.0.translation, frozen.0.0.rotation, frozen.0.1),
+        "the ball moved while paused"
+    );
+    let positions = fluid(&mut app).particles.position;
+    let moved = positions
+        .iter()
+        .zip(&frozen.1)
+        .filter(|(a, b)| a != b)
+        .count();
+    assert_eq!(moved, 0, "{moved} particles moved while paused");
+    assert_eq!(app.world().resource::<FluidClock>().time, time);
+    // One step: one tick of fluid and bodies, then still again.
+    app.world_mut().resource_mut::<FluidClock>().step_once = true;
+    app.update();
+    let clock = *app.world().resource::<FluidClock>();
+    // One tick of whole fluid steps (1 ms each): within one step of the tick.
+    assert!(
+        (clock.time - time - TICK).abs() <= clock.dt as f64 + 1e-9,
+        "one step advanced the fluid by {} s, not one tick ({TICK} s)",
+        clock.time - time
+    );
+    assert!(!clock.step_once, "the step request is consumed");
+    let (t2, _) = body(&mut app, "ball");
+    let fell = t1.translation.y - t2.translation.y;
+    assert!(
+        fell > 0.5 * v1.length() * TICK as f32 && fell < 2.0 * v1.length() * TICK as f32 + 0.01,
+        "the ball fell {fell} m in the step, not about one tick at {} m/s",
+        v1.length()
+    );
+    for _ in 0..10 {
+        app.update();
+    }
+    assert_eq!(
+        body(&mut app, "ball").0.translation,
+        t2.translation,
+        "held again"
+    );
+    assert!(t0.translation.y > t2.translation.y);
 }

@@ -15,4 +15,6 @@ mod rigid;
 mod scenes;
 mod solvers;
 mod surface;
+#[cfg(feature = "bevy")]
+mod tools;
 mod trade;

@@ -12,7 +12,9 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 use tidepool::headless;
 use tidepool::plugin::prelude::*;
-use tidepool::plugin::{FluidClock, FluidSceneRoot, FluidStageRuns, SceneAsset, diagnostic_paths};
+use tidepool::plugin::{
+    FluidClock, FluidSceneRoot, FluidStageRuns, SceneAsset, SlowMotion, diagnostic_paths,
+};
 use tidepool::scene::{self, Scene};
 use tidepool::sph::Fluid;
 
@@ -477,4 +479,71 @@ fn a_changed_scene_file_is_spawned_anew_and_a_broken_one_keeps_the_running_scene
     }
     run_ticks(&mut app, 5);
     assert_eq!(particles(&mut app), 250, "the running scene stays");
+}
+
+/// Slow motion (issue 11): the next speed keeps the fluid steps within their share of the wall
+/// time, eases towards it, halves at most per tick, and never exceeds real time.
+#[test]
+fn slow_motion_speed_keeps_the_steps_within_budget() {
+    let s = SlowMotion {
+        budget: 0.5,
+        speed: 1.0,
+    };
+    // 0.4 × real time at full speed: 0.2 wanted, at most halved in one tick.
+    assert_eq!(s.next_speed(0.4), 0.5);
+    let mut t = s;
+    for _ in 0..30 {
+        t.speed = t.next_speed(0.4);
+    }
+    assert!((t.speed - 0.2).abs() < 1e-3, "converged to {}", t.speed);
+    // A fast machine: back to real time, never above.
+    for _ in 0..30 {
+        t.speed = t.next_speed(50.0);
+    }
+    assert_eq!(t.speed, 1.0);
+    assert_eq!(t.next_speed(f64::NAN), 1.0, "no measurement, no change");
+    assert_eq!(
+        SlowMotion {
+            budget: 0.5,
+            speed: 0.02
+        }
+        .next_speed(1e-9),
+        SlowMotion::MIN_SPEED
+    );
+}
+
+/// With [`SlowMotion`] in the app, a scene the machine cannot step within the budget runs the
+/// virtual clock at budget × its real-time factor, and fixed ticks (and SPH steps) follow.
+#[test]
+fn a_slow_scene_runs_in_slow_motion_instead_of_stalling() {
+    let mut app = headless::app(&scene("dam_break.ron"), TICK).unwrap();
+    // A budget so small that no machine steps the dam break within it.
+    app.insert_resource(SlowMotion {
+        budget: 0.01,
+        speed: 1.0,
+    });
+    run_ticks(&mut app, 120);
+    let speed = app.world().resource::<SlowMotion>().speed;
+    let factor = app.world().resource::<FluidReport>().real_time_factor;
+    let relative = app.world().resource::<Time<Virtual>>().relative_speed_f64();
+    assert!(
+        speed < 0.5,
+        "speed {speed} at a real-time factor of {factor}"
+    );
+    assert_eq!(
+        relative, speed,
+        "the virtual clock runs at the pacer's speed"
+    );
+    // Eased towards 0.01 × factor; the factor of the last tick scatters a little.
+    let want = (0.01 * factor).max(SlowMotion::MIN_SPEED);
+    assert!(
+        (speed / want - 1.0).abs() < 0.5,
+        "speed {speed}, wanted {want} (factor {factor})"
+    );
+    // The fluid's clock follows the virtual clock: far less than 120 ticks of 1/60 s.
+    let t = app.world().resource::<FluidClock>().time;
+    assert!(
+        t < 0.5 * 120.0 * TICK,
+        "the fluid ran {t} s in 120 frames of slow motion"
+    );
 }

@@ -1,0 +1,169 @@
+//! The player's tools (issue 11) in headless apps, input injected through the
+//! [`FluidTool`] resource as the app's mouse handling sets it: push, pull and stir move the
+//! water as a hand would, and cost nothing once released.
+
+use bevy::prelude::*;
+use tidepool::headless;
+use tidepool::plugin::prelude::*;
+use tidepool::plugin::tools::{FluidTool, ToolAction, ToolField, water_hit};
+use tidepool::scene;
+use tidepool::sph::Fluid;
+
+const TICK: f64 = 1.0 / 60.0;
+
+/// A 40 × 40 cm pool 10 cm deep (2000 particles) with the tool resource, settled 10 ticks.
+fn pool() -> App {
+    let text = "Scene(container: (min: (0, 0, 0), max: (0.4, 0.3, 0.4)),
+           fluids: [(blocks: [(min: (0, 0, 0), max: (0.4, 0.1, 0.4))])])";
+    let s = scene::load_str(text, "pool.ron", &[]).expect("valid scene");
+    let mut app = headless::app(&s, TICK).expect("app");
+    app.init_resource::<FluidTool>();
+    for _ in 0..10 {
+        app.update();
+    }
+    app
+}
+
+fn fluid(app: &mut App) -> Fluid {
+    let world = app.world_mut();
+    world
+        .query::<&FluidState>()
+        .single(world)
+        .unwrap()
+        .0
+        .clone()
+}
+
+fn centre_of_mass(f: &Fluid) -> Vec3 {
+    let p = &f.particles.position;
+    p.iter().copied().sum::<Vec3>() / p.len() as f32
+}
+
+fn tool_fields(app: &mut App) -> usize {
+    let world = app.world_mut();
+    world
+        .query_filtered::<(), With<ToolField>>()
+        .iter(world)
+        .count()
+}
+
+/// Holds `action` at `point` for `ticks`, then releases it; returns the fluid before and after.
+fn hold(app: &mut App, action: ToolAction, point: Vec3, ticks: usize) -> (Fluid, Fluid) {
+    let before = fluid(app);
+    *app.world_mut().resource_mut::<FluidTool>() = FluidTool {
+        action,
+        held: true,
+        point,
+        radius: 0.15,
+        strength: 40.0,
+    };
+    for _ in 0..ticks {
+        app.update();
+    }
+    assert_eq!(tool_fields(app), 1, "{action:?}: one field while held");
+    let after = fluid(app);
+    app.world_mut().resource_mut::<FluidTool>().held = false;
+    app.update();
+    assert_eq!(tool_fields(app), 0, "{action:?}: no field once released");
+    (before, after)
+}
+
+#[test]
+fn push_moves_the_water_away_from_the_cursor_and_pull_draws_it_in() {
+    let point = Vec3::new(0.1, 0.1, 0.2);
+    for (action, sign) in [(ToolAction::Push, 1.0), (ToolAction::Pull, -1.0)] {
+        let mut app = pool();
+        let (before, after) = hold(&mut app, action, point, 20);
+        let (c0, c1) = (centre_of_mass(&before), centre_of_mass(&after));
+        // The point is left of the centre: pushing moves the water right (+x), pulling left.
+        let shift = (c1.x - c0.x) * sign;
+        assert!(
+            shift > 1e-3,
+            "{action:?}: the centre of mass moved {:.2} mm along x, expected {} at least 1 mm",
+            (c1.x - c0.x) * 1e3,
+            if sign > 0.0 { "+" } else { "-" }
+        );
+        // Near the point, the water's mean distance from it grows (push) or shrinks (pull).
+        let near = |f: &Fluid| {
+            let d: Vec<f32> = f
+                .particles
+                .position
+                .iter()
+                .map(|x| x.distance(point))
+                .filter(|&d| d < 0.2)
+                .collect();
+            d.iter().sum::<f32>() / d.len().max(1) as f32
+        };
+        assert!(
+            (near(&after) - near(&before)) * sign > 0.0,
+            "{action:?}: mean distance of the nearby water {:.4} → {:.4} m",
+            near(&before),
+            near(&after)
+        );
+    }
+}
+
+#[test]
+fn stir_turns_the_water_about_the_vertical_in_its_sense() {
+    let mut app = pool();
+    let centre = Vec3::new(0.2, 0.05, 0.2);
+    let (_, after) = hold(&mut app, ToolAction::Stir, centre, 30);
+    // Angular momentum about the vertical through the point, per unit mass, against the
+    // largest it could be at the water's rms speed and the tool's radius.
+    let p = &after.particles;
+    let (mut ly, mut v2) = (0.0f64, 0.0f64);
+    for (x, v) in p.position.iter().zip(&p.velocity) {
+        let r = *x - centre;
+        // (r × v)·y: positive for a right-handed turn about +y.
+        ly += (r.z * v.x - r.x * v.z) as f64;
+        v2 += v.length_squared() as f64;
+    }
+    let n = p.len() as f64;
+    let (ly, v_rms) = (ly / n, (v2 / n).sqrt());
+    assert!(
+        v_rms > 0.01,
+        "the stir moved the water (rms {v_rms:.4} m/s)"
+    );
+    assert!(
+        ly > 0.1 * v_rms * 0.15,
+        "angular momentum about +y {ly:.5} m²/s per kg, not counter-clockwise from above \
+         (rms speed {v_rms:.3} m/s)"
+    );
+}
+
+#[test]
+fn the_cursor_ray_meets_the_water_at_its_surface() {
+    let mut app = pool();
+    let world = app.world_mut();
+    let states: Vec<&FluidState> = world.query::<&FluidState>().iter(world).collect();
+    let top = states[0]
+        .0
+        .particles
+        .position
+        .iter()
+        .filter(|x| (x.x - 0.2).abs() < 0.02 && (x.z - 0.2).abs() < 0.02)
+        .map(|x| x.y)
+        .fold(f32::MIN, f32::max);
+    // Reach one spacing: a ray between four particle columns still meets the nearest.
+    let hit = water_hit(
+        states.iter().copied(),
+        Vec3::new(0.2, 1.0, 0.2),
+        -Vec3::Y,
+        0.02,
+    )
+    .expect("a ray straight down into the pool hits it");
+    assert!(
+        hit.y >= top && hit.y <= top + 0.021 && (hit.x - 0.2).abs() < 1e-4,
+        "hit {hit} against the highest particle under the cursor at y = {top}"
+    );
+    assert_eq!(
+        water_hit(
+            states.iter().copied(),
+            Vec3::new(2.0, 1.0, 0.2),
+            -Vec3::Y,
+            0.02
+        ),
+        None,
+        "a ray beside the pool misses"
+    );
+}
