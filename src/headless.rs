@@ -70,6 +70,10 @@ pub struct Summary {
     pub density_error_mean_pct: f64,
     /// Largest |ρ − ρ0|/ρ0 at the end, per cent.
     pub density_error_max_pct: f64,
+    /// Particles added by emitters over the run.
+    pub emitted: u64,
+    /// Particles removed by drains over the run (particles = initial + emitted − drained).
+    pub drained: u64,
     /// Particles outside the container at the end.
     pub particles_outside: usize,
     /// Non-finite particles at the end.
@@ -117,7 +121,7 @@ impl Summary {
         let name = json_string(&self.scene);
         let warnings: Vec<String> = self.warnings.iter().map(|w| json_string(w)).collect();
         format!(
-            "{{\"scene\":{name},\"fluids\":{},\"bodies\":{},\"particles\":{},\"steps\":{},\"sim_seconds\":{:.6},\"wall_seconds\":{:.3},\"particle_steps_per_second\":{:.0},\"density_error_mean_pct\":{:.4},\"density_error_max_pct\":{:.4},\"particles_outside\":{},\"nan_count\":{},\"frames\":{},\"stage_ms\":{{\"neighbours\":{:.1},\"density\":{:.1},\"forces\":{:.1},\"pressure\":{:.1},\"integrate\":{:.1}}},\"solver\":{},\"dt_min\":{:.6},\"dt_mean\":{:.6},\"dt_max\":{:.6},\"iterations_mean\":{:.2},\"warnings\":[{}]}}",
+            "{{\"scene\":{name},\"fluids\":{},\"bodies\":{},\"particles\":{},\"steps\":{},\"sim_seconds\":{:.6},\"wall_seconds\":{:.3},\"particle_steps_per_second\":{:.0},\"density_error_mean_pct\":{:.4},\"density_error_max_pct\":{:.4},\"emitted\":{},\"drained\":{},\"particles_outside\":{},\"nan_count\":{},\"frames\":{},\"stage_ms\":{{\"neighbours\":{:.1},\"density\":{:.1},\"forces\":{:.1},\"pressure\":{:.1},\"integrate\":{:.1}}},\"solver\":{},\"dt_min\":{:.6},\"dt_mean\":{:.6},\"dt_max\":{:.6},\"iterations_mean\":{:.2},\"warnings\":[{}]}}",
             self.fluids,
             self.bodies,
             self.particles,
@@ -127,6 +131,8 @@ impl Summary {
             self.particle_steps_per_second,
             self.density_error_mean_pct,
             self.density_error_max_pct,
+            self.emitted,
+            self.drained,
             self.particles_outside,
             self.nan_count,
             self.frames,
@@ -397,6 +403,8 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<Summary, String> {
         particle_steps_per_second: r.particle_steps as f64 / wall.max(1e-9),
         density_error_mean_pct: density_error_mean,
         density_error_max_pct: err_max,
+        emitted: r.emitted,
+        drained: r.drained,
         particles_outside: outside,
         nan_count: nan,
         frames: frames.map_or(0, |f| f.count),

@@ -407,8 +407,8 @@ fn panel(
             ui.separator();
             let particles: usize = fluids.iter().map(|f| f.0.len()).sum();
             ui.label(format!(
-                "t = {:.2} s   {particles} particles   {:.0} fps",
-                report.time, *fps
+                "t = {:.2} s   {particles} particles (poured {}, drained {})   {:.0} fps",
+                report.time, report.emitted, report.drained, *fps
             ));
             // The trade at a glance: solver and knobs beside what they buy and cost.
             let knobs = fluids

@@ -39,6 +39,16 @@ pub struct FluidEmitter {
     pub emitter: Emitter,
 }
 
+/// A drain: removes the particles of `fluid` that enter its sphere (counted in
+/// [`crate::plugin::FluidReport::drained`]).
+#[derive(Component, Clone, Debug)]
+pub struct FluidDrain {
+    /// The fluid entity it drains.
+    pub fluid: Entity,
+    /// The sink.
+    pub drain: crate::sph::Drain,
+}
+
 /// A force field acting on every fluid in its time window (times are the fluids' own).
 #[derive(Component, Clone, Debug)]
 pub struct FluidForceField(pub TimedField);

@@ -13,7 +13,7 @@
 //! 2. [`FluidSystems::Bodies`]: the rapier bodies' state for this tick (see [`coupling`]);
 //! 3. [`FluidSystems::Step`]: as many SPH steps as fit in the tick (substeps of the fluids'
 //!    common dt), each running the [`FluidSubstep`] schedule, whose sets are chained:
-//!    [`FluidSystems::Emit`] → [`FluidSystems::Pose`] (bodies to the solvers) →
+//!    [`FluidSystems::Emit`] (emitters, then drains) → [`FluidSystems::Pose`] (bodies to the solvers) →
 //!    [`FluidSystems::Neighbours`] → [`FluidSystems::Density`] → [`FluidSystems::Forces`]
 //!    (viscosity, surface tension and surface flags, and the explicit methods' pressure, in
 //!    one neighbour loop) → [`FluidSystems::Pressure`] (the implicit methods' solve) →
@@ -49,9 +49,9 @@ use bevy::prelude::*;
 pub mod prelude {
     pub use super::{FluidBoundary, IgnoreBodies, NoFluidContact};
     pub use super::{
-        FluidContainer, FluidEmitter, FluidForceField, FluidPlugin, FluidReport, FluidScenePlugin,
-        FluidSettings, FluidState, FluidStatus, FluidSubstep, FluidSystems, FluidWorkspace,
-        SandboxPlugins, SceneBody, SceneMember, spawn_fluid, spawn_scene,
+        FluidContainer, FluidDrain, FluidEmitter, FluidForceField, FluidPlugin, FluidReport,
+        FluidScenePlugin, FluidSettings, FluidState, FluidStatus, FluidSubstep, FluidSystems,
+        FluidWorkspace, SandboxPlugins, SceneBody, SceneMember, spawn_fluid, spawn_scene,
     };
     pub use crate::sph::{BoxContainer, FieldKind, FluidParams, ForceField};
 }
@@ -245,7 +245,8 @@ impl Plugin for FluidPlugin {
         .add_systems(
             FluidSubstep,
             (
-                systems::emit
+                (systems::emit, systems::drain)
+                    .chain()
                     .in_set(FluidSystems::Emit)
                     .run_if(systems::uses_emitters),
                 systems::neighbours

@@ -1,5 +1,6 @@
 //! Scenes in a Bevy world: the asset loader for scene files, and spawning a scene's fluids,
-//! rapier bodies (with the container's walls as fixed colliders), emitters and force fields.
+//! rapier bodies (with the container's walls as fixed colliders), emitters, drains and force
+//! fields.
 
 use super::components::*;
 use super::coupling::NoFluidContact;
@@ -202,6 +203,16 @@ pub fn spawn_scene(world: &mut World, scene: &Scene) -> Result<(), String> {
                 FluidEmitter {
                     fluid: fluid_entities[fe.fluid],
                     emitter: fe.emitter,
+                },
+            ));
+        }
+        for fd in built.drains {
+            commands.spawn((
+                Name::new("drain"),
+                SceneMember,
+                FluidDrain {
+                    fluid: fluid_entities[fd.fluid],
+                    drain: fd.drain,
                 },
             ));
         }

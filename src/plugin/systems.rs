@@ -23,7 +23,7 @@ pub struct FluidModelsInUse {
     pub forces: bool,
     /// Some fluid solves for its pressure (an implicit method with pressure on).
     pub implicit: bool,
-    /// There is at least one emitter.
+    /// There is at least one emitter or drain.
     pub emitters: bool,
 }
 
@@ -90,6 +90,10 @@ pub struct FluidReport {
     pub fluids: usize,
     /// Particles in all fluids.
     pub particles: usize,
+    /// Particles the emitters have added since the scene was spawned.
+    pub emitted: u64,
+    /// Particles the drains have removed since the scene was spawned.
+    pub drained: u64,
     /// Mean neighbours per particle (last step).
     pub neighbours_per_particle: f64,
     /// Mean |ρ − ρ0|/ρ0 over all particles, per cent.
@@ -227,7 +231,8 @@ pub(crate) fn run_substeps(world: &mut World) {
     if world.resource::<FluidReport>().solver != solver {
         world.resource_mut::<FluidReport>().solver = solver;
     }
-    use_.emitters = world.query::<&FluidEmitter>().iter(world).next().is_some();
+    use_.emitters = world.query::<&FluidEmitter>().iter(world).next().is_some()
+        || world.query::<&FluidDrain>().iter(world).next().is_some();
     if *world.resource::<FluidModelsInUse>() != use_ {
         world.insert_resource(use_);
     }
@@ -396,6 +401,17 @@ pub(crate) fn emit(
     }
 }
 
+/// [`super::FluidSystems::Emit`], after the emitters: drains remove the particles inside
+/// them (the only way particles leave a fluid).
+pub(crate) fn drain(mut drains: Query<&mut FluidDrain>, mut fluids: Query<&mut FluidState>) {
+    for mut d in &mut drains {
+        let FluidDrain { fluid, drain } = &mut *d;
+        if let Ok(mut f) = fluids.get_mut(*fluid) {
+            drain.drain(&mut f.0);
+        }
+    }
+}
+
 /// The fluids as (fluid, solver) pairs in query order, with their containers.
 fn slots<'a>(
     q: impl Iterator<Item = (Mut<'a, FluidState>, Mut<'a, FluidWorkspace>)>,
@@ -502,11 +518,14 @@ pub(crate) fn integrate(
 pub(crate) fn report(
     q: Query<(&FluidState, &FluidWorkspace, &FluidContainer)>,
     fields: Query<&FluidForceField>,
+    flows: (Query<&FluidEmitter>, Query<&FluidDrain>),
     clock: Res<FluidClock>,
     mut report: ResMut<FluidReport>,
     mut diagnostics: Diagnostics,
 ) {
     let r = &mut *report;
+    r.emitted = flows.0.iter().map(|e| e.emitter.emitted).sum();
+    r.drained = flows.1.iter().map(|d| d.drain.drained).sum();
     r.fluids = 0;
     r.particles = 0;
     r.particles_outside = 0;

@@ -10,6 +10,7 @@
 pub mod locate;
 pub mod schema;
 
+use crate::sph::drain::Drain;
 use crate::sph::emitter::Emitter;
 use crate::sph::fluid::MAX_PARTICLES;
 use crate::sph::{
@@ -486,6 +487,49 @@ pub fn validate(scene: &Scene) -> Vec<Invalid> {
         }
     }
 
+    for (i, d) in scene.drains.iter().enumerate() {
+        let at = format!("drains[{i}]");
+        if d.fluid >= scene.fluids.len() {
+            bad(
+                format!("{at}.fluid"),
+                format!(
+                    "expected the index of a fluid (the scene has {}), got {}",
+                    scene.fluids.len(),
+                    d.fluid
+                ),
+            );
+        }
+        if !finite3(d.position) || !inside(v3(d.position)) {
+            bad(
+                format!("{at}.position"),
+                format!("the drain {:?} is not inside the container", d.position),
+            );
+        }
+        if !(d.radius.is_finite() && d.radius > 0.0 && d.radius < 100.0) {
+            bad(
+                format!("{at}.radius"),
+                format!("expected a radius in (0, 100) m, got {}", d.radius),
+            );
+        }
+        if !(d.start.is_finite() && d.start >= 0.0) {
+            bad(
+                format!("{at}.start"),
+                format!("expected a time >= 0 s, got {}", d.start),
+            );
+        }
+        if let Some(stop) = d.stop
+            && !(stop.is_finite() && stop > d.start)
+        {
+            bad(
+                format!("{at}.stop"),
+                format!(
+                    "expected a stop time after start = {} s, got {stop}",
+                    d.start
+                ),
+            );
+        }
+    }
+
     for (i, e) in scene.emitters.iter().enumerate() {
         let at = format!("emitters[{i}]");
         if e.fluid >= scene.fluids.len() {
@@ -793,6 +837,15 @@ impl TimedField {
     }
 }
 
+/// A drain and the index of the fluid it drains.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FedDrain {
+    /// Index into [`BuiltScene::fluids`].
+    pub fluid: usize,
+    /// The drain.
+    pub drain: Drain,
+}
+
 /// An emitter and the index of the fluid it feeds.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FedEmitter {
@@ -811,6 +864,8 @@ pub struct BuiltScene {
     pub fluids: Vec<(String, Fluid)>,
     /// The emitters.
     pub emitters: Vec<FedEmitter>,
+    /// The drains.
+    pub drains: Vec<FedDrain>,
     /// The force fields.
     pub fields: Vec<TimedField>,
 }
@@ -843,6 +898,23 @@ pub fn build(scene: &Scene) -> Result<BuiltScene, String> {
             emitter: to_emitter(e, fluid_spacing(scene, e.fluid)),
         })
         .collect();
+    let drains = scene
+        .drains
+        .iter()
+        .map(|d| {
+            Drain::new(
+                v3(d.position),
+                d.radius,
+                d.start as f64,
+                d.stop.map(|s| s as f64),
+            )
+            .map(|drain| FedDrain {
+                fluid: d.fluid,
+                drain,
+            })
+            .map_err(|e| e.to_string())
+        })
+        .collect::<Result<Vec<_>, String>>()?;
     let fields = scene
         .fields
         .iter()
@@ -856,6 +928,7 @@ pub fn build(scene: &Scene) -> Result<BuiltScene, String> {
         container,
         fluids,
         emitters,
+        drains,
         fields,
     })
 }

@@ -27,6 +27,8 @@ pub struct Scene {
     pub bodies: Vec<BodySpec>,
     /// Sources that pour particles into a fluid. Default: none.
     pub emitters: Vec<EmitterSpec>,
+    /// Sinks that remove a fluid's particles (the only way particles leave). Default: none.
+    pub drains: Vec<DrainSpec>,
     /// External force fields acting on the fluid. Default: none.
     pub fields: Vec<FieldSpec>,
     /// Where the sandbox camera starts. Default: none (framed on the container).
@@ -44,6 +46,7 @@ impl Default for Scene {
             fluids: Vec::new(),
             bodies: Vec::new(),
             emitters: Vec::new(),
+            drains: Vec::new(),
             fields: Vec::new(),
             camera: None,
         }
@@ -483,6 +486,34 @@ impl Default for BodySpec {
             fixed: false,
             friction: 0.5,
             restitution: 0.1,
+        }
+    }
+}
+
+/// A sphere that removes the particles of one fluid entering it.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DrainSpec {
+    /// Index into `fluids` of the fluid it drains. Default 0.
+    pub fluid: usize,
+    /// Centre in metres. Default (0.5, 0, 0.5).
+    pub position: V3,
+    /// Radius in metres. Default 0.05.
+    pub radius: f32,
+    /// Opening time in seconds. Default 0.
+    pub start: f32,
+    /// Closing time in seconds. Default: never.
+    pub stop: Option<f32>,
+}
+
+impl Default for DrainSpec {
+    fn default() -> Self {
+        Self {
+            fluid: 0,
+            position: [0.5, 0.0, 0.5],
+            radius: 0.05,
+            start: 0.0,
+            stop: None,
         }
     }
 }

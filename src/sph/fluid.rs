@@ -159,15 +159,28 @@ impl Fluid {
     }
 
     /// Keeps only the particles whose position satisfies `keep` (all arrays alike, in
-    /// order); returns how many were removed. For building a fluid (room for bodies), not
-    /// for a running simulation, which never loses particles.
+    /// order) and renumbers the ids 0..n; returns how many were removed. For building a
+    /// fluid (room for bodies); a running fluid loses particles only through
+    /// [`Fluid::remove_particles`] (drains).
     pub fn retain_particles(&mut self, keep: impl Fn(Vec3) -> bool) -> usize {
+        let removed = self.remove_particles(keep);
+        if removed > 0 {
+            for (i, id) in self.particles.id.iter_mut().enumerate() {
+                *id = i as u32;
+            }
+        }
+        removed
+    }
+
+    /// Removes the particles whose position fails `keep` (all arrays alike, in order; the
+    /// others keep their ids); returns how many. What a [`super::Drain`] does.
+    pub fn remove_particles(&mut self, keep: impl Fn(Vec3) -> bool) -> usize {
         let p = &mut self.particles;
-        let mask: Vec<bool> = p.position.iter().map(|x| keep(*x)).collect();
-        let removed = mask.iter().filter(|k| !**k).count();
-        if removed == 0 {
+        if p.position.iter().all(|x| keep(*x)) {
             return 0;
         }
+        let mask: Vec<bool> = p.position.iter().map(|x| keep(*x)).collect();
+        let removed = mask.iter().filter(|k| !**k).count();
         fn filter<T: Copy>(v: &mut Vec<T>, mask: &[bool]) {
             let mut k = 0;
             v.retain(|_| {
@@ -184,10 +197,6 @@ impl Fluid {
         filter(&mut p.pressure, &mask);
         filter(&mut p.normal, &mask);
         filter(&mut p.surface, &mask);
-        // Ids stay 0..n.
-        for (i, id) in p.id.iter_mut().enumerate() {
-            *id = i as u32;
-        }
         removed
     }
 

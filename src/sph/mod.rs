@@ -18,6 +18,7 @@
 
 pub mod boundary;
 pub mod diagnostics;
+pub mod drain;
 pub mod emitter;
 pub mod fields;
 pub mod fluid;
@@ -35,6 +36,7 @@ pub mod timestep;
 
 pub use boundary::BoxContainer;
 pub use diagnostics::FluidStats;
+pub use drain::Drain;
 pub use emitter::Emitter;
 pub use fields::{FieldKind, ForceField};
 pub use fluid::{Fluid, FluidError};

@@ -167,3 +167,63 @@ fn the_cursor_ray_meets_the_water_at_its_surface() {
         "a ray beside the pool misses"
     );
 }
+
+/// Pour and drain (issue 11): a tap fills a pool whose drain removes what reaches it; every
+/// particle is accounted for (initial + emitted − drained), the report counts both, and the
+/// run summary's JSON carries them.
+#[test]
+fn a_drain_removes_and_counts_what_a_tap_pours() {
+    let text = "Scene(container: (min: (0, 0, 0), max: (0.3, 0.4, 0.3)),
+           fluids: [(blocks: [(min: (0, 0, 0), max: (0.3, 0.04, 0.3))])],
+           emitters: [(position: (0.08, 0.3, 0.15), speed: 1.5, radius: 0.03)],
+           drains: [(position: (0.22, 0.0, 0.15), radius: 0.06, start: 0.2)])";
+    let s = scene::load_str(text, "tap_and_drain.ron", &[]).expect("valid scene");
+    let mut app = headless::app(&s, TICK).expect("app");
+    app.update();
+    let initial = 15 * 2 * 15;
+    for _ in 0..60 {
+        app.update();
+    }
+    let world = app.world_mut();
+    let n = world.query::<&FluidState>().single(world).unwrap().0.len() as u64;
+    let report = world.resource::<FluidReport>();
+    assert!(report.emitted > 100, "the tap poured {}", report.emitted);
+    assert!(report.drained > 20, "the drain took {}", report.drained);
+    assert_eq!(
+        n,
+        initial + report.emitted - report.drained,
+        "particles = initial {initial} + emitted {} − drained {}",
+        report.emitted,
+        report.drained
+    );
+    // The drain empties its sphere at each step: what is inside now entered during the last
+    // step (a few particles), where the pool alone held dozens.
+    let f = &world.query::<&FluidState>().single(world).unwrap().0;
+    let inside = f
+        .particles
+        .position
+        .iter()
+        .filter(|x| x.distance(Vec3::new(0.22, 0.0, 0.15)) < 0.06)
+        .count();
+    assert!(
+        inside <= 5,
+        "{inside} particles inside the drain after its pass"
+    );
+    let summary = headless::run(
+        &s,
+        &headless::RunOptions {
+            seconds: 0.5,
+            ..Default::default()
+        },
+    )
+    .expect("run");
+    assert_eq!(
+        summary.particles as u64,
+        initial + summary.emitted - summary.drained
+    );
+    let json = summary.to_json();
+    assert!(
+        json.contains(&format!("\"drained\":{}", summary.drained)) && summary.drained > 0,
+        "{json}"
+    );
+}
