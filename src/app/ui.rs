@@ -3,7 +3,7 @@
 //! balls, and exporting the surface (OBJ) and particles (PLY).
 //!
 //! Keys: 1-4 render modes, C colour modes, Space pause, . one step while paused, T tool
-//! (orbit, push, pull, stir: left drag in the water uses it), E export, B throw a ball, F frame
+//! (orbit, push, pull, stir, pour, drain: left drag in the water uses it), E export, B throw a ball, F frame
 //! the container; drag with the right mouse button (or the left one without a tool) to orbit,
 //! wheel to zoom.
 
@@ -225,13 +225,15 @@ fn orbit(
 pub struct ToolSelection(pub Option<ToolAction>);
 
 impl ToolSelection {
-    /// None → push → pull → stir → none.
+    /// None → push → pull → stir → pour → drain → none.
     fn next(self) -> Self {
         Self(match self.0 {
             None => Some(ToolAction::Push),
             Some(ToolAction::Push) => Some(ToolAction::Pull),
             Some(ToolAction::Pull) => Some(ToolAction::Stir),
-            Some(ToolAction::Stir) => None,
+            Some(ToolAction::Stir) => Some(ToolAction::Pour),
+            Some(ToolAction::Pour) => Some(ToolAction::Drain),
+            Some(ToolAction::Drain) => None,
         })
     }
 }
@@ -478,6 +480,8 @@ fn panel(
                     ("push", Some(ToolAction::Push)),
                     ("pull", Some(ToolAction::Pull)),
                     ("stir", Some(ToolAction::Stir)),
+                    ("pour", Some(ToolAction::Pour)),
+                    ("drain", Some(ToolAction::Drain)),
                 ] {
                     ui.radio_value(&mut selection.0, choice, label);
                 }

@@ -2,6 +2,7 @@
 //! rapier bodies (with the container's walls as fixed colliders), emitters, drains and force
 //! fields.
 
+use super::FluidReport;
 use super::components::*;
 use super::coupling::NoFluidContact;
 use crate::scene::{self, Scene, SceneErrors, ShapeSpec};
@@ -146,6 +147,10 @@ pub fn spawn_scene(world: &mut World, scene: &Scene) -> Result<(), String> {
             paused,
             ..Default::default()
         };
+    }
+    if let Some(mut report) = world.get_resource_mut::<FluidReport>() {
+        report.emitted = 0;
+        report.drained = 0;
     }
     let container = built.container;
     let mut fluids = built.fluids;

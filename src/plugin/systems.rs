@@ -90,9 +90,11 @@ pub struct FluidReport {
     pub fluids: usize,
     /// Particles in all fluids.
     pub particles: usize,
-    /// Particles the emitters have added since the scene was spawned.
+    /// Particles the emitters (the scene's and the pour tool's) have added since the scene
+    /// was spawned.
     pub emitted: u64,
-    /// Particles the drains have removed since the scene was spawned.
+    /// Particles the drains (the scene's and the drain tool's) have removed since the scene
+    /// was spawned.
     pub drained: u64,
     /// Mean neighbours per particle (last step).
     pub neighbours_per_particle: f64,
@@ -390,24 +392,31 @@ pub(crate) fn emit(
     mut fluids: Query<&mut FluidState>,
     clock: Res<FluidClock>,
     mut runs: ResMut<FluidStageRuns>,
+    mut report: ResMut<FluidReport>,
 ) {
     runs.emit += 1;
     for mut e in &mut emitters {
         let FluidEmitter { fluid, emitter } = &mut *e;
         if let Ok(mut f) = fluids.get_mut(*fluid) {
             // The only error is the particle limit; the emitter then stops adding.
-            let _ = emitter.emit(&mut f.0, clock.dt as f64);
+            if let Ok(n) = emitter.emit(&mut f.0, clock.dt as f64) {
+                report.emitted += n as u64;
+            }
         }
     }
 }
 
 /// [`super::FluidSystems::Emit`], after the emitters: drains remove the particles inside
 /// them (the only way particles leave a fluid).
-pub(crate) fn drain(mut drains: Query<&mut FluidDrain>, mut fluids: Query<&mut FluidState>) {
+pub(crate) fn drain(
+    mut drains: Query<&mut FluidDrain>,
+    mut fluids: Query<&mut FluidState>,
+    mut report: ResMut<FluidReport>,
+) {
     for mut d in &mut drains {
         let FluidDrain { fluid, drain } = &mut *d;
         if let Ok(mut f) = fluids.get_mut(*fluid) {
-            drain.drain(&mut f.0);
+            report.drained += drain.drain(&mut f.0) as u64;
         }
     }
 }
@@ -518,14 +527,11 @@ pub(crate) fn integrate(
 pub(crate) fn report(
     q: Query<(&FluidState, &FluidWorkspace, &FluidContainer)>,
     fields: Query<&FluidForceField>,
-    flows: (Query<&FluidEmitter>, Query<&FluidDrain>),
     clock: Res<FluidClock>,
     mut report: ResMut<FluidReport>,
     mut diagnostics: Diagnostics,
 ) {
     let r = &mut *report;
-    r.emitted = flows.0.iter().map(|e| e.emitter.emitted).sum();
-    r.drained = flows.1.iter().map(|d| d.drain.drained).sum();
     r.fluids = 0;
     r.particles = 0;
     r.particles_outside = 0;

@@ -1,17 +1,18 @@
 //! The player's hand in the water (issue 11): push, pull and stir as a force field that
 //! follows the cursor while the tool is held — the paper's mouse interaction (Müller et al.
 //! 2003, section 3.3 and figure 4: "the user can interact with the fluid ... by applying
-//! forces") and its stirred glass (figure 3).
+//! forces") and its stirred glass (figure 3) — and pour and drain as an emitter or a drain
+//! at the cursor.
 //!
 //! The app (or a test, or a script) sets [`FluidTool`]: what the tool does, where the cursor
 //! ray meets the water, its radius and strength. [`sync_tool`] keeps one [`ToolField`] entity
-//! with the matching [`FluidForceField`] while the tool is held and removes it on release, so
-//! the tool costs nothing when unused (no field, no pass). [`water_hit`] finds where a ray
-//! meets the water.
+//! with the matching [`FluidForceField`], [`FluidEmitter`] or [`FluidDrain`] while the tool
+//! is held and removes it on release, so the tool costs nothing when unused (no field, no
+//! pass). [`water_hit`] finds where a ray meets the water.
 
-use super::{FluidForceField, FluidState};
+use super::{FluidClock, FluidDrain, FluidEmitter, FluidForceField, FluidState};
 use crate::scene::TimedField;
-use crate::sph::{FieldKind, ForceField};
+use crate::sph::{Drain, Emitter, FieldKind, ForceField};
 use bevy::prelude::*;
 
 /// What the tool does while held.
@@ -25,7 +26,17 @@ pub enum ToolAction {
     /// Swirls it about a vertical axis through the point, counter-clockwise seen from above
     /// (right-handed about +y; the paper's figure 3).
     Stir,
+    /// Pours water from a nozzle of the tool's radius (at most 4 cm) `POUR_HEIGHT` above the
+    /// point, straight down at `POUR_SPEED`, into the first fluid.
+    Pour,
+    /// Removes the first fluid's particles within the tool's radius of the point.
+    Drain,
 }
+
+/// How far above the cursor's hit the pour tool's nozzle sits, m.
+pub const POUR_HEIGHT: f32 = 0.1;
+/// The pour tool's jet speed, m/s.
+pub const POUR_SPEED: f32 = 1.5;
 
 impl ToolAction {
     /// A short name for the panel.
@@ -34,6 +45,8 @@ impl ToolAction {
             ToolAction::Push => "push",
             ToolAction::Pull => "pull",
             ToolAction::Stir => "stir",
+            ToolAction::Pour => "pour",
+            ToolAction::Drain => "drain",
         }
     }
 }
@@ -66,7 +79,7 @@ impl Default for FluidTool {
 }
 
 impl FluidTool {
-    /// The force field the tool applies now, if held.
+    /// The force field the tool applies now, if held and a field tool.
     pub fn field(&self) -> Option<ForceField> {
         if !self.held {
             return None;
@@ -75,8 +88,14 @@ impl FluidTool {
             ToolAction::Push => (FieldKind::Radial, self.strength),
             ToolAction::Pull => (FieldKind::Radial, -self.strength),
             ToolAction::Stir => (FieldKind::Swirl { axis: Vec3::Y }, self.strength),
+            ToolAction::Pour | ToolAction::Drain => return None,
         };
         ForceField::new(kind, self.point, self.radius, strength).ok()
+    }
+
+    /// Where the pour tool's nozzle is.
+    pub fn nozzle(&self) -> Vec3 {
+        self.point + Vec3::Y * POUR_HEIGHT
     }
 }
 
@@ -84,37 +103,113 @@ impl FluidTool {
 #[derive(Component, Clone, Copy, Debug, Default)]
 pub struct ToolField;
 
+/// What the tool entity currently is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Held {
+    Field(ForceField),
+    Pour(Vec3, f32),
+    Drain(Vec3, f32),
+}
+
 /// [`super::FluidSystems::Settings`], with [`FluidTool`]: one [`ToolField`] entity carries the
-/// tool's field while it is held (moved with the cursor), none otherwise.
+/// tool's field, emitter or drain while it is held (moved with the cursor), none otherwise.
+/// Pour and drain act on the first fluid.
+#[allow(clippy::type_complexity)]
 pub(crate) fn sync_tool(
     mut commands: Commands,
     tool: Res<FluidTool>,
-    mut fields: Query<(Entity, &mut FluidForceField), With<ToolField>>,
+    clock: Res<FluidClock>,
+    fluids: Query<(Entity, &FluidState)>,
+    mut held: Query<
+        (
+            Entity,
+            Option<&mut FluidForceField>,
+            Option<&mut FluidEmitter>,
+            Option<&mut FluidDrain>,
+        ),
+        With<ToolField>,
+    >,
 ) {
-    let want = tool.field();
-    let mut existing = fields.iter_mut();
-    match (want, existing.next()) {
-        (Some(field), Some((_, mut f))) => {
-            if f.0.field != field {
-                f.0.field = field;
+    let first = fluids.iter().next();
+    let want = match (tool.held, tool.action) {
+        (false, _) => None,
+        (true, ToolAction::Pour) => first.map(|(_, f)| {
+            let s = f.0.params().spacing;
+            Held::Pour(tool.nozzle(), tool.radius.min(0.04).max(0.5 * s))
+        }),
+        (true, ToolAction::Drain) => first.map(|_| Held::Drain(tool.point, tool.radius)),
+        (true, _) => tool.field().map(Held::Field),
+    };
+    let mut current = held.iter_mut();
+    if let Some((e, field, emitter, drain)) = current.next() {
+        // Moved: update in place; changed kind or released: replace.
+        let kept = match (want, field, emitter, drain) {
+            (Some(Held::Field(f)), Some(mut ff), None, None) => {
+                if ff.0.field != f {
+                    ff.0.field = f;
+                }
+                true
+            }
+            (Some(Held::Pour(at, r)), None, Some(mut em), None) if em.emitter.radius == r => {
+                if em.emitter.position != at {
+                    em.emitter.position = at;
+                }
+                true
+            }
+            (Some(Held::Drain(at, r)), None, None, Some(mut d)) => {
+                if d.drain.position != at || d.drain.radius != r {
+                    d.drain.position = at;
+                    d.drain.radius = r;
+                }
+                true
+            }
+            _ => false,
+        };
+        if kept {
+            for (e, ..) in current {
+                commands.entity(e).despawn();
+            }
+            return;
+        }
+        commands.entity(e).despawn();
+    }
+    for (e, ..) in current {
+        commands.entity(e).despawn();
+    }
+    let Some(want) = want else {
+        return;
+    };
+    let mut entity = commands.spawn((Name::new("tool"), ToolField));
+    match want {
+        Held::Field(field) => {
+            entity.insert(FluidForceField(TimedField {
+                field,
+                start: 0.0,
+                stop: None,
+            }));
+        }
+        Held::Pour(at, radius) => {
+            let Some((fluid, state)) = first else { return };
+            let s = state.0.params().spacing;
+            let mut emitter = Emitter::new(
+                at,
+                Vec3::NEG_Y,
+                POUR_SPEED,
+                1.0,
+                radius,
+                clock.time,
+                None,
+                u64::MAX,
+            );
+            emitter.rate = emitter.continuous_rate(s);
+            entity.insert(FluidEmitter { fluid, emitter });
+        }
+        Held::Drain(at, radius) => {
+            let Some((fluid, _)) = first else { return };
+            if let Ok(drain) = Drain::new(at, radius, 0.0, None) {
+                entity.insert(FluidDrain { fluid, drain });
             }
         }
-        (Some(field), None) => {
-            commands.spawn((
-                Name::new("tool"),
-                ToolField,
-                FluidForceField(TimedField {
-                    field,
-                    start: 0.0,
-                    stop: None,
-                }),
-            ));
-        }
-        (None, Some((e, _))) => commands.entity(e).despawn(),
-        (None, None) => {}
-    }
-    for (e, _) in existing {
-        commands.entity(e).despawn();
     }
 }
 

@@ -227,3 +227,41 @@ fn a_drain_removes_and_counts_what_a_tap_pours() {
         "{json}"
     );
 }
+
+/// The pour and drain tools (issue 11): pouring at the cursor adds exactly what the report
+/// counts as emitted, draining there removes what it counts as drained, and releasing either
+/// leaves no emitter or drain behind.
+#[test]
+fn the_pour_and_drain_tools_add_and_remove_what_they_count() {
+    let mut app = pool();
+    let n0 = fluid(&mut app).len() as u64;
+    let point = Vec3::new(0.2, 0.1, 0.2);
+    let (_, poured) = hold(&mut app, ToolAction::Pour, point, 30);
+    let report = app.world().resource::<FluidReport>().clone();
+    assert!(
+        report.emitted > 50,
+        "30 ticks of pouring added {}",
+        report.emitted
+    );
+    assert_eq!(
+        poured.len() as u64,
+        n0 + report.emitted,
+        "particles = initial + poured"
+    );
+    let (_, drained) = hold(&mut app, ToolAction::Drain, Vec3::new(0.1, 0.05, 0.1), 20);
+    let report = app.world().resource::<FluidReport>().clone();
+    assert!(
+        report.drained > 20,
+        "20 ticks of draining removed {}",
+        report.drained
+    );
+    assert_eq!(
+        drained.len() as u64,
+        n0 + report.emitted - report.drained,
+        "particles = initial + poured − drained"
+    );
+    let world = app.world_mut();
+    let flows = world.query::<&FluidEmitter>().iter(world).count()
+        + world.query::<&FluidDrain>().iter(world).count();
+    assert_eq!(flows, 0, "released tools leave no emitter or drain");
+}
