@@ -2,14 +2,16 @@
 //! an egui panel (render and colour modes, ranges, surface settings, stats), pause, throwing
 //! balls, and exporting the surface (OBJ) and particles (PLY).
 //!
-//! Keys: 1-4 render modes, C colour modes, Space pause, . one step while paused, T tool
+//! Keys: 1-4 render modes, C colour modes, Space pause, . one step while paused, R reset, T tool
 //! (orbit, push, pull, stir, pour, drain: left drag in the water uses it), E export, B throw a ball, F frame
 //! the container; drag with the right mouse button (or the left one without a tool) to orbit,
 //! wheel to zoom.
 
 use super::{ColourMode, FluidViewPlugin, RenderMode, StagePlugin, ViewSettings, scene_camera};
 use crate::plugin::tools::{FluidTool, ToolAction, water_hit};
-use crate::plugin::{ActiveScene, FluidClock, FluidContainer, FluidReport, FluidState, SlowMotion};
+use crate::plugin::{
+    ActiveScene, FluidClock, FluidContainer, FluidReport, FluidState, SceneMember, SlowMotion,
+};
 use crate::surface::{SurfaceMesh, SurfaceMesher};
 use bevy::input::mouse::{AccumulatedMouseMotion, AccumulatedMouseScroll};
 use bevy::prelude::*;
@@ -49,6 +51,7 @@ impl Plugin for SandboxAppPlugin {
             .init_resource::<SlowMotion>()
             .init_resource::<FluidTool>()
             .init_resource::<ToolSelection>()
+            .init_resource::<ResetRequested>()
             .add_systems(Startup, spawn_camera)
             .add_systems(
                 Update,
@@ -60,6 +63,7 @@ impl Plugin for SandboxAppPlugin {
                     frame_new_containers,
                     throw_ball,
                     export.run_if(export_requested),
+                    reset.run_if(reset_requested),
                 )
                     .chain(),
             )
@@ -238,10 +242,33 @@ impl ToolSelection {
     }
 }
 
-/// T cycles the tool.
-fn pick_tool(input: Res<ButtonInput<KeyCode>>, mut selection: ResMut<ToolSelection>) {
+/// Set by the R key or the panel's Reset button: the scene is spawned anew (`reset`).
+#[derive(Resource, Clone, Copy, Debug, Default)]
+pub struct ResetRequested(pub bool);
+
+fn reset_requested(r: Res<ResetRequested>) -> bool {
+    r.0
+}
+
+/// Spawns the active scene anew ([`crate::plugin::reset_scene`]).
+fn reset(world: &mut World) {
+    world.resource_mut::<ResetRequested>().0 = false;
+    if let Err(e) = crate::plugin::reset_scene(world) {
+        bevy::log::error!("reset: {e}");
+    }
+}
+
+/// T cycles the tool, R resets the scene.
+fn pick_tool(
+    input: Res<ButtonInput<KeyCode>>,
+    mut selection: ResMut<ToolSelection>,
+    mut reset: ResMut<ResetRequested>,
+) {
     if input.just_pressed(KeyCode::KeyT) {
         *selection = selection.next();
+    }
+    if input.just_pressed(KeyCode::KeyR) {
+        reset.0 = true;
     }
 }
 
@@ -299,6 +326,8 @@ fn throw_ball(
     let top = Vec3::new(o.focus.x, c.0.max.y - radius * 1.5, o.focus.z);
     commands.spawn((
         Name::new("thrown ball"),
+        // Part of the scene from now on: a reset removes it.
+        SceneMember,
         RigidBody::Dynamic,
         Collider::ball(radius),
         ColliderMassProperties::Density(700.0),
@@ -361,6 +390,7 @@ fn panel(
     slow: Res<SlowMotion>,
     mut selection: ResMut<ToolSelection>,
     mut tool: ResMut<FluidTool>,
+    mut reset: ResMut<ResetRequested>,
     fluids: Query<&FluidState>,
     time: Res<Time<Real>>,
     mut fps: Local<f32>,
@@ -468,6 +498,9 @@ fn panel(
                     .clicked()
                 {
                     clock.step_once = true;
+                }
+                if ui.button("Reset (R)").clicked() {
+                    reset.0 = true;
                 }
                 if ui.button("Export OBJ + PLY (E)").clicked() {
                     export.requested = true;

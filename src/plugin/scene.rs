@@ -124,6 +124,17 @@ fn spawn_loaded_scenes(
     }
 }
 
+/// Reset: spawns the [`ActiveScene`] anew (fluids, bodies, emitters, drains and fields back to
+/// their start, everything marked [`SceneMember`] replaced, the clock at zero, a pause kept).
+/// Does nothing without an active scene.
+pub fn reset_scene(world: &mut World) -> Result<(), String> {
+    let Some(active) = world.get_resource::<ActiveScene>() else {
+        return Ok(());
+    };
+    let scene = active.0.clone();
+    spawn_scene(world, &scene)
+}
+
 fn v3(a: [f32; 3]) -> Vec3 {
     Vec3::from_array(a)
 }

@@ -654,3 +654,51 @@ fn pause_freezes_bodies_and_water_and_a_single_step_advances_one_tick() {
     );
     assert!(t0.translation.y > t2.translation.y);
 }
+
+/// Reset (issue 11) restores everything: the water's particles and the ball as at the start,
+/// the clock at zero, and a ball thrown in meanwhile (a scene member) gone.
+#[test]
+fn reset_restores_the_water_the_bodies_and_the_clock() {
+    let mut app = small_pool();
+    let start = (
+        body(&mut app, "ball").0.translation,
+        fluid(&mut app).particles.position.clone(),
+    );
+    app.world_mut().spawn((
+        Name::new("thrown ball"),
+        SceneMember,
+        bevy_rapier3d::prelude::RigidBody::Dynamic,
+        bevy_rapier3d::prelude::Collider::ball(0.03),
+        Transform::from_xyz(0.1, 0.3, 0.1),
+    ));
+    for _ in 0..20 {
+        app.update();
+    }
+    let moved = body(&mut app, "ball").0.translation;
+    assert!(
+        (moved - start.0).length() > 0.05,
+        "the ball should have fallen before the reset, or the test proves nothing"
+    );
+    tidepool::plugin::reset_scene(app.world_mut()).expect("reset");
+    assert_eq!(
+        body(&mut app, "ball").0.translation,
+        start.0,
+        "the ball is back"
+    );
+    let positions = fluid(&mut app).particles.position;
+    assert_eq!(positions.len(), start.1.len());
+    let differ = positions
+        .iter()
+        .zip(&start.1)
+        .filter(|(a, b)| a != b)
+        .count();
+    assert_eq!(differ, 0, "{differ} particles not back at the start");
+    assert_eq!(app.world().resource::<FluidClock>().time, 0.0);
+    let world = app.world_mut();
+    let thrown = world
+        .query::<&Name>()
+        .iter(world)
+        .filter(|n| n.as_str() == "thrown ball")
+        .count();
+    assert_eq!(thrown, 0, "the thrown ball is gone");
+}
