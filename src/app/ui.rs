@@ -8,16 +8,13 @@
 //! wheel to zoom.
 
 use super::{ColourMode, FluidViewPlugin, RenderMode, StagePlugin, ViewSettings, scene_camera};
-use crate::plugin::tools::{FluidTool, ToolAction, water_hit};
-use crate::plugin::{
-    ActiveScene, FluidClock, FluidContainer, FluidReport, FluidState, SceneMember, SlowMotion,
-};
+use crate::plugin::tools::{FluidTool, ThrowShape, Throwable, ToolAction, throw, water_hit};
+use crate::plugin::{ActiveScene, FluidClock, FluidContainer, FluidReport, FluidState, SlowMotion};
 use crate::surface::{SurfaceMesh, SurfaceMesher};
 use bevy::input::mouse::{AccumulatedMouseMotion, AccumulatedMouseScroll};
 use bevy::prelude::*;
 use bevy::render::view::NoIndirectDrawing;
 use bevy_egui::{EguiContexts, EguiPlugin, EguiPrimaryContextPass, egui};
-use bevy_rapier3d::prelude::{Ccd, Collider, ColliderMassProperties, RigidBody, Velocity};
 use std::path::PathBuf;
 
 /// The windowed sandbox: [`FluidViewPlugin`], [`StagePlugin`], egui, camera and controls.
@@ -52,6 +49,7 @@ impl Plugin for SandboxAppPlugin {
             .init_resource::<FluidTool>()
             .init_resource::<ToolSelection>()
             .init_resource::<ResetRequested>()
+            .init_resource::<Throwable>()
             .add_systems(Startup, spawn_camera)
             .add_systems(
                 Update,
@@ -306,35 +304,39 @@ fn use_tool(
     }
 }
 
+/// B throws the panel's [`Throwable`] towards the water under the cursor (or the camera's
+/// focus), from inside the container above that point, so the walls do not catch it.
 fn throw_ball(
     mut commands: Commands,
     input: Res<ButtonInput<KeyCode>>,
-    cameras: Query<(&Transform, &OrbitCamera)>,
+    what: Res<Throwable>,
+    windows: Query<&Window>,
+    cameras: Query<(&Camera, &GlobalTransform, &OrbitCamera)>,
     containers: Query<&FluidContainer>,
+    fluids: Query<&FluidState>,
 ) {
     if !input.just_pressed(KeyCode::KeyB) {
         return;
     }
-    let (Some((t, o)), Some(c)) = (cameras.iter().next(), containers.iter().next()) else {
+    let (Some((camera, at, o)), Some(c)) = (cameras.iter().next(), containers.iter().next()) else {
         return;
     };
-    // A ball a tenth of the container's size, from the camera towards the focus, starting
-    // inside the container above its centre so the walls do not catch it.
-    let size = (c.0.max - c.0.min).min_element();
-    let radius = 0.1 * size;
-    let dir = (o.focus - t.translation).normalize_or(Vec3::NEG_Y);
-    let top = Vec3::new(o.focus.x, c.0.max.y - radius * 1.5, o.focus.z);
-    commands.spawn((
-        Name::new("thrown ball"),
-        // Part of the scene from now on: a reset removes it.
-        SceneMember,
-        RigidBody::Dynamic,
-        Collider::ball(radius),
-        ColliderMassProperties::Density(700.0),
-        Velocity::linear(dir * 3.0),
-        Transform::from_translation(top),
-        Ccd::enabled(),
-    ));
+    let reach = fluids.iter().next().map_or(0.02, |f| f.0.params().spacing);
+    let target = windows
+        .iter()
+        .next()
+        .and_then(|w| w.cursor_position())
+        .and_then(|cursor| camera.viewport_to_world(at, cursor).ok())
+        .and_then(|ray| water_hit(fluids.iter(), ray.origin, *ray.direction, reach))
+        .unwrap_or(o.focus);
+    // From the camera's side of the target, inside the container's top.
+    let back = (at.translation() - target).with_y(0.0).normalize_or_zero() * 0.15;
+    let top = c.0.max.y - what.size;
+    let from = (target + back).with_y(top).clamp(
+        c.0.min + Vec3::splat(what.size),
+        c.0.max - Vec3::splat(what.size),
+    );
+    throw(&mut commands, &what, from, target);
 }
 
 /// The export key's state: where, how many so far, what the last one wrote.
@@ -391,6 +393,7 @@ fn panel(
     mut selection: ResMut<ToolSelection>,
     mut tool: ResMut<FluidTool>,
     mut reset: ResMut<ResetRequested>,
+    mut throwable: ResMut<Throwable>,
     fluids: Query<&FluidState>,
     time: Res<Time<Real>>,
     mut fps: Local<f32>,
@@ -519,6 +522,25 @@ fn panel(
                     ui.radio_value(&mut selection.0, choice, label);
                 }
             });
+            ui.horizontal(|ui| {
+                ui.label("throw (B):");
+                for (label, shape) in [
+                    ("ball", ThrowShape::Ball),
+                    ("box", ThrowShape::Box),
+                    ("capsule", ThrowShape::Capsule),
+                ] {
+                    ui.radio_value(&mut throwable.shape, shape, label);
+                }
+                if ui.button("light").clicked() {
+                    throwable.density = Throwable::LIGHT;
+                }
+                if ui.button("heavy").clicked() {
+                    throwable.density = Throwable::HEAVY;
+                }
+            });
+            ui.add(egui::Slider::new(&mut throwable.size, 0.02..=0.3).text("size m"));
+            ui.add(egui::Slider::new(&mut throwable.density, 50.0..=8000.0).text("density kg/m³"));
+            ui.add(egui::Slider::new(&mut throwable.speed, 0.0..=20.0).text("speed m/s"));
             if selection.0.is_some() {
                 ui.add(egui::Slider::new(&mut tool.radius, 0.02..=0.5).text("tool radius m"));
                 ui.add(
@@ -529,8 +551,8 @@ fn panel(
                 ui.label(m);
             }
             ui.small(
-                "B throws a ball, F frames the tank, Space pauses, . steps, T picks a tool \
-                 (left drag uses it), right drag orbits, wheel zooms",
+                "B throws at the cursor, F frames the tank, Space pauses, . steps, R resets, \
+                 T picks a tool (left drag uses it), right drag orbits, wheel zooms",
             );
         });
     Ok(())

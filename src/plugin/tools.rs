@@ -242,3 +242,78 @@ pub fn water_hit<'a>(
     }
     best.is_finite().then(|| origin + d * best)
 }
+
+/// The shape of a thrown object.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum ThrowShape {
+    /// A ball of diameter `size`.
+    #[default]
+    Ball,
+    /// A cube of edge `size`.
+    Box,
+    /// A capsule `size` long, half as wide.
+    Capsule,
+}
+
+/// What the throw tool throws: shape, size, density and speed (all editable in the panel).
+#[derive(Resource, Clone, Copy, Debug, PartialEq)]
+pub struct Throwable {
+    /// The shape.
+    pub shape: ThrowShape,
+    /// Its size, m (> 0). Default 0.08.
+    pub size: f32,
+    /// Its density, kg/m³ (> 0): below the water's it floats. Default 500 (light); 3000 is a
+    /// heavy stone.
+    pub density: f32,
+    /// Launch speed, m/s. Default 3.
+    pub speed: f32,
+}
+
+impl Default for Throwable {
+    fn default() -> Self {
+        Self {
+            shape: ThrowShape::Ball,
+            size: 0.08,
+            density: 500.0,
+            speed: 3.0,
+        }
+    }
+}
+
+impl Throwable {
+    /// The light and the heavy variant of the panel (floats, sinks).
+    pub const LIGHT: f32 = 500.0;
+    /// See [`Throwable::LIGHT`].
+    pub const HEAVY: f32 = 3000.0;
+
+    /// Its collider.
+    pub fn collider(&self) -> bevy_rapier3d::prelude::Collider {
+        use bevy_rapier3d::prelude::Collider;
+        let s = self.size.max(1e-3);
+        match self.shape {
+            ThrowShape::Ball => Collider::ball(0.5 * s),
+            ThrowShape::Box => Collider::cuboid(0.5 * s, 0.5 * s, 0.5 * s),
+            ThrowShape::Capsule => Collider::capsule_y(0.25 * s, 0.25 * s),
+        }
+    }
+}
+
+/// Throws `what` from `from` towards `toward` at its speed: a dynamic rapier body (with
+/// continuous collision detection, so a fast throw does not tunnel) that is a member of the
+/// scene (a reset removes it). Returns the entity.
+pub fn throw(commands: &mut Commands, what: &Throwable, from: Vec3, toward: Vec3) -> Entity {
+    use bevy_rapier3d::prelude::{Ccd, ColliderMassProperties, RigidBody, Velocity};
+    let dir = (toward - from).normalize_or(Vec3::NEG_Y);
+    commands
+        .spawn((
+            Name::new("thrown"),
+            super::SceneMember,
+            RigidBody::Dynamic,
+            what.collider(),
+            ColliderMassProperties::Density(what.density.max(1.0)),
+            Velocity::linear(dir * what.speed),
+            Transform::from_translation(from),
+            Ccd::enabled(),
+        ))
+        .id()
+}

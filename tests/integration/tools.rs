@@ -265,3 +265,61 @@ fn the_pour_and_drain_tools_add_and_remove_what_they_count() {
         + world.query::<&FluidDrain>().iter(world).count();
     assert_eq!(flows, 0, "released tools leave no emitter or drain");
 }
+
+/// The throw tool (issue 11): the chosen object leaves with the chosen velocity towards the
+/// point and enters the water; a heavy one sinks to the floor, a light one floats.
+#[test]
+fn a_throw_spawns_the_chosen_body_at_the_chosen_velocity_and_it_enters_the_water() {
+    use bevy_rapier3d::prelude::Velocity;
+    use tidepool::plugin::tools::{ThrowShape, Throwable, throw};
+    let mut app = pool();
+    let (from, toward) = (Vec3::new(0.1, 0.25, 0.2), Vec3::new(0.3, 0.05, 0.2));
+    let mut thrown = Vec::new();
+    for (shape, density) in [
+        (ThrowShape::Box, Throwable::HEAVY),
+        (ThrowShape::Capsule, Throwable::LIGHT),
+    ] {
+        let what = Throwable {
+            shape,
+            size: 0.06,
+            density,
+            speed: 2.0,
+        };
+        let world = app.world_mut();
+        let e = throw(&mut world.commands(), &what, from, toward);
+        world.flush();
+        thrown.push((shape, density, e));
+    }
+    app.update();
+    let dir = (toward - from).normalize();
+    for &(shape, _, e) in &thrown {
+        let v = app
+            .world()
+            .get::<Velocity>(e)
+            .expect("a rapier body")
+            .linear;
+        // One tick of gravity on top of the launch velocity.
+        assert!(
+            (v - dir * 2.0).length() < 9.81 * 2.0 * TICK as f32 + 0.05,
+            "{shape:?} left at {v}, thrown at {}",
+            dir * 2.0
+        );
+    }
+    for _ in 0..120 {
+        app.update();
+    }
+    for &(shape, density, e) in &thrown {
+        let y = app.world().get::<Transform>(e).unwrap().translation.y;
+        if density > 1000.0 {
+            assert!(
+                y < 0.06,
+                "the heavy {shape:?} should lie on the floor, centre at {y} m"
+            );
+        } else {
+            assert!(
+                y < 0.12 && y > 0.06,
+                "the light {shape:?} should float at the surface (0.1 m), centre at {y} m"
+            );
+        }
+    }
+}
