@@ -274,12 +274,13 @@ fn check(args: &[String]) -> Outcome {
             let built = scene::build(&s)?;
             let particles: usize = built.fluids.iter().map(|(_, f)| f.len()).sum();
             println!(
-                "ok: {}: \"{}\": {} fluid(s), {particles} particles, {} bodies, {} emitters, {} force fields",
+                "ok: {}: \"{}\": {} fluid(s), {particles} particles, {} bodies, {} emitters, {} drains, {} force fields",
                 file.display(),
                 s.name,
                 s.fluids.len(),
                 s.bodies.len(),
                 s.emitters.len(),
+                s.drains.len(),
                 s.fields.len()
             );
             Ok(ExitCode::SUCCESS)
