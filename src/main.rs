@@ -380,7 +380,9 @@ fn sandbox_app(scene: scene::Scene, source: Option<(PathBuf, String)>) -> bevy::
     app.add_plugins(DefaultPlugins.set(assets).set(window))
         .add_plugins((SandboxPlugins, SandboxAppPlugin::default()));
     match source {
-        Some((_, name)) => {
+        Some((dir, name)) => {
+            // The panel's scene picker: the scene files beside this one.
+            app.insert_resource(tidepool::app::SceneFiles::scan(dir));
             app.add_systems(
                 Startup,
                 move |mut commands: Commands, server: Res<AssetServer>| {

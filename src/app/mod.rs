@@ -24,7 +24,7 @@ mod stage;
 mod ui;
 
 pub use stage::{BodyView, StagePlugin, frame_camera, scene_camera, shape_mesh};
-pub use ui::SandboxAppPlugin;
+pub use ui::{SandboxAppPlugin, SceneFiles};
 
 use crate::plugin::FluidState;
 use crate::sph::Fluid;

@@ -9,7 +9,9 @@
 
 use super::{ColourMode, FluidViewPlugin, RenderMode, StagePlugin, ViewSettings, scene_camera};
 use crate::plugin::tools::{FluidTool, ThrowShape, Throwable, ToolAction, throw, water_hit};
-use crate::plugin::{ActiveScene, FluidClock, FluidContainer, FluidReport, FluidState, SlowMotion};
+use crate::plugin::{
+    ActiveScene, FluidClock, FluidContainer, FluidReport, FluidSceneRoot, FluidState, SlowMotion,
+};
 use crate::surface::{SurfaceMesh, SurfaceMesher};
 use bevy::input::mouse::{AccumulatedMouseMotion, AccumulatedMouseScroll};
 use bevy::prelude::*;
@@ -62,6 +64,7 @@ impl Plugin for SandboxAppPlugin {
                     throw_ball,
                     export.run_if(export_requested),
                     reset.run_if(reset_requested),
+                    open_picked_scene.run_if(scene_picked),
                 )
                     .chain(),
             )
@@ -256,6 +259,59 @@ fn reset(world: &mut World) {
     }
 }
 
+/// The scene files the panel offers (the `*.ron` beside the one `tidepool play` opened; the
+/// asset root). Absent in the web build.
+#[derive(Resource, Clone, Debug, Default)]
+pub struct SceneFiles {
+    /// The folder.
+    pub dir: PathBuf,
+    /// File names in it, sorted.
+    pub names: Vec<String>,
+    /// The one picked in the panel, to open next.
+    pub picked: Option<String>,
+}
+
+impl SceneFiles {
+    /// The `*.ron` files of `dir`, sorted (none if it cannot be read).
+    pub fn scan(dir: PathBuf) -> Self {
+        let mut names: Vec<String> = std::fs::read_dir(&dir)
+            .map(|rd| {
+                rd.filter_map(|e| e.ok())
+                    .map(|e| e.file_name().to_string_lossy().into_owned())
+                    .filter(|n| n.ends_with(".ron"))
+                    .collect()
+            })
+            .unwrap_or_default();
+        names.sort();
+        Self {
+            dir,
+            names,
+            picked: None,
+        }
+    }
+}
+
+fn scene_picked(files: Option<Res<SceneFiles>>) -> bool {
+    files.is_some_and(|f| f.picked.is_some())
+}
+
+/// Opens the picked scene file through the asset server (hot reload included): the old
+/// scene root goes, the new one replaces the scene when it has loaded.
+fn open_picked_scene(
+    mut commands: Commands,
+    mut files: ResMut<SceneFiles>,
+    server: Res<AssetServer>,
+    roots: Query<Entity, With<FluidSceneRoot>>,
+) {
+    let Some(name) = files.picked.take() else {
+        return;
+    };
+    for e in &roots {
+        commands.entity(e).despawn();
+    }
+    commands.spawn(FluidSceneRoot(server.load(name)));
+}
+
 /// T cycles the tool, R resets the scene.
 fn pick_tool(
     input: Res<ButtonInput<KeyCode>>,
@@ -394,6 +450,7 @@ fn panel(
     mut tool: ResMut<FluidTool>,
     mut reset: ResMut<ResetRequested>,
     mut throwable: ResMut<Throwable>,
+    mut files: Option<ResMut<SceneFiles>>,
     fluids: Query<&FluidState>,
     time: Res<Time<Real>>,
     mut fps: Local<f32>,
@@ -411,6 +468,22 @@ fn panel(
         .default_pos([12.0, 12.0])
         .resizable(false)
         .show(ctx, |ui| {
+            if let Some(files) = files.as_mut()
+                && !files.names.is_empty()
+            {
+                egui::CollapsingHeader::new("Scenes").show(ui, |ui| {
+                    let mut picked = None;
+                    for name in &files.names {
+                        if ui.button(name.trim_end_matches(".ron")).clicked() {
+                            picked = Some(name.clone());
+                        }
+                    }
+                    if picked.is_some() {
+                        files.picked = picked;
+                    }
+                });
+                ui.separator();
+            }
             let mut s = settings.clone();
             ui.label("Render (keys 1-4)");
             for mode in RenderMode::ALL {
