@@ -25,8 +25,8 @@ USAGE:
     tidepool bench trade [--quick] [--out DIR] [--realtime] | tidepool bench models [--particles N]
         The solvers' cost against accuracy (CSV, SVG plot), their real-time particle counts;
         what each model costs.
-    tidepool play SCENE.ron
-        The sandbox window with that scene (hot reload: edit the file while it runs).
+    tidepool play [SCENE.ron]
+        The sandbox window with that scene (default: the pool; hot reload: edit the file while it runs).
     tidepool shot SCENE.ron [--seconds S] [--out DIR] [--mode M]... [--colour C] [--size WxH]
         Renders the scene offscreen (no window; lavapipe on a machine without a GPU) into PNGs.
     tidepool help | COMMAND --help
@@ -56,7 +56,7 @@ OPTIONS:
     --quiet             no progress bar (it is drawn on stderr only when that is a terminal)
 
 EXAMPLE:
-    tidepool run assets/scenes/dam_break.ron --seconds 2 --out frames --every 0.05";
+    tidepool run assets/validation/dam_break.ron --seconds 2 --out frames --every 0.05";
 
 const CHECK_HELP: &str = "tidepool check SCENE.ron [--set PATH=VALUE]...
 
@@ -65,7 +65,7 @@ valid; otherwise prints every problem as `error: FILE:LINE:COLUMN: FIELD: what w
 and exits 1.
 
 EXAMPLE:
-    tidepool check assets/scenes/drop.ron";
+    tidepool check assets/validation/drop.ron";
 
 const BENCH_HELP: &str = "tidepool bench [SCENE.ron] [OPTIONS]
 
@@ -98,20 +98,19 @@ EXAMPLE:
     tidepool bench --particles 50000 --steps 200";
 
 #[cfg_attr(not(feature = "app"), allow(dead_code))]
-const PLAY_HELP: &str = "tidepool play SCENE.ron
+/// The scene `tidepool play` opens without an argument.
+#[cfg_attr(not(feature = "app"), allow(dead_code))]
+const DEFAULT_PLAY_SCENE: &str = "assets/scenes/pool.ron";
 
-Opens the sandbox window with SCENE; saving the file while it runs spawns it anew (a broken
-file keeps the running scene and logs file:line:column and field).
+#[cfg_attr(not(feature = "app"), allow(dead_code))]
+const PLAY_HELP: &str = "tidepool play [SCENE.ron]
 
-KEYS:
-    1 2 3 4     render mode: particles, splats of the free surface, marching-cubes surface,
-                surface particles highlighted
-    C           colour: water, speed, density error, pressure
-    Space       pause / run
-    E           export the surface (exports/surface_KKKKK.obj) and particles (.ply)
-    B           throw a ball into the water
-    F           frame the container
-    mouse       drag to orbit, wheel to zoom; the panel has the same and more";
+Opens the sandbox window with SCENE (default assets/scenes/pool.ron: a pool with things to
+throw more into); saving the file while it runs spawns it anew (a broken file keeps the
+running scene and logs file:line:column and field). The panel's Scenes list offers the other
+files beside it. H in the window shows every key.
+
+KEYS:";
 
 #[cfg_attr(
     not(all(feature = "app", not(target_arch = "wasm32"))),
@@ -132,17 +131,13 @@ OPTIONS:
     --set PATH=VALUE  override a scene field
 
 EXAMPLE:
-    tidepool shot assets/scenes/dam_break.ron --seconds 0.6 --out docs/img";
+    tidepool shot assets/validation/dam_break.ron --seconds 0.6 --out docs/img";
 
-/// The web build: the sandbox with the dam break bundled (a browser page has no files to
+/// The web build: the sandbox with the pool bundled (a browser page has no files to
 /// read; the command line is for native builds).
 #[cfg(all(feature = "app", target_arch = "wasm32"))]
 fn main() {
-    match scene::load_str(
-        include_str!("../assets/scenes/dam_break.ron"),
-        "dam_break.ron",
-        &[],
-    ) {
+    match scene::load_str(include_str!("../assets/scenes/pool.ron"), "pool.ron", &[]) {
         Ok(s) => {
             sandbox_app(s, None).run();
         }
@@ -299,11 +294,14 @@ fn play(args: &[String]) -> Outcome {
     let file = match args.first().map(String::as_str) {
         Some("--help" | "-h") => {
             println!("{PLAY_HELP}");
+            for (key, what) in tidepool::app::KEYS {
+                println!("    {key:<12}{what}");
+            }
             return Ok(ExitCode::SUCCESS);
         }
         Some(f) if f.starts_with('-') => return Err(format!("play: unknown option `{f}`")),
         Some(f) => PathBuf::from(f),
-        None => return Err("play: which scene? (tidepool play SCENE.ron)".into()),
+        None => PathBuf::from(DEFAULT_PLAY_SCENE),
     };
     if let Some(extra) = args.get(1) {
         return Err(format!("play: one scene file only, got `{extra}`"));

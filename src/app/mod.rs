@@ -24,7 +24,7 @@ mod stage;
 mod ui;
 
 pub use stage::{BodyView, StagePlugin, frame_camera, scene_camera, shape_mesh};
-pub use ui::{SandboxAppPlugin, SceneFiles};
+pub use ui::{HelpShown, KEYS, SandboxAppPlugin, SceneFiles};
 
 use crate::plugin::FluidState;
 use crate::sph::Fluid;

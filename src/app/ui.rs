@@ -8,15 +8,17 @@
 //! wheel to zoom.
 
 use super::{ColourMode, FluidViewPlugin, RenderMode, StagePlugin, ViewSettings, scene_camera};
-use crate::plugin::tools::{FluidTool, ThrowShape, Throwable, ToolAction, throw, water_hit};
+use crate::plugin::tools::{FluidTool, Grab, ThrowShape, Throwable, ToolAction, throw, water_hit};
 use crate::plugin::{
-    ActiveScene, FluidClock, FluidContainer, FluidReport, FluidSceneRoot, FluidState, SlowMotion,
+    ActiveScene, FluidClock, FluidContainer, FluidReport, FluidSceneRoot, FluidSettings,
+    FluidState, SlowMotion,
 };
 use crate::surface::{SurfaceMesh, SurfaceMesher};
 use bevy::input::mouse::{AccumulatedMouseMotion, AccumulatedMouseScroll};
 use bevy::prelude::*;
 use bevy::render::view::NoIndirectDrawing;
 use bevy_egui::{EguiContexts, EguiPlugin, EguiPrimaryContextPass, egui};
+use bevy_rapier3d::prelude::{QueryFilter, ReadRapierContext, RigidBody};
 use std::path::PathBuf;
 
 /// The windowed sandbox: [`FluidViewPlugin`], [`StagePlugin`], egui, camera and controls.
@@ -49,14 +51,19 @@ impl Plugin for SandboxAppPlugin {
             // up (the panel's "slow motion" badge).
             .init_resource::<SlowMotion>()
             .init_resource::<FluidTool>()
+            .init_resource::<Grab>()
             .init_resource::<ToolSelection>()
             .init_resource::<ResetRequested>()
             .init_resource::<Throwable>()
+            .init_resource::<Screenshots>()
+            .init_resource::<History>()
+            .insert_resource(HelpShown(true))
             .add_systems(Startup, spawn_camera)
             .add_systems(
                 Update,
                 (
                     keys,
+                    window_keys,
                     pick_tool,
                     orbit,
                     use_tool,
@@ -68,7 +75,10 @@ impl Plugin for SandboxAppPlugin {
                 )
                     .chain(),
             )
-            .add_systems(EguiPrimaryContextPass, panel);
+            .add_systems(
+                EguiPrimaryContextPass,
+                (panel, solver_panel, help_overlay).chain(),
+            );
     }
 }
 
@@ -145,6 +155,266 @@ fn look_at(scene: Option<&crate::scene::Scene>, c: &crate::sph::BoxContainer) ->
         .unwrap_or(0.5 * (c.min + c.max))
 }
 
+/// Every key and mouse binding of the sandbox, as the help overlay (H) and `tidepool play
+/// --help` list them.
+pub const KEYS: &[(&str, &str)] = &[
+    ("H or F1", "this help"),
+    (
+        "left drag",
+        "use the tool (push, pull, stir, pour, drain, grab), or orbit with none",
+    ),
+    ("right drag", "orbit the camera"),
+    ("middle drag", "pan"),
+    ("wheel", "zoom"),
+    ("T", "next tool: orbit, push, pull, stir, pour, drain, grab"),
+    (
+        "B",
+        "throw the panel's object at the water under the cursor",
+    ),
+    ("Space", "pause / run (fluid and bodies)"),
+    (".", "one tick while paused"),
+    ("R", "reset the scene"),
+    ("F", "frame the container (reset the camera)"),
+    (
+        "1 2 3 4",
+        "render: particles, splats, surface, surface particles",
+    ),
+    ("C", "colour: water, speed, density error, pressure"),
+    (
+        "E",
+        "export the surface (OBJ) and the particles (PLY) to exports/",
+    ),
+    ("P", "screenshot of the window to screenshots/"),
+    ("F11", "fullscreen"),
+];
+
+/// Whether the help overlay is shown (H or F1).
+#[derive(Resource, Clone, Copy, Debug, Default)]
+pub struct HelpShown(pub bool);
+
+/// Screenshots taken with P so far.
+#[derive(Resource, Clone, Copy, Debug, Default)]
+struct Screenshots(u32);
+
+/// H / F1 toggle the help, P saves a screenshot, F11 toggles fullscreen.
+fn window_keys(
+    mut commands: Commands,
+    input: Res<ButtonInput<KeyCode>>,
+    mut help: ResMut<HelpShown>,
+    mut shots: ResMut<Screenshots>,
+    mut windows: Query<&mut Window>,
+) {
+    if input.just_pressed(KeyCode::KeyH) || input.just_pressed(KeyCode::F1) {
+        help.0 = !help.0;
+    }
+    if input.just_pressed(KeyCode::KeyP) {
+        use bevy::render::view::screenshot::{Screenshot, save_to_disk};
+        let path = PathBuf::from(format!("screenshots/screenshot_{:03}.png", shots.0));
+        if let Err(e) = std::fs::create_dir_all("screenshots") {
+            bevy::log::error!("screenshot: screenshots/: {e}");
+        } else {
+            info!("screenshot: {}", path.display());
+            commands
+                .spawn(Screenshot::primary_window())
+                .observe(save_to_disk(path));
+            shots.0 += 1;
+        }
+    }
+    if input.just_pressed(KeyCode::F11) {
+        use bevy::window::{MonitorSelection, WindowMode};
+        for mut w in &mut windows {
+            w.mode = match w.mode {
+                WindowMode::Windowed => WindowMode::BorderlessFullscreen(MonitorSelection::Current),
+                _ => WindowMode::Windowed,
+            };
+        }
+    }
+}
+
+/// The last seconds of step time and density error, for the panel's plot.
+#[derive(Resource, Clone, Debug, Default)]
+struct History {
+    /// (ms of SPH stages in the frame's tick, mean density error %), oldest first.
+    samples: std::collections::VecDeque<(f32, f32)>,
+}
+
+/// How many frames the plot keeps (about 10 s at 60 fps).
+const HISTORY_LEN: usize = 600;
+
+/// The "Solver" window: the method and every parameter of the first fluid, edited live
+/// through its [`FluidSettings`] (a refused edit keeps the running parameters and is logged),
+/// model toggles, and a plot of step time and density error over the last seconds.
+fn solver_panel(
+    mut contexts: EguiContexts,
+    report: Res<FluidReport>,
+    mut history: ResMut<History>,
+    mut fluids: Query<(&Name, &mut FluidSettings)>,
+) -> Result {
+    let t = &report.last_tick;
+    let step_ms = (t.neighbours + t.density + t.forces + t.pressure + t.integrate) as f32;
+    if history.samples.len() == HISTORY_LEN {
+        history.samples.pop_front();
+    }
+    history
+        .samples
+        .push_back((step_ms, report.density_error_mean_pct as f32));
+    let ctx = contexts.ctx_mut()?;
+    let right = ctx.content_rect().right();
+    egui::Window::new("Solver")
+        .default_pos([right - 340.0, 12.0])
+        .default_open(false)
+        .resizable(false)
+        .show(ctx, |ui| {
+            plot(ui, &history.samples);
+            let count = fluids.iter().count();
+            let Some((name, mut settings)) = fluids.iter_mut().next() else {
+                ui.label("no fluid");
+                return;
+            };
+            ui.label(format!(
+                "fluid \"{name}\" (1 of {count}); spacing is the scene's (edit the file)"
+            ));
+            let mut p = settings.0.clone();
+            ui.horizontal(|ui| {
+                use crate::sph::{DfsphParams, PbfParams, PressureMethod, TaitParams};
+                for (label, m) in [
+                    ("Müller 2003", PressureMethod::Muller2003),
+                    ("Tait", PressureMethod::Tait(TaitParams::default())),
+                    ("DFSPH", PressureMethod::Dfsph(DfsphParams::default())),
+                    ("PBF", PressureMethod::Pbf(PbfParams::default())),
+                ] {
+                    let on = p.method.name() == m.name();
+                    if ui.selectable_label(on, label).clicked() && !on {
+                        p.method = m;
+                    }
+                }
+            });
+            match &mut p.method {
+                crate::sph::PressureMethod::Muller2003 => {
+                    ui.add(
+                        egui::Slider::new(&mut p.gas_constant, 10.0..=10_000.0)
+                            .logarithmic(true)
+                            .text("k m²/s²"),
+                    );
+                }
+                crate::sph::PressureMethod::Tait(t) => {
+                    ui.add(egui::Slider::new(&mut t.speed_of_sound, 5.0..=100.0).text("c m/s"));
+                }
+                crate::sph::PressureMethod::Dfsph(d) => {
+                    ui.add(
+                        egui::Slider::new(&mut d.density_tolerance_pct, 0.01..=0.5)
+                            .logarithmic(true)
+                            .text("density tolerance %"),
+                    );
+                    ui.add(
+                        egui::Slider::new(&mut d.divergence_tolerance_pct, 0.01..=0.5)
+                            .logarithmic(true)
+                            .text("divergence tolerance %"),
+                    );
+                }
+                crate::sph::PressureMethod::Pbf(b) => {
+                    ui.add(egui::Slider::new(&mut b.iterations, 1..=16).text("iterations"));
+                }
+            }
+            ui.add(egui::Slider::new(&mut p.viscosity, 0.0..=20.0).text("μ Pa·s"));
+            ui.add(egui::Slider::new(&mut p.surface_tension, 0.0..=5.0).text("σ N/m"));
+            ui.add(egui::Slider::new(&mut p.surface_threshold, 0.1..=50.0).text("l 1/m"));
+            let s = p.spacing;
+            ui.add(egui::Slider::new(&mut p.smoothing_radius, 1.2 * s..=4.0 * s).text("h m"));
+            ui.add(egui::Slider::new(&mut p.rest_density, 500.0..=2000.0).text("ρ0 kg/m³"));
+            ui.add(
+                egui::Slider::new(&mut p.dt, 1e-4..=0.02)
+                    .logarithmic(true)
+                    .text("dt s (largest with CFL)"),
+            );
+            let mut adaptive = p.cfl.is_some();
+            ui.horizontal(|ui| {
+                ui.checkbox(&mut adaptive, "adaptive (CFL)");
+                let mut c = p.cfl.unwrap_or(0.4);
+                if adaptive {
+                    ui.add(egui::Slider::new(&mut c, 0.05..=1.0).text("C"));
+                }
+                p.cfl = adaptive.then_some(c);
+            });
+            ui.horizontal(|ui| {
+                let m = &mut p.models;
+                ui.checkbox(&mut m.pressure, "pressure");
+                ui.checkbox(&mut m.viscosity, "viscosity");
+                ui.checkbox(&mut m.surface_tension, "surface tension");
+                ui.checkbox(&mut m.gravity, "gravity");
+            });
+            if p != settings.0 {
+                settings.0 = p;
+            }
+        });
+    Ok(())
+}
+
+/// Step time (ms, orange) and mean density error (%, blue) over the kept frames, each scaled
+/// to its own maximum, which the labels give.
+fn plot(ui: &mut egui::Ui, samples: &std::collections::VecDeque<(f32, f32)>) {
+    let (rect, _) = ui.allocate_exact_size(egui::vec2(300.0, 70.0), egui::Sense::hover());
+    let painter = ui.painter_at(rect);
+    painter.rect_filled(rect, 2.0, egui::Color32::from_gray(24));
+    let max_ms = samples.iter().map(|s| s.0).fold(1e-3, f32::max);
+    let max_err = samples.iter().map(|s| s.1).fold(1e-3, f32::max);
+    let n = samples.len().max(2) as f32 - 1.0;
+    for (pick, max, colour) in [
+        (0, max_ms, egui::Color32::from_rgb(240, 160, 60)),
+        (1, max_err, egui::Color32::from_rgb(90, 160, 240)),
+    ] {
+        let points: Vec<egui::Pos2> = samples
+            .iter()
+            .enumerate()
+            .map(|(k, s)| {
+                let v = if pick == 0 { s.0 } else { s.1 };
+                egui::pos2(
+                    rect.left() + rect.width() * k as f32 / n,
+                    rect.bottom() - rect.height() * (v / max).clamp(0.0, 1.0),
+                )
+            })
+            .collect();
+        painter.add(egui::Shape::line(points, egui::Stroke::new(1.5, colour)));
+    }
+    let last = samples.back().copied().unwrap_or_default();
+    ui.horizontal(|ui| {
+        ui.colored_label(
+            egui::Color32::from_rgb(240, 160, 60),
+            format!("step {:.1} ms (max {max_ms:.1})", last.0),
+        );
+        ui.colored_label(
+            egui::Color32::from_rgb(90, 160, 240),
+            format!("density error {:.2} % (max {max_err:.2})", last.1),
+        );
+    });
+}
+
+/// The help overlay: every binding of [`KEYS`].
+fn help_overlay(mut contexts: EguiContexts, mut help: ResMut<HelpShown>) -> Result {
+    if !help.0 {
+        return Ok(());
+    }
+    let ctx = contexts.ctx_mut()?;
+    let mut open = true;
+    egui::Window::new("Keys (H)")
+        .open(&mut open)
+        .anchor(egui::Align2::CENTER_CENTER, [0.0, 0.0])
+        .resizable(false)
+        .show(ctx, |ui| {
+            egui::Grid::new("keys").striped(true).show(ui, |ui| {
+                for (key, what) in KEYS {
+                    ui.strong(*key);
+                    ui.label(*what);
+                    ui.end_row();
+                }
+            });
+        });
+    if !open {
+        help.0 = false;
+    }
+    Ok(())
+}
+
 fn keys(
     input: Res<ButtonInput<KeyCode>>,
     mut settings: ResMut<ViewSettings>,
@@ -215,6 +485,14 @@ fn orbit(
             o.pitch = (o.pitch + motion.delta.y * 0.006).clamp(-0.1, 1.5);
             moved = true;
         }
+        if buttons.pressed(MouseButton::Middle) && motion.delta != Vec2::ZERO {
+            // Pan: move the focus in the view plane, at a rate that keeps the point under the
+            // cursor roughly under it.
+            let (right, up) = (t.right(), t.up());
+            let k = o.distance * 0.0015;
+            o.focus += (-right * motion.delta.x + up * motion.delta.y) * k;
+            moved = true;
+        }
         if scroll.delta.y != 0.0 {
             o.distance = (o.distance * (1.0 - 0.1 * scroll.delta.y.clamp(-3.0, 3.0))).max(0.05);
             moved = true;
@@ -230,7 +508,7 @@ fn orbit(
 pub struct ToolSelection(pub Option<ToolAction>);
 
 impl ToolSelection {
-    /// None → push → pull → stir → pour → drain → none.
+    /// None → push → pull → stir → pour → drain → grab → none.
     fn next(self) -> Self {
         Self(match self.0 {
             None => Some(ToolAction::Push),
@@ -238,7 +516,8 @@ impl ToolSelection {
             Some(ToolAction::Pull) => Some(ToolAction::Stir),
             Some(ToolAction::Stir) => Some(ToolAction::Pour),
             Some(ToolAction::Pour) => Some(ToolAction::Drain),
-            Some(ToolAction::Drain) => None,
+            Some(ToolAction::Drain) => Some(ToolAction::Grab),
+            Some(ToolAction::Grab) => None,
         })
     }
 }
@@ -333,10 +612,13 @@ fn use_tool(
     selection: Res<ToolSelection>,
     mut tool: ResMut<FluidTool>,
     mut contexts: EguiContexts,
-    windows: Query<&Window>,
-    cameras: Query<(&Camera, &GlobalTransform), With<OrbitCamera>>,
+    cursor: CursorRay,
     fluids: Query<&FluidState>,
+    mut hand: GrabHand,
 ) {
+    if !buttons.pressed(MouseButton::Left) && hand.grab.body.is_some() {
+        hand.grab.body = None;
+    }
     let over_ui = contexts
         .ctx_mut()
         .is_ok_and(|ctx| ctx.egui_wants_pointer_input() || ctx.is_pointer_over_egui());
@@ -344,10 +626,12 @@ fn use_tool(
     if let Some(action) = selection.0
         && buttons.pressed(MouseButton::Left)
         && !over_ui
-        && let (Some(window), Some((camera, at))) = (windows.iter().next(), cameras.iter().next())
-        && let Some(cursor) = window.cursor_position()
-        && let Ok(ray) = camera.viewport_to_world(at, cursor)
+        && let Some(ray) = cursor.ray()
     {
+        if action == ToolAction::Grab {
+            hand.follow(ray, buttons.just_pressed(MouseButton::Left));
+            return;
+        }
         let reach = fluids.iter().next().map_or(0.02, |f| f.0.params().spacing);
         if let Some(hit) = water_hit(fluids.iter(), ray.origin, *ray.direction, reach) {
             tool.action = action;
@@ -357,6 +641,65 @@ fn use_tool(
     }
     if tool.held != held {
         tool.held = held;
+    }
+}
+
+/// The window's cursor and the orbit camera: the ray under the cursor.
+#[derive(bevy::ecs::system::SystemParam)]
+struct CursorRay<'w, 's> {
+    windows: Query<'w, 's, &'static Window>,
+    cameras: Query<'w, 's, (&'static Camera, &'static GlobalTransform), With<OrbitCamera>>,
+}
+
+impl CursorRay<'_, '_> {
+    /// The world ray through the cursor, if it is over the window.
+    fn ray(&self) -> Option<Ray3d> {
+        let (window, (camera, at)) = (self.windows.iter().next()?, self.cameras.iter().next()?);
+        camera.viewport_to_world(at, window.cursor_position()?).ok()
+    }
+}
+
+/// What the grab tool needs of the world: the held body, the depth along the ray at which it
+/// was picked, rapier's ray cast and the bodies' poses.
+#[derive(bevy::ecs::system::SystemParam)]
+struct GrabHand<'w, 's> {
+    grab: ResMut<'w, Grab>,
+    depth: Local<'s, f32>,
+    rapier: ReadRapierContext<'w, 's>,
+    poses: Query<'w, 's, &'static Transform, With<RigidBody>>,
+}
+
+impl GrabHand<'_, '_> {
+    /// The grab tool under the cursor ray: on the press, the dynamic body the ray hits is
+    /// held at the hit point (its depth along the ray kept); while the button is held the
+    /// spring's target follows the cursor at that depth.
+    fn follow(&mut self, ray: Ray3d, pressed_now: bool) {
+        if pressed_now {
+            let hit = self.rapier.single().ok().and_then(|ctx| {
+                ctx.cast_ray(
+                    ray.origin,
+                    *ray.direction,
+                    100.0,
+                    true,
+                    QueryFilter::only_dynamic(),
+                )
+            });
+            if let Some((e, toi)) = hit
+                && let Ok(t) = self.poses.get(e)
+            {
+                let point = ray.origin + *ray.direction * toi;
+                *self.depth = toi;
+                let anchor = t.compute_affine().inverse().transform_point3(point);
+                *self.grab = Grab {
+                    body: Some(e),
+                    anchor,
+                    target: point,
+                    ..*self.grab
+                };
+            }
+        } else if self.grab.body.is_some() {
+            self.grab.target = ray.origin + *ray.direction * *self.depth;
+        }
     }
 }
 
@@ -591,6 +934,7 @@ fn panel(
                     ("stir", Some(ToolAction::Stir)),
                     ("pour", Some(ToolAction::Pour)),
                     ("drain", Some(ToolAction::Drain)),
+                    ("grab", Some(ToolAction::Grab)),
                 ] {
                     ui.radio_value(&mut selection.0, choice, label);
                 }
@@ -623,10 +967,7 @@ fn panel(
             if let Some(m) = &export.last {
                 ui.label(m);
             }
-            ui.small(
-                "B throws at the cursor, F frames the tank, Space pauses, . steps, R resets, \
-                 T picks a tool (left drag uses it), right drag orbits, wheel zooms",
-            );
+            ui.small("H: every key");
         });
     Ok(())
 }

@@ -163,7 +163,15 @@ type BodyQuery<'a> = (
     Option<&'a ReadMassProperties>,
     Option<&'a CollisionGroups>,
     Option<&'a mut FluidBoundary>,
+    Option<&'a FluidShape>,
 );
+
+/// The shape the fluid sees for a collider, in place of the collider's own: for colliders
+/// that are no fluid boundary themselves (a compound) or that should meet the water with
+/// another shape (a boat's hull: five cuboids for rapier, one closed mesh for the water).
+/// Read when the body gets its [`FluidBoundary`].
+#[derive(Component, Clone, Debug, PartialEq)]
+pub struct FluidShape(pub Shape);
 
 /// [`super::FluidSystems::Bodies`]: gives new colliders their [`FluidBoundary`] and reads
 /// every coupled body's state from rapier for this tick.
@@ -172,7 +180,7 @@ pub(crate) fn read_bodies(
     mut colliders: Query<BodyQuery, Without<NoFluidContact>>,
     fluids: Query<(Entity, &FluidState), Without<IgnoreBodies>>,
 ) {
-    for (entity, collider, body, transform, global, velocity, mass, groups, boundary) in
+    for (entity, collider, body, transform, global, velocity, mass, groups, boundary, own) in
         &mut colliders
     {
         if groups.is_some_and(|g| !g.filters.contains(FLUID_GROUP)) {
@@ -228,7 +236,8 @@ pub(crate) fn read_bodies(
                 ensure_samples(b, &fluids, entity);
             }
             None => {
-                let (shape, error) = match shape_of(collider) {
+                let found = own.map_or_else(|| shape_of(collider), |s| Ok(s.0.clone()));
+                let (shape, error) = match found {
                     Ok(s) => (Some(s), None),
                     Err(e) => {
                         warn!("collider {entity}: {e}; the fluid ignores it");

@@ -34,7 +34,8 @@ pub mod tools;
 
 pub use components::*;
 pub use coupling::{
-    BodyKind, CoupledBodies, FLUID_GROUP, FluidBoundary, IgnoreBodies, NoFluidContact, shape_of,
+    BodyKind, CoupledBodies, FLUID_GROUP, FluidBoundary, FluidShape, IgnoreBodies, NoFluidContact,
+    shape_of,
 };
 pub use scene::*;
 pub use systems::{FluidModelsInUse, FluidReport, FluidStageRuns, SlowMotion, StageMillis};
@@ -215,9 +216,12 @@ impl Plugin for FluidPlugin {
                     .in_set(FluidSystems::Bodies)
                     .run_if(coupling::has_colliders),
                 systems::run_substeps.in_set(FluidSystems::Step),
-                coupling::apply_impulses
-                    .in_set(FluidSystems::Apply)
-                    .run_if(coupling::has_boundaries),
+                (
+                    coupling::apply_impulses.run_if(coupling::has_boundaries),
+                    tools::grab_spring.run_if(resource_exists::<tools::Grab>),
+                )
+                    .chain()
+                    .in_set(FluidSystems::Apply),
                 (
                     systems::report,
                     systems::slow_motion.run_if(resource_exists::<systems::SlowMotion>),

@@ -4,7 +4,7 @@
 
 use super::FluidReport;
 use super::components::*;
-use super::coupling::NoFluidContact;
+use super::coupling::{FluidShape, NoFluidContact};
 use crate::scene::{self, Scene, SceneErrors, ShapeSpec};
 use crate::sph::for_each_with_others;
 use bevy::asset::io::Reader;
@@ -248,6 +248,10 @@ pub fn spawn_scene(world: &mut World, scene: &Scene) -> Result<(), String> {
                     half_height,
                     radius,
                 } => Collider::cylinder(half_height, radius),
+                ShapeSpec::Hull {
+                    inner_half_extents: e,
+                    wall: w,
+                } => hull_collider(v3(e), w),
                 ShapeSpec::Glass { .. } | ShapeSpec::HollowBox { .. } => {
                     let Some(crate::sph::Shape::TriMesh {
                         vertices,
@@ -267,7 +271,7 @@ pub fn spawn_scene(world: &mut World, scene: &Scene) -> Result<(), String> {
             let r = b.rotation_degrees.map(f32::to_radians);
             let transform = Transform::from_translation(v3(b.position))
                 .with_rotation(Quat::from_euler(EulerRot::XYZ, r[0], r[1], r[2]));
-            commands.spawn((
+            let mut body = commands.spawn((
                 Name::new(name.clone()),
                 SceneMember,
                 SceneBody { name },
@@ -294,6 +298,11 @@ pub fn spawn_scene(world: &mut World, scene: &Scene) -> Result<(), String> {
                 // Fast bodies (a ball thrown at 20 m/s) must not tunnel through thin walls.
                 Ccd::enabled(),
             ));
+            if let ShapeSpec::Hull { .. } = b.shape
+                && let Some(shape) = b.shape.to_shape()
+            {
+                body.insert(FluidShape(shape));
+            }
         }
         // The container's six walls, 10 cm thick, as fixed colliders for the bodies.
         let (min, max) = (container.min, container.max);
@@ -332,4 +341,31 @@ pub fn spawn_scene(world: &mut World, scene: &Scene) -> Result<(), String> {
     for_each_with_others(&mut slots, |f, s, o| s.density(f, &container, o));
     world.insert_resource(ActiveScene(scene.clone()));
     Ok(())
+}
+
+/// A hull for rapier: its bottom and four walls as cuboids (a compound has the mass, centre of
+/// mass and inertia of the walls, which a dynamic triangle mesh would not).
+fn hull_collider(e: Vec3, w: f32) -> Collider {
+    let (hw, o) = (0.5 * w, e + Vec3::splat(0.5 * w));
+    let wall_y = e.y; // half height of the side walls: the cavity's
+    let bottom = (
+        Vec3::new(0.0, -e.y - hw, 0.0),
+        Quat::IDENTITY,
+        Collider::cuboid(e.x + w, hw, e.z + w),
+    );
+    let sides = [
+        (
+            Vec3::new(-o.x, 0.0, 0.0),
+            Collider::cuboid(hw, wall_y, e.z + w),
+        ),
+        (
+            Vec3::new(o.x, 0.0, 0.0),
+            Collider::cuboid(hw, wall_y, e.z + w),
+        ),
+        (Vec3::new(0.0, 0.0, -o.z), Collider::cuboid(e.x, wall_y, hw)),
+        (Vec3::new(0.0, 0.0, o.z), Collider::cuboid(e.x, wall_y, hw)),
+    ];
+    let mut parts = vec![bottom];
+    parts.extend(sides.into_iter().map(|(p, c)| (p, Quat::IDENTITY, c)));
+    Collider::compound(parts)
 }

@@ -1,8 +1,8 @@
 //! The player's hand in the water (issue 11): push, pull and stir as a force field that
 //! follows the cursor while the tool is held — the paper's mouse interaction (Müller et al.
 //! 2003, section 3.3 and figure 4: "the user can interact with the fluid ... by applying
-//! forces") and its stirred glass (figure 3) — and pour and drain as an emitter or a drain
-//! at the cursor.
+//! forces") and its stirred glass (figure 3) — pour and drain as an emitter or a drain
+//! at the cursor, and grab: a spring through rapier that drags a body ([`Grab`]).
 //!
 //! The app (or a test, or a script) sets [`FluidTool`]: what the tool does, where the cursor
 //! ray meets the water, its radius and strength. [`sync_tool`] keeps one [`ToolField`] entity
@@ -26,11 +26,13 @@ pub enum ToolAction {
     /// Swirls it about a vertical axis through the point, counter-clockwise seen from above
     /// (right-handed about +y; the paper's figure 3).
     Stir,
-    /// Pours water from a nozzle of the tool's radius (at most 4 cm) `POUR_HEIGHT` above the
-    /// point, straight down at `POUR_SPEED`, into the first fluid.
+    /// Pours water from a nozzle of the tool's radius (1.5 spacings to 4 cm) `POUR_HEIGHT`
+    /// above the point, straight down at `POUR_SPEED`, into the first fluid.
     Pour,
     /// Removes the first fluid's particles within the tool's radius of the point.
     Drain,
+    /// Drags a rigid body by a spring ([`Grab`]); no field.
+    Grab,
 }
 
 /// How far above the cursor's hit the pour tool's nozzle sits, m.
@@ -47,6 +49,7 @@ impl ToolAction {
             ToolAction::Stir => "stir",
             ToolAction::Pour => "pour",
             ToolAction::Drain => "drain",
+            ToolAction::Grab => "grab",
         }
     }
 }
@@ -88,7 +91,7 @@ impl FluidTool {
             ToolAction::Push => (FieldKind::Radial, self.strength),
             ToolAction::Pull => (FieldKind::Radial, -self.strength),
             ToolAction::Stir => (FieldKind::Swirl { axis: Vec3::Y }, self.strength),
-            ToolAction::Pour | ToolAction::Drain => return None,
+            ToolAction::Pour | ToolAction::Drain | ToolAction::Grab => return None,
         };
         ForceField::new(kind, self.point, self.radius, strength).ok()
     }
@@ -135,9 +138,15 @@ pub(crate) fn sync_tool(
         (false, _) => None,
         (true, ToolAction::Pour) => first.map(|(_, f)| {
             let s = f.0.params().spacing;
-            Held::Pour(tool.nozzle(), tool.radius.min(0.04).max(0.5 * s))
+            // At least 1.5 spacings: a nozzle of one particle stacks a column that nothing
+            // tips over; at most 4 cm (or 2 spacings if coarser).
+            Held::Pour(
+                tool.nozzle(),
+                tool.radius.clamp(1.5 * s, (2.0 * s).max(0.04)),
+            )
         }),
         (true, ToolAction::Drain) => first.map(|_| Held::Drain(tool.point, tool.radius)),
+        (true, ToolAction::Grab) => None,
         (true, _) => tool.field().map(Held::Field),
     };
     let mut current = held.iter_mut();
@@ -316,4 +325,97 @@ pub fn throw(commands: &mut Commands, what: &Throwable, from: Vec3, toward: Vec3
             Ccd::enabled(),
         ))
         .id()
+}
+
+/// The grab tool: a body held at a point of it (`anchor`, in the body's frame) by a
+/// critically damped spring towards `target` (world), through rapier: each tick the body gets
+/// the spring's impulse at the anchor, its weight's opposite and a damping of its spin
+/// ([`grab_spring`]). `body: None` (the default) holds nothing. The app picks the body under
+/// the cursor (a rapier ray cast) and moves the target with the cursor; a test sets it.
+#[derive(Resource, Clone, Copy, Debug, PartialEq)]
+pub struct Grab {
+    /// The held body.
+    pub body: Option<Entity>,
+    /// The held point in the body's frame, m.
+    pub anchor: Vec3,
+    /// Where the spring pulls the anchor, m.
+    pub target: Vec3,
+    /// The spring's natural frequency, Hz (> 0). Default 2.
+    pub frequency: f32,
+}
+
+impl Default for Grab {
+    fn default() -> Self {
+        Self {
+            body: None,
+            anchor: Vec3::ZERO,
+            target: Vec3::ZERO,
+            frequency: 2.0,
+        }
+    }
+}
+
+/// The most acceleration the grab spring gives a body, m/s² (a target far away does not fling
+/// it).
+pub const GRAB_MAX_ACCELERATION: f32 = 60.0;
+
+/// [`super::FluidSystems::Apply`], with [`Grab`]: adds the spring's impulse over the tick to
+/// the held body's `ExternalImpulse`, F = m (ω² (target − anchor) − 2ω v_anchor − g) at the
+/// anchor (ω = 2π × frequency: critically damped; −g holds its weight), capped at
+/// [`GRAB_MAX_ACCELERATION`], and the angular impulse −I ω_body ω dt (its spin damped at the
+/// same rate). Nothing while paused; a despawned body is let go.
+#[allow(clippy::type_complexity)]
+pub(crate) fn grab_spring(
+    mut commands: Commands,
+    mut grab: ResMut<Grab>,
+    clock: Res<FluidClock>,
+    time: Res<Time>,
+    config: Query<&bevy_rapier3d::prelude::RapierConfiguration>,
+    mut bodies: Query<(
+        &Transform,
+        &bevy_rapier3d::prelude::Velocity,
+        Option<&bevy_rapier3d::prelude::ReadMassProperties>,
+        Option<&mut bevy_rapier3d::prelude::ExternalImpulse>,
+    )>,
+) {
+    let Some(e) = grab.body else { return };
+    let Ok((t, v, mass, impulse)) = bodies.get_mut(e) else {
+        grab.body = None;
+        return;
+    };
+    let dt = time.delta_secs();
+    if clock.paused || dt <= 0.0 {
+        return;
+    }
+    let (m, com_local, inertia) = mass.map_or((1.0, Vec3::ZERO, Vec3::splat(1e-3)), |p| {
+        let p = p.get();
+        (p.mass, p.local_center_of_mass, p.principal_inertia)
+    });
+    let gravity = config
+        .iter()
+        .next()
+        .map_or(Vec3::new(0.0, -9.81, 0.0), |c| c.gravity);
+    let anchor = t.transform_point(grab.anchor);
+    let com = t.transform_point(com_local);
+    let w = std::f32::consts::TAU * grab.frequency.max(1e-3);
+    let v_anchor = v.linear + v.angular.cross(anchor - com);
+    let accel = (w * w * (grab.target - anchor) - 2.0 * w * v_anchor)
+        .clamp_length_max(GRAB_MAX_ACCELERATION)
+        - gravity;
+    let j = accel * m * dt;
+    let l = (anchor - com).cross(j) - v.angular * (inertia.element_sum() / 3.0) * (w * dt).min(1.0);
+    match impulse {
+        Some(mut ext) => {
+            ext.impulse += j;
+            ext.torque_impulse += l;
+        }
+        None => {
+            commands
+                .entity(e)
+                .insert(bevy_rapier3d::prelude::ExternalImpulse {
+                    impulse: j,
+                    torque_impulse: l,
+                });
+        }
+    }
 }

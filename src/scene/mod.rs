@@ -654,6 +654,10 @@ pub fn validate(scene: &Scene) -> Vec<Invalid> {
             ShapeSpec::HollowBox {
                 inner_half_extents,
                 wall,
+            }
+            | ShapeSpec::Hull {
+                inner_half_extents,
+                wall,
             } => inner_half_extents
                 .iter()
                 .chain(std::iter::once(&wall))

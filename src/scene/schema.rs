@@ -368,6 +368,14 @@ pub enum ShapeSpec {
         /// Thickness of every wall in metres.
         wall: f32,
     },
+    /// An open box, a boat's hull (a triangle-mesh boundary for the fluid; five cuboids for
+    /// rapier, so that it can float), centred at its position, open at the top.
+    Hull {
+        /// Half extents of the cavity in metres (its top is the rim).
+        inner_half_extents: V3,
+        /// Thickness of the walls and the bottom in metres.
+        wall: f32,
+    },
 }
 
 /// Segments around a [`ShapeSpec::Glass`].
@@ -414,6 +422,10 @@ impl ShapeSpec {
                 inner_half_extents,
                 wall,
             } => Shape::hollow_box(v(inner_half_extents), wall).ok()?,
+            ShapeSpec::Hull {
+                inner_half_extents,
+                wall,
+            } => Shape::hull(v(inner_half_extents), wall).ok()?,
         })
     }
 
@@ -440,6 +452,12 @@ impl ShapeSpec {
                 inner_half_extents: e,
                 wall,
             } => 8.0 * ((e[0] + wall) * (e[1] + wall) * (e[2] + wall) - e[0] * e[1] * e[2]),
+            ShapeSpec::Hull {
+                inner_half_extents: e,
+                wall,
+            } => {
+                4.0 * (e[0] + wall) * (2.0 * e[1] + wall) * (e[2] + wall) - 8.0 * e[0] * e[1] * e[2]
+            }
         }
     }
 }

@@ -330,6 +330,59 @@ impl Shape {
         })
     }
 
+    /// An open box, a boat's hull, centred at the origin: a cavity of `inner_half_extents`
+    /// open at the top (y = +inner y), inside walls and a bottom `wall` thick, as a closed
+    /// triangle mesh of the walls (outer faces out, cavity faces in, a rim along the top).
+    pub fn hull(inner_half_extents: Vec3, wall: f32) -> Result<Self, ShapeError> {
+        positive("wall", wall)?;
+        for (axis, v) in ["x", "y", "z"].iter().zip(inner_half_extents.to_array()) {
+            positive(&format!("inner half extent {axis}"), v)?;
+        }
+        let top = inner_half_extents.y;
+        let mut vertices = Vec::new();
+        for (h, bottom) in [
+            (inner_half_extents + Vec3::splat(wall), -top - wall),
+            (inner_half_extents, -top),
+        ] {
+            for k in 0..8 {
+                vertices.push(Vec3::new(
+                    if k & 1 == 0 { -h.x } else { h.x },
+                    if k & 2 == 0 { bottom } else { top },
+                    if k & 4 == 0 { -h.z } else { h.z },
+                ));
+            }
+        }
+        // The faces of each box but the top, counter-clockwise seen from outside the box;
+        // the cavity's (vertices 8..16) reversed; the rim's four strips face up.
+        let faces = [
+            [0, 4, 6, 2], // −x
+            [1, 3, 7, 5], // +x
+            [0, 1, 5, 4], // −y
+            [0, 2, 3, 1], // −z
+            [4, 5, 7, 6], // +z
+        ];
+        let mut quads: Vec<[u32; 4]> = faces.to_vec();
+        quads.extend(
+            faces
+                .iter()
+                .map(|&[a, b, c, d]| [a + 8, d + 8, c + 8, b + 8]),
+        );
+        quads.extend([
+            [2, 10, 11, 3],
+            [3, 11, 15, 7],
+            [7, 15, 14, 6],
+            [6, 14, 10, 2],
+        ]);
+        let triangles = quads
+            .iter()
+            .flat_map(|&[a, b, c, d]| [[a, b, c], [a, c, d]])
+            .collect();
+        Ok(Shape::TriMesh {
+            vertices,
+            triangles,
+        })
+    }
+
     /// Whether the local point `p` lies inside the shape's material. Exact for primitives; for
     /// meshes by the parity of a ray's crossings (the mesh must be closed). A slow oracle for
     /// tests and scene building, not for the step.
@@ -582,12 +635,13 @@ fn trimesh(out: &mut Samples, vertices: &[Vec3], triangles: &[[u32; 3]], spacing
         } else {
             (c, a, b)
         };
-        let n = ((b - a).length().max((c - a).length()) / spacing)
-            .ceil()
-            .max(1.0) as u32;
-        for i in 1..n {
-            for j in 1..(n - i) {
-                let p = a + (b - a) * (i as f32 / n as f32) + (c - a) * (j as f32 / n as f32);
+        // Each edge divided at the spacing on its own: a sliver (a glass's side, one segment
+        // wide and its height long) gets a row or none, not the long edge's count squared.
+        let divisions = |e: Vec3| (e.length() / spacing).ceil().max(1.0) as u32;
+        let (nb, nc) = (divisions(b - a), divisions(c - a));
+        for i in 1..nb {
+            for j in (1..nc).take_while(|j| i * nc + j * nb < nb * nc) {
+                let p = a + (b - a) * (i as f32 / nb as f32) + (c - a) * (j as f32 / nc as f32);
                 out.push(p, normal);
             }
         }
@@ -1085,10 +1139,17 @@ impl BoundarySet {
             .fold(Vec3::splat(f32::NEG_INFINITY), |m, b| m.max(b.max));
     }
 
-    /// Whether `p` is within h of some sample's bounds.
+    /// Whether `p` is within h of some body's sample bounds: the union of the bounds first,
+    /// then each body's (a particle between small bodies skips the 27 cell lookups).
     #[inline]
     fn near(&self, p: Vec3) -> bool {
-        !self.bodies.is_empty() && p.cmpge(self.min).all() && p.cmple(self.max).all()
+        !self.bodies.is_empty()
+            && p.cmpge(self.min).all()
+            && p.cmple(self.max).all()
+            && self
+                .bodies
+                .iter()
+                .any(|b| p.cmpge(b.min).all() && p.cmple(b.max).all())
     }
 
     /// Adds the bodies' share to a particle's wall terms: `D`, `∇D`, `∇²D` of the samples

@@ -50,11 +50,11 @@ fn read_csv(path: &Path) -> (String, Vec<Vec<String>>) {
 #[test]
 fn run_writes_frames_with_the_promised_headers_and_rows() {
     for (scene, particles, bodies) in [
-        ("assets/scenes/dam_break.ron", 2000, 0),
+        ("assets/validation/dam_break.ron", 2000, 0),
         // 4800 lattice points less the 32 the fixed post stands on (no particle starts
         // inside a body).
-        ("assets/scenes/crate.ron", 4768, 3),
-        ("assets/scenes/drop.ron", 3341, 0),
+        ("assets/validation/crate.ron", 4768, 3),
+        ("assets/validation/drop.ron", 3341, 0),
     ] {
         let dir = out_dir(Path::new(scene).file_stem().unwrap().to_str().unwrap());
         let out = tidepool(&[
@@ -140,7 +140,7 @@ fn run_writes_frames_with_the_promised_headers_and_rows() {
 fn set_overrides_reach_the_run() {
     let out = tidepool(&[
         "run",
-        "assets/scenes/dam_break.ron",
+        "assets/validation/dam_break.ron",
         "--seconds",
         "0.05",
         "--set",
@@ -160,8 +160,11 @@ fn set_overrides_reach_the_run() {
 
 #[test]
 fn check_accepts_the_shipped_scenes_and_refuses_malformed_ones_by_line() {
-    for s in std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes")).unwrap()
-    {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let shipped = ["assets/scenes", "assets/validation"]
+        .iter()
+        .flat_map(|d| std::fs::read_dir(root.join(d)).unwrap());
+    for s in shipped {
         let p = s.unwrap().path();
         let out = tidepool(&["check", p.to_str().unwrap()]);
         assert!(
@@ -199,10 +202,10 @@ fn every_subcommand_has_help_and_errors_are_one_line() {
         );
     }
     for args in [
-        &["run", "assets/scenes/dam_break.ron", "--seconds", "abc"][..],
-        &["run", "assets/scenes/dam_break.ron", "--seconds", "-1"],
-        &["run", "assets/scenes/dam_break.ron"],
-        &["run", "assets/scenes/nope.ron", "--seconds", "1"],
+        &["run", "assets/validation/dam_break.ron", "--seconds", "abc"][..],
+        &["run", "assets/validation/dam_break.ron", "--seconds", "-1"],
+        &["run", "assets/validation/dam_break.ron"],
+        &["run", "assets/validation/nope.ron", "--seconds", "1"],
         &[
             "run",
             "tests/scenes/bad/06_absurd_count.ron",
@@ -211,7 +214,7 @@ fn every_subcommand_has_help_and_errors_are_one_line() {
         ],
         &[
             "run",
-            "assets/scenes/dam_break.ron",
+            "assets/validation/dam_break.ron",
             "--seconds",
             "1",
             "--set",
@@ -219,13 +222,13 @@ fn every_subcommand_has_help_and_errors_are_one_line() {
         ],
         &[
             "run",
-            "assets/scenes/dam_break.ron",
+            "assets/validation/dam_break.ron",
             "--seconds",
             "1",
             "--every",
             "0",
         ],
-        &["run", "assets/scenes/dam_break.ron", "--bogus"],
+        &["run", "assets/validation/dam_break.ron", "--bogus"],
         &[
             "check",
             "tests/scenes/bad/07_syntax_missing_paren.ron",
@@ -233,7 +236,7 @@ fn every_subcommand_has_help_and_errors_are_one_line() {
         ],
         &["bench", "--ordering", "spiral"],
         &["bench", "--particles", "0"],
-        &["play", "assets/scenes/dam_break.ron"],
+        &["play", "assets/validation/dam_break.ron"],
         &["frobnicate"],
     ] {
         let out = tidepool(args);
@@ -251,7 +254,7 @@ fn run_with_surface_writes_a_closed_obj_and_a_ply_of_every_particle() {
     let dir = out_dir("surface");
     let out = tidepool(&[
         "run",
-        "assets/scenes/drop.ron",
+        "assets/validation/drop.ron",
         "--seconds",
         "0.1",
         "--every",
@@ -324,7 +327,7 @@ fn text_field<'a>(json: &'a str, key: &str) -> &'a str {
 fn run_reports_the_solver_its_steps_and_iterations() {
     let out = tidepool(&[
         "run",
-        "assets/scenes/dam_break.ron",
+        "assets/validation/dam_break.ron",
         "--seconds",
         "0.5",
         "--set",
@@ -379,7 +382,7 @@ fn a_run_that_blows_up_says_so() {
     // Müller's method at ten times its stable step.
     let out = tidepool(&[
         "run",
-        "assets/scenes/dam_break.ron",
+        "assets/validation/dam_break.ron",
         "--seconds",
         "0.5",
         "--set",

@@ -292,7 +292,7 @@ fn a_ball_thrown_at_20_m_per_s_into_a_sealed_mesh_tank_leaks_nothing() {
 
 #[test]
 fn water_rests_in_a_glass_with_walls_half_a_spacing_thick() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/glass.ron");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/validation/glass.ron");
     let s = scene::load_file(&path, &[]).unwrap();
     let glass_body = s.bodies.iter().find(|b| b.name == "glass").unwrap();
     let glass = glass_body.shape.to_shape().unwrap();

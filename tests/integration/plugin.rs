@@ -23,7 +23,7 @@ const TICK: f64 = 1.0 / 60.0;
 fn scene(name: &str) -> Scene {
     scene::load_file(
         &Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("assets/scenes")
+            .join("assets/validation")
             .join(name),
         &[],
     )
@@ -173,7 +173,7 @@ fn a_model_no_fluid_uses_runs_no_system() {
     // Pair forces and colour field off, no emitter: only gravity acts, and the neighbour,
     // density, force and emitter stages never run.
     let s = scene::load_file(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/dam_break.ron"),
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/validation/dam_break.ron"),
         &[
             "solver.models.pressure=false".into(),
             "solver.models.viscosity=false".into(),
@@ -402,7 +402,7 @@ fn scene_asset_app(root: &Path, watch: bool, path: &str) -> (App, Handle<SceneAs
 #[test]
 fn scene_files_load_through_the_asset_server() {
     let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
-    let (mut app, handle) = scene_asset_app(&assets, false, "scenes/drop.ron");
+    let (mut app, handle) = scene_asset_app(&assets, false, "validation/drop.ron");
     app.world_mut().spawn(FluidSceneRoot(handle));
     let mut particles = 0;
     for _ in 0..500 {
@@ -546,4 +546,65 @@ fn a_slow_scene_runs_in_slow_motion_instead_of_stalling() {
         t < 0.5 * 120.0 * TICK,
         "the fluid ran {t} s in 120 frames of slow motion"
     );
+}
+
+/// Every play scene (assets/scenes, what `tidepool play` and its panel offer) loads and runs
+/// one simulated second headless without a warning: no blow-up, no unconverged solve, every
+/// particle finite, inside its container and accounted for (initial + poured − drained),
+/// none faster than 5 m/s (nothing in these scenes falls more than 40 cm or is pushed).
+#[test]
+fn every_play_scene_runs_a_simulated_second_healthy() {
+    use tidepool::plugin::FluidReport;
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes");
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "ron"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 8, "only {} play scenes", files.len());
+    for file in &files {
+        let name = file.file_name().unwrap().to_string_lossy().into_owned();
+        let s = scene::load_file(file, &[]).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let (lo, hi) = (
+            Vec3::from_array(s.container.min),
+            Vec3::from_array(s.container.max),
+        );
+        let mut app = headless::app(&s, TICK).unwrap();
+        app.update();
+        let n0 = state(&mut app).len() as i64;
+        run_ticks(&mut app, 60);
+        let report = app.world().resource::<FluidReport>().clone();
+        assert!(
+            report.warnings.is_empty(),
+            "{name}: warnings {:?}",
+            report.warnings
+        );
+        let all = state(&mut app);
+        assert_eq!(
+            all.len() as i64,
+            n0 + report.emitted as i64 - report.drained as i64,
+            "{name}: {} particles, {n0} + {} poured − {} drained",
+            all.len(),
+            report.emitted,
+            report.drained
+        );
+        assert!(!all.is_empty(), "{name}: no water after a second");
+        for (_, id, x, v) in &all {
+            assert!(
+                x.is_finite() && x.cmpge(lo - 1e-4).all() && x.cmple(hi + 1e-4).all(),
+                "{name}: particle {id} at {x}, outside {lo} .. {hi}"
+            );
+            assert!(
+                v.length() < 5.0,
+                "{name}: particle {id} at {} m/s",
+                v.length()
+            );
+        }
+        assert!(
+            (report.time - 1.0).abs() < 0.02,
+            "{name}: {:.3} s simulated in 60 ticks",
+            report.time
+        );
+    }
 }

@@ -136,7 +136,7 @@ fn screenshots_dir() -> PathBuf {
 
 #[test]
 fn screenshots_of_every_mode_show_the_water_where_the_particles_are() {
-    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/resting_tank.ron");
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/validation/resting_tank.ron");
     // Seen from above at 45°, so the free surface (all that splats show) faces the camera.
     let camera = "camera=(position: (0.2, 1.05, 1.05), look_at: (0.2, 0.2, 0.2), fov_degrees: 45)";
     let scene = tidepool::scene::load_file(&file, &[camera.to_string()]).unwrap();
@@ -270,7 +270,7 @@ fn the_view_entities_follow_the_mode_and_the_fluids_without_a_gpu() {
     use tidepool::app::splat::SplatInstances;
     use tidepool::app::{FluidViewPlugin, SplatView, SurfaceView};
     use tidepool::plugin::{FluidState, SandboxPlugins, spawn_scene};
-    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/drop.ron");
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/validation/drop.ron");
     let scene = tidepool::scene::load_file(&file, &[]).unwrap();
     let mut app = App::new();
     app.add_plugins((

@@ -5,8 +5,10 @@
 use std::path::{Path, PathBuf};
 use tidepool::scene::{self, Origin, Scene};
 
+/// The validation and benchmark scenes (the play scenes are in assets/scenes, run by
+/// `plugin::every_play_scene_runs_a_simulated_second_healthy`).
 fn scenes_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/validation")
 }
 
 fn load(name: &str, overrides: &[&str]) -> Result<Scene, scene::SceneErrors> {

@@ -323,3 +323,313 @@ fn a_throw_spawns_the_chosen_body_at_the_chosen_velocity_and_it_enters_the_water
         }
     }
 }
+
+/// The grab tool (issue 11): a spring through rapier lifts a floating body out of the water,
+/// holds it at the target while held, and lets it fall back in when released.
+#[test]
+fn grab_lifts_a_body_out_of_the_water_and_drops_it_back() {
+    use tidepool::plugin::tools::{Grab, ThrowShape, Throwable, throw};
+    let mut app = pool();
+    app.init_resource::<Grab>();
+    let what = Throwable {
+        shape: ThrowShape::Box,
+        size: 0.06,
+        density: 600.0,
+        speed: 0.0,
+    };
+    let world = app.world_mut();
+    let e = throw(
+        &mut world.commands(),
+        &what,
+        Vec3::new(0.2, 0.14, 0.2),
+        Vec3::new(0.2, 0.0, 0.2),
+    );
+    world.flush();
+    for _ in 0..90 {
+        app.update();
+    }
+    let y = |app: &App| app.world().get::<Transform>(e).unwrap().translation.y;
+    let floating = y(&app);
+    assert!(
+        (0.07..0.12).contains(&floating),
+        "the 600 kg/m³ box floats at the 0.1 m surface, centre at {floating} m"
+    );
+    // Held by its centre 12 cm above the water for 1.5 s.
+    let target = Vec3::new(0.2, 0.22, 0.2);
+    *app.world_mut().resource_mut::<Grab>() = Grab {
+        body: Some(e),
+        anchor: Vec3::ZERO,
+        target,
+        ..Default::default()
+    };
+    for _ in 0..90 {
+        app.update();
+    }
+    let held = app.world().get::<Transform>(e).unwrap().translation;
+    assert!(
+        (held - target).length() < 0.02,
+        "held at {held}, the target is {target}: more than 2 cm off"
+    );
+    assert!(
+        held.y - 0.5 * what.size > 0.11,
+        "the box's bottom ({} m) should be out of the water (surface 0.1 m)",
+        held.y - 0.5 * what.size
+    );
+    app.world_mut().resource_mut::<Grab>().body = None;
+    for _ in 0..120 {
+        app.update();
+    }
+    let back = y(&app);
+    assert!(
+        (0.06..0.13).contains(&back),
+        "dropped, it should float again near the surface, centre at {back} m"
+    );
+    let f = fluid(&mut app);
+    assert!(
+        f.particles.position.iter().all(|p| p.is_finite()),
+        "the splash left non-finite particles"
+    );
+}
+
+/// Soak (issue 11): 10 000 scripted tool actions, drawn from a fixed pseudo-random sequence,
+/// over a minute of simulated time on the default scene (the pool): push, pull, stir, pour,
+/// drain, grab, throw, pause and single steps. Nothing panics, no particle becomes
+/// non-finite or leaves the container, and every particle is accounted for: the count is the
+/// initial one plus what was poured minus what was drained.
+#[test]
+fn soak_ten_thousand_tool_actions_on_the_pool_lose_nothing() {
+    use tidepool::plugin::tools::{Grab, ThrowShape, Throwable, throw};
+    use tidepool::plugin::{FluidClock, FluidReport, SceneBody};
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/pool.ron");
+    let s = scene::load_file(&path, &[]).expect("the pool loads");
+    let (lo, hi) = (
+        Vec3::from_array(s.container.min),
+        Vec3::from_array(s.container.max),
+    );
+    let mut app = headless::app(&s, TICK).expect("app");
+    app.init_resource::<FluidTool>().init_resource::<Grab>();
+    app.update();
+    let n0 = fluid(&mut app).len() as i64;
+    // xorshift64*: the same sequence every run.
+    let mut state = 0x9E37_79B9_7F4A_7C15_u64;
+    let mut next = move || {
+        state ^= state >> 12;
+        state ^= state << 25;
+        state ^= state >> 27;
+        state.wrapping_mul(0x2545_F491_4F6C_DD1D)
+    };
+    // Three actions a tick until all are done, ticks until a minute is simulated (a pause
+    // lasts at most five ticks).
+    let actions = 10_000_usize;
+    let (mut done, mut throws, mut paused_ticks, mut paused_run) = (0, 0, 0, 0);
+    let mut tick = 0;
+    while done < actions || app.world().resource::<FluidReport>().time < 60.0 {
+        tick += 1;
+        assert!(tick < 10_000, "the minute never ended");
+        for _ in 0..3.min(actions - done) {
+            done += 1;
+            let r = next();
+            let unit = |k: u32| ((r >> (8 * k)) & 0xff) as f32 / 255.0;
+            let point = lo + (hi - lo) * Vec3::new(unit(1), 0.3 * unit(2), unit(3));
+            let world = app.world_mut();
+            match r % 16 {
+                0..=2 => {
+                    *world.resource_mut::<FluidTool>() = FluidTool {
+                        action: [ToolAction::Push, ToolAction::Pull, ToolAction::Stir]
+                            [(r % 3) as usize],
+                        held: true,
+                        point,
+                        radius: 0.05 + 0.15 * unit(4),
+                        strength: 10.0 + 190.0 * unit(5),
+                    }
+                }
+                3 | 4 | 6 => {
+                    *world.resource_mut::<FluidTool>() = FluidTool {
+                        action: ToolAction::Pour,
+                        held: true,
+                        point: point.with_y(0.15),
+                        radius: 0.03 + 0.05 * unit(4),
+                        strength: 40.0,
+                    }
+                }
+                5 | 7 => {
+                    *world.resource_mut::<FluidTool>() = FluidTool {
+                        action: ToolAction::Drain,
+                        held: true,
+                        point,
+                        radius: 0.03 + 0.05 * unit(4),
+                        strength: 40.0,
+                    }
+                }
+                8..=10 => world.resource_mut::<FluidTool>().held = false,
+                11 => {
+                    let bodies: Vec<Entity> = world
+                        .query_filtered::<Entity, With<SceneBody>>()
+                        .iter(world)
+                        .collect();
+                    let mut g = world.resource_mut::<Grab>();
+                    g.body = bodies
+                        .get((r >> 40) as usize % bodies.len().max(1))
+                        .copied();
+                    g.target = point + Vec3::Y * 0.2;
+                }
+                12 => world.resource_mut::<Grab>().body = None,
+                13 if throws < 12 => {
+                    throws += 1;
+                    let what = Throwable {
+                        shape: [ThrowShape::Ball, ThrowShape::Box, ThrowShape::Capsule]
+                            [(r >> 20) as usize % 3],
+                        size: 0.04 + 0.06 * unit(4),
+                        density: 200.0 + 3000.0 * unit(5),
+                        speed: 8.0 * unit(6),
+                    };
+                    let from = (point + Vec3::Y * 0.2).min(hi - Vec3::splat(0.06));
+                    throw(&mut world.commands(), &what, from, point);
+                    world.flush();
+                }
+                14 => {
+                    let mut c = world.resource_mut::<FluidClock>();
+                    c.paused = !c.paused;
+                }
+                _ => world.resource_mut::<FluidClock>().step_once = true,
+            }
+        }
+        if app.world().resource::<FluidClock>().paused {
+            paused_ticks += 1;
+            paused_run += 1;
+            if paused_run > 5 {
+                app.world_mut().resource_mut::<FluidClock>().paused = false;
+                paused_run = 0;
+            }
+        }
+        app.update();
+        if tick % 60 == 59 {
+            let f = fluid(&mut app);
+            let report = app.world().resource::<FluidReport>().clone();
+            let expect = n0 + report.emitted as i64 - report.drained as i64;
+            assert_eq!(
+                f.len() as i64,
+                expect,
+                "tick {tick}: {} particles, but {n0} + {} poured − {} drained = {expect}",
+                f.len(),
+                report.emitted,
+                report.drained
+            );
+            for p in &f.particles.position {
+                assert!(p.is_finite(), "tick {tick}: a particle is not finite");
+                assert!(
+                    p.cmpge(lo - 1e-4).all() && p.cmple(hi + 1e-4).all(),
+                    "tick {tick}: particle {p} outside the container"
+                );
+            }
+            assert_eq!(report.nan_count, 0, "tick {tick}: non-finite particles");
+        }
+    }
+    assert_eq!(done, actions, "every action was taken");
+    let report = app.world().resource::<FluidReport>().clone();
+    assert!(
+        report.emitted > 0 && report.drained > 0 && throws > 0 && paused_ticks > 0,
+        "the script poured {}, drained {}, threw {throws}, paused {paused_ticks} ticks",
+        report.emitted,
+        report.drained
+    );
+    eprintln!(
+        "soak: {tick} ticks, {:.1} s, {} particles ({n0} + {} poured − {} drained), {throws} \
+         throws, {paused_ticks} paused ticks",
+        report.time,
+        fluid(&mut app).len(),
+        report.emitted,
+        report.drained
+    );
+}
+
+/// The boat scene (issue 11): the hull floats with its crates aboard, upright and with dry
+/// freeboard; heavy boxes thrown onto one side capsize it (its deck tilts past 60°) or swamp
+/// it (its rim goes under).
+#[test]
+fn the_boat_floats_upright_and_capsizes_when_loaded_on_one_side() {
+    use tidepool::plugin::SceneBody;
+    use tidepool::plugin::tools::{ThrowShape, Throwable, throw};
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/boat.ron");
+    let s = scene::load_file(&path, &[]).expect("the boat loads");
+    let mut app = headless::app(&s, TICK).expect("app");
+    for _ in 0..120 {
+        app.update();
+    }
+    let boat = {
+        let world = app.world_mut();
+        world
+            .query::<(Entity, &SceneBody)>()
+            .iter(world)
+            .find(|(_, b)| b.name == "boat")
+            .map(|(e, _)| e)
+            .expect("a body named boat")
+    };
+    let pose = |app: &App| *app.world().get::<Transform>(boat).unwrap();
+    let surface = |app: &mut App| {
+        // The water's level: the mean height of the top layer's particles away from the boat.
+        let f = fluid(app);
+        let x = pose(app).translation.x;
+        let mut ys: Vec<f32> = f
+            .particles
+            .position
+            .iter()
+            .filter(|p| (p.x - x).abs() > 0.2)
+            .map(|p| p.y)
+            .collect();
+        ys.sort_by(f32::total_cmp);
+        let top = &ys[ys.len() * 9 / 10..];
+        top.iter().sum::<f32>() / top.len() as f32 + 0.5 * 0.03
+    };
+    let (t, level) = (pose(&app), surface(&mut app));
+    let rim = t.translation.y + 0.04; // inner half height 0.04 above the centre
+    let tilt = |t: &Transform| (t.rotation * Vec3::Y).angle_between(Vec3::Y).to_degrees();
+    assert!(
+        tilt(&t) < 15.0,
+        "afloat, the boat lists {:.0}° (more than 15°)",
+        tilt(&t)
+    );
+    assert!(
+        rim - level > 0.02,
+        "the rim ({rim:.3} m) should be 2 cm or more above the water ({level:.3} m)"
+    );
+    assert!(
+        t.translation.y - 0.052 < level,
+        "the hull's bottom ({:.3} m) should be in the water ({level:.3} m)",
+        t.translation.y - 0.052
+    );
+    // Four 5 cm stones of 3000 kg/m³ (0.375 kg each, the boat is 0.6 kg) dropped on its +x
+    // side.
+    for k in 0..4 {
+        let what = Throwable {
+            shape: ThrowShape::Box,
+            size: 0.05,
+            density: 3000.0,
+            speed: 0.5,
+        };
+        let side = t.translation + t.rotation * Vec3::new(0.08, 0.0, -0.04 + 0.03 * k as f32);
+        let world = app.world_mut();
+        throw(&mut world.commands(), &what, side + Vec3::Y * 0.12, side);
+        world.flush();
+        for _ in 0..10 {
+            app.update();
+        }
+    }
+    for _ in 0..180 {
+        app.update();
+    }
+    let (t2, level2) = (pose(&app), surface(&mut app));
+    let rim2 = t2.translation.y + (t2.rotation * Vec3::Y).y * 0.04;
+    eprintln!(
+        "boat: afloat tilt {:.1}°, rim {rim:.3} m, water {level:.3} m; loaded tilt {:.1}°, rim \
+         {rim2:.3} m, water {level2:.3} m",
+        tilt(&t),
+        tilt(&t2)
+    );
+    assert!(
+        tilt(&t2) > 60.0 || rim2 < level2,
+        "loaded on one side the boat should capsize or swamp: tilt {:.0}°, rim {rim2:.3} m, \
+         water {level2:.3} m",
+        tilt(&t2)
+    );
+}
