@@ -1,7 +1,7 @@
 //! The stage around the fluid: sun with shadows, sky light, a floor under each container, the
 //! container's frame, and every rigid body drawn with its collider's shape.
 
-use crate::plugin::{ContainerWall, FluidContainer, shape_of};
+use crate::plugin::{ContainerWall, FluidContainer, FluidShape, shape_of};
 use crate::sph::{BoxContainer, Shape};
 use bevy::light::GlobalAmbientLight;
 use bevy::prelude::*;
@@ -169,7 +169,12 @@ pub fn shape_mesh(shape: &Shape) -> Mesh {
 type NewBodies<'w, 's> = Query<
     'w,
     's,
-    (Entity, &'static Collider, Option<&'static RigidBody>),
+    (
+        Entity,
+        &'static Collider,
+        Option<&'static RigidBody>,
+        Option<&'static FluidShape>,
+    ),
     (Without<BodyView>, Without<ContainerWall>, Without<Mesh3d>),
 >;
 
@@ -179,10 +184,12 @@ fn attach_body_views(
     mut meshes: ResMut<Assets<Mesh>>,
     mut materials: ResMut<Assets<StandardMaterial>>,
 ) {
-    for (e, collider, body) in &bodies {
+    for (e, collider, body, own) in &bodies {
         let mut entity = commands.entity(e);
         entity.insert(BodyView);
-        let shape = match shape_of(collider) {
+        // The shape the water meets where it is not the collider's own (a hull's mesh).
+        let found = own.map_or_else(|| shape_of(collider), |s| Ok(s.0.clone()));
+        let shape = match found {
             Ok(s) => s,
             Err(why) => {
                 warn!("body {e}: not drawn ({why})");
