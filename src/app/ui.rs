@@ -72,6 +72,7 @@ impl Plugin for SandboxAppPlugin {
                     export.run_if(export_requested),
                     reset.run_if(reset_requested),
                     open_picked_scene.run_if(scene_picked),
+                    open_typed_file.run_if(open_requested),
                 )
                     .chain(),
             )
@@ -548,6 +549,12 @@ pub struct SceneFiles {
     pub names: Vec<String>,
     /// The one picked in the panel, to open next.
     pub picked: Option<String>,
+    /// The path typed into the panel's "open file" field.
+    pub open_path: String,
+    /// Set by the panel's Open button: load `open_path` next.
+    pub open_requested: bool,
+    /// Why the last Open failed (the file's first error, with line and field).
+    pub open_error: Option<String>,
 }
 
 impl SceneFiles {
@@ -565,13 +572,45 @@ impl SceneFiles {
         Self {
             dir,
             names,
-            picked: None,
+            ..Default::default()
         }
     }
 }
 
 fn scene_picked(files: Option<Res<SceneFiles>>) -> bool {
     files.is_some_and(|f| f.picked.is_some())
+}
+
+fn open_requested(files: Option<Res<SceneFiles>>) -> bool {
+    files.is_some_and(|f| f.open_requested)
+}
+
+/// Opens the file typed into the panel (any path, not only the asset folder): loaded and
+/// checked here, spawned in place of the running scene; a file with errors keeps the running
+/// scene and the panel shows the first error (file:line:column, field). No hot reload for it.
+fn open_typed_file(world: &mut World) {
+    let path = {
+        let mut files = world.resource_mut::<SceneFiles>();
+        files.open_requested = false;
+        PathBuf::from(files.open_path.trim())
+    };
+    let result = crate::scene::load_file(&path, &[])
+        .map_err(|e| e.to_string())
+        .and_then(|scene| {
+            let roots: Vec<Entity> = world
+                .query_filtered::<Entity, With<FluidSceneRoot>>()
+                .iter(world)
+                .collect();
+            for e in roots {
+                world.despawn(e);
+            }
+            crate::plugin::spawn_scene(world, &scene)
+        });
+    let error = result.err();
+    if let Some(e) = &error {
+        bevy::log::error!("open {}: {e}", path.display());
+    }
+    world.resource_mut::<SceneFiles>().open_error = error;
 }
 
 /// Opens the picked scene file through the asset server (hot reload included): the old
@@ -823,6 +862,19 @@ fn panel(
                     }
                     if picked.is_some() {
                         files.picked = picked;
+                    }
+                    ui.horizontal(|ui| {
+                        ui.add(
+                            egui::TextEdit::singleline(&mut files.open_path)
+                                .hint_text("path/to/scene.ron")
+                                .desired_width(200.0),
+                        );
+                        if ui.button("Open file").clicked() && !files.open_path.trim().is_empty() {
+                            files.open_requested = true;
+                        }
+                    });
+                    if let Some(e) = &files.open_error {
+                        ui.colored_label(egui::Color32::from_rgb(230, 120, 60), e);
                     }
                 });
                 ui.separator();

@@ -297,9 +297,14 @@ fn ensure_samples(
     }
 }
 
+/// What a fluid's boundary set holds: per body, its entity, samples, pose and kind.
+type Posed = Vec<(Entity, Arc<RigidBoundary>, BodyMotion, BodyKind)>;
+
 /// [`super::FluidSystems::Pose`]: each fluid's solver gets the bodies near it, posed for this
 /// substep (a body whose samples are farther than the fluid's h plus a step's travel from
-/// every particle is left out: it costs the step nothing).
+/// every particle is left out: it costs the step nothing). A fluid whose bodies are the same,
+/// with the same samples and the same motion, as in its last substep (fixed colliders, bodies
+/// at rest) keeps its set as it is, grid included.
 pub(crate) fn pose_bodies(
     mut fluids: Query<(
         Entity,
@@ -309,46 +314,62 @@ pub(crate) fn pose_bodies(
     )>,
     bodies: Query<(Entity, &FluidBoundary)>,
     mut coupled: ResMut<CoupledBodies>,
+    mut last: Local<HashMap<Entity, Posed>>,
 ) {
     for (fe, state, mut w, ignore) in &mut fluids {
-        let set = w.0.bodies_mut();
-        set.clear();
-        let order = coupled.0.entry(fe).or_default();
-        order.clear();
-        if ignore.is_some() || state.0.is_empty() {
-            continue;
-        }
-        let p = &state.0.particles;
-        let (lo, hi) = p.position.iter().zip(&p.velocity_half).fold(
-            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-            |(lo, hi), (x, v)| {
-                let next = *x + *v * state.0.params().dt;
-                (lo.min(*x).min(next), hi.max(*x).max(next))
-            },
-        );
-        let h = state.0.kernels().h;
-        // Dynamic bodies first: the safety net resolves in this order, so a particle caught
-        // between a moving body and a fixed wall ends on the wall's side.
-        for pass in [BodyKind::Dynamic, BodyKind::Driven] {
-            for (be, b) in &bodies {
-                if b.kind != pass {
-                    continue;
-                }
-                if let Some((_, rb)) = b.samples.iter().find(|(f, _)| *f == fe) {
-                    let (blo, bhi) = rb.bounds(&b.motion, h);
-                    if blo.cmpgt(hi).any() || bhi.cmplt(lo).any() {
+        let mut want: Posed = Vec::new();
+        if ignore.is_none() && !state.0.is_empty() {
+            let p = &state.0.particles;
+            let (lo, hi) = p.position.iter().zip(&p.velocity_half).fold(
+                (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+                |(lo, hi), (x, v)| {
+                    let next = *x + *v * state.0.params().dt;
+                    (lo.min(*x).min(next), hi.max(*x).max(next))
+                },
+            );
+            let h = state.0.kernels().h;
+            // Dynamic bodies first: the safety net resolves in this order, so a particle
+            // caught between a moving body and a fixed wall ends on the wall's side.
+            for pass in [BodyKind::Dynamic, BodyKind::Driven] {
+                for (be, b) in &bodies {
+                    if b.kind != pass {
                         continue;
                     }
-                    match pass {
-                        BodyKind::Dynamic => set.add(rb, b.motion),
-                        BodyKind::Driven => set.add_driven(rb, b.motion),
-                    };
-                    order.push(be);
+                    if let Some((_, rb)) = b.samples.iter().find(|(f, _)| *f == fe) {
+                        let (blo, bhi) = rb.bounds(&b.motion, h);
+                        if blo.cmpgt(hi).any() || bhi.cmplt(lo).any() {
+                            continue;
+                        }
+                        want.push((be, rb.clone(), b.motion, b.kind));
+                    }
                 }
             }
         }
+        let same = last.get(&fe).is_some_and(|had| {
+            had.len() == want.len()
+                && had
+                    .iter()
+                    .zip(&want)
+                    .all(|(a, b)| a.0 == b.0 && Arc::ptr_eq(&a.1, &b.1) && a.2 == b.2 && a.3 == b.3)
+        });
+        let order = coupled.0.entry(fe).or_default();
+        if same && order.len() == want.len() {
+            continue;
+        }
+        let set = w.0.bodies_mut();
+        set.clear();
+        order.clear();
+        for (be, rb, motion, kind) in &want {
+            match kind {
+                BodyKind::Dynamic => set.add(rb, *motion),
+                BodyKind::Driven => set.add_driven(rb, *motion),
+            };
+            order.push(*be);
+        }
+        last.insert(fe, want);
     }
     coupled.0.retain(|f, _| fluids.contains(*f));
+    last.retain(|f, _| fluids.contains(*f));
 }
 
 /// [`super::FluidSystems::Coupling`]: the forces the fluids exerted in this substep go into

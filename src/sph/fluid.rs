@@ -10,7 +10,9 @@ use std::fmt;
 /// [`FluidParams::parallel`] says: a parallel pass costs ~15-20 µs of dispatch and wake-up on
 /// this 2-core machine (measured: 23 µs for 2744 trivial writes against 5 µs serial), and a
 /// step has 10-50 of them. Measured on a resting tank (Müller, dt 1 ms): one thread is as
-/// fast or faster at 216 and 512 particles, even at 1000, and 10-40 % slower at 1728.
+/// fast or faster at 216 and 512 particles, even at 1000, and 10-40 % slower at 1728. The
+/// solver counts rigid-body boundary samples with the particles (a pool of 780 particles with
+/// four floating bodies ran 1.2 × real time on one thread).
 pub const PARALLEL_MIN_PARTICLES: usize = 1000;
 
 /// The most particles one fluid may hold (≈ 6 GB of state and neighbour lists): more is

@@ -165,7 +165,10 @@ impl Solver {
     pub fn neighbours(&mut self, fluid: &mut Fluid) {
         self.last = StageTimings::default();
         self.density_done = false;
-        self.threads = fluid.threads();
+        // Boundary samples cost a pass about what particles do (their own neighbour loops in
+        // the reaction gather, and the particles near them loop over them): they count.
+        self.threads = fluid.params().parallel
+            && fluid.len() + self.bodies.sample_count() >= super::fluid::PARALLEL_MIN_PARTICLES;
         let params = fluid.params();
         if !params.models.needs_density() {
             return;
