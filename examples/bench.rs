@@ -1,19 +1,33 @@
 //! The core's benchmarks of `tidepool bench trade` and `tidepool bench models`, without
 //! building Bevy: `cargo run --release --no-default-features --example bench -- trade
-//! [--quick] [--out DIR]` or `... -- models [--particles N] [--steps K]`.
+//! [--quick] [--out DIR] [--realtime]` or `... -- models [--particles N] [--steps K]`.
 
-fn main() {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let result = match args.first().map(String::as_str) {
-        Some("trade") => tidepool::bench::trade::main(&args[1..]),
-        Some("models") => tidepool::bench::models::main(&args[1..]),
-        _ => Err(
-            "usage: bench trade [--quick] [--out DIR] | bench models [--particles N] [--steps K]"
-                .into(),
-        ),
+#[path = "../src/cli/bench_args.rs"]
+mod bench_args;
+
+use bench_args::{ModelsArgs, TradeArgs};
+use clap::Parser;
+
+/// The core's benchmark sweeps (the same flags as `tidepool bench trade|models`).
+#[derive(Parser)]
+#[command(name = "bench")]
+enum Sweep {
+    /// Every pressure solver over a sweep of its knobs: DIR/trade.csv, DIR/trade.svg.
+    Trade(TradeArgs),
+    /// What each model costs on a dam break.
+    Models(ModelsArgs),
+}
+
+fn main() -> std::process::ExitCode {
+    let result = match Sweep::parse() {
+        Sweep::Trade(t) => tidepool::bench::trade::report(&t.options()),
+        Sweep::Models(m) => tidepool::bench::models::report(m.particles as usize, m.steps as usize),
     };
-    if let Err(e) = result {
-        eprintln!("bench: {e}");
-        std::process::exit(2);
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: bench: {e}");
+            std::process::ExitCode::FAILURE
+        }
     }
 }

@@ -1,15 +1,14 @@
 //! Headless runs of a scene: a Bevy `App` with `MinimalPlugins` and the sandbox's own plugins
-//! ([`SandboxPlugins`]), no window and no GPU, stepped tick by tick under
+//! (`SandboxPlugins`), no window and no GPU, stepped tick by tick under
 //! `TimeUpdateStrategy::ManualDuration` (so two runs are identical). Used by `tidepool run`,
 //! `tidepool bench` and the tests; writes the CSV frames and the JSON summary.
 
-use crate::plugin::{FluidClock, FluidReport, FluidState, SandboxPlugins, SceneBody, spawn_scene};
+use crate::plugin::{FluidClock, FluidReport, FluidState, SceneBody, SpawnError, spawn_scene};
 use crate::scene::Scene;
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
-use bevy_rapier3d::prelude::Velocity;
-use std::fmt::Write as _;
-use std::io::{BufWriter, IsTerminal, Write};
+use serde::Serialize;
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 use web_time::Instant;
@@ -17,12 +16,64 @@ use web_time::Instant;
 /// The tick of headless runs: 60 Hz, as the window's fixed schedule.
 pub const DEFAULT_TICK: f64 = 1.0 / 60.0;
 
-/// A headless app with `MinimalPlugins`, `TransformPlugin` and [`SandboxPlugins`], ticking
-/// by exactly `tick` seconds per `update()`, with `scene` spawned.
-pub fn app(scene: &Scene, tick: f64) -> Result<App, String> {
+/// Why a headless run stopped before it began or while writing its frames.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// A run length or frame interval that is not a number of seconds.
+    #[error("the run's {what} must be {expected}, got {got}")]
+    Seconds {
+        /// Which one (length, frame interval).
+        what: &'static str,
+        /// What it must be.
+        expected: &'static str,
+        /// What it was.
+        got: f64,
+    },
+    /// The scene did not spawn.
+    #[error(transparent)]
+    Spawn(#[from] SpawnError),
+    /// A frame file or folder could not be written.
+    #[error("cannot write {}: {source}", path.display())]
+    Write {
+        /// The file or folder.
+        path: PathBuf,
+        /// The system's reason.
+        source: std::io::Error,
+    },
+}
+
+/// Where a headless run is, for a progress display: handed to the callback of [`run_with`]
+/// after every tick.
+#[derive(Clone, Copy, Debug)]
+pub struct Progress<'a> {
+    /// Simulated seconds so far.
+    pub time: f64,
+    /// Simulated seconds the run goes to.
+    pub end: f64,
+    /// SPH steps so far.
+    pub steps: u64,
+    /// Wall-clock seconds so far.
+    pub wall: f64,
+    /// The warnings this tick raised (blow-up, Courant, ...), as in [`Summary::warnings`]'s
+    /// run log: `t = … s: message`.
+    pub new_warnings: &'a [String],
+}
+
+/// A headless app with `MinimalPlugins`, `TransformPlugin` and the sandbox's plugins
+/// ([`crate::plugin::SandboxPlugins`] with the `rapier` feature, else [`crate::plugin::FluidPlugin`] and
+/// [`crate::plugin::FluidScenePlugin`]), ticking by exactly `tick` seconds per `update()`, with
+/// `scene` spawned.
+pub fn app(scene: &Scene, tick: f64) -> Result<App, SpawnError> {
     let mut app = App::new();
     let tick = Duration::from_secs_f64(tick);
-    app.add_plugins((MinimalPlugins, TransformPlugin, SandboxPlugins))
+    #[cfg(feature = "rapier")]
+    let plugins = crate::plugin::SandboxPlugins;
+    #[cfg(not(feature = "rapier"))]
+    let plugins = (
+        crate::plugin::FluidPlugin::default(),
+        crate::plugin::FluidScenePlugin,
+    );
+    app.add_plugins((MinimalPlugins, TransformPlugin, plugins))
         .insert_resource(TimeUpdateStrategy::ManualDuration(tick))
         .insert_resource(Time::<Fixed>::from_duration(tick));
     app.finish();
@@ -40,15 +91,14 @@ pub struct RunOptions {
     pub out: Option<PathBuf>,
     /// Simulated seconds between frames (default 0.1).
     pub every: Option<f64>,
-    /// Draw a progress bar on stderr (simulated time, steps/s, ETA), if it is a terminal.
-    pub progress: bool,
     /// With each frame, also write the fluids' surface (`surface_KKKKK.obj`, marching cubes
     /// at h/2) and the particles as PLY (`particles_KKKKK.ply`).
     pub surface: bool,
 }
 
-/// The summary `tidepool run` prints as JSON.
-#[derive(Clone, Debug, Default, PartialEq)]
+/// The summary `tidepool run` prints as JSON ([`Summary::to_json`]: these fields in this
+/// order, `stage_ms` as an object of the five stages).
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct Summary {
     /// The scene's name.
     pub scene: String,
@@ -82,6 +132,7 @@ pub struct Summary {
     pub frames: usize,
     /// Stage times over the run in milliseconds: neighbours, density, forces, pressure,
     /// integrate.
+    #[serde(serialize_with = "stages")]
     pub stage_ms: [f64; 5],
     /// The pressure method(s) (`solver.method`).
     pub solver: String,
@@ -98,56 +149,49 @@ pub struct Summary {
     pub warnings: Vec<String>,
 }
 
-/// `s` as a JSON string literal.
-fn json_string(s: &str) -> String {
-    let mut out = String::from("\"");
-    for c in s.chars() {
-        match c {
-            '"' => out.push_str("\\\""),
-            '\\' => out.push_str("\\\\"),
-            c if (c as u32) < 0x20 => {
-                let _ = write!(out, "\\u{:04x}", c as u32);
-            }
-            c => out.push(c),
-        }
+/// `stage_ms` as `{"neighbours": .., "density": .., "forces": .., "pressure": .., "integrate": ..}`.
+fn stages<S: serde::Serializer>(ms: &[f64; 5], s: S) -> Result<S::Ok, S::Error> {
+    use serde::ser::SerializeMap;
+    let mut m = s.serialize_map(Some(5))?;
+    for (name, v) in ["neighbours", "density", "forces", "pressure", "integrate"]
+        .iter()
+        .zip(ms)
+    {
+        m.serialize_entry(name, &round(*v, 1))?;
     }
-    out.push('"');
-    out
+    m.end()
+}
+
+/// `v` rounded to `digits` decimals (the JSON carries no more than the measurement holds).
+fn round(v: f64, digits: i32) -> f64 {
+    let f = 10f64.powi(digits);
+    if v.is_finite() {
+        (v * f).round() / f
+    } else {
+        v
+    }
 }
 
 impl Summary {
-    /// One JSON object on one line.
+    /// One JSON object on one line (serde_json; times rounded to µs, wall clock to ms, errors
+    /// to 1e-4 %).
     pub fn to_json(&self) -> String {
-        let name = json_string(&self.scene);
-        let warnings: Vec<String> = self.warnings.iter().map(|w| json_string(w)).collect();
-        format!(
-            "{{\"scene\":{name},\"fluids\":{},\"bodies\":{},\"particles\":{},\"steps\":{},\"sim_seconds\":{:.6},\"wall_seconds\":{:.3},\"particle_steps_per_second\":{:.0},\"density_error_mean_pct\":{:.4},\"density_error_max_pct\":{:.4},\"emitted\":{},\"drained\":{},\"particles_outside\":{},\"nan_count\":{},\"frames\":{},\"stage_ms\":{{\"neighbours\":{:.1},\"density\":{:.1},\"forces\":{:.1},\"pressure\":{:.1},\"integrate\":{:.1}}},\"solver\":{},\"dt_min\":{:.6},\"dt_mean\":{:.6},\"dt_max\":{:.6},\"iterations_mean\":{:.2},\"warnings\":[{}]}}",
-            self.fluids,
-            self.bodies,
-            self.particles,
-            self.steps,
-            self.sim_seconds,
-            self.wall_seconds,
-            self.particle_steps_per_second,
-            self.density_error_mean_pct,
-            self.density_error_max_pct,
-            self.emitted,
-            self.drained,
-            self.particles_outside,
-            self.nan_count,
-            self.frames,
-            self.stage_ms[0],
-            self.stage_ms[1],
-            self.stage_ms[2],
-            self.stage_ms[3],
-            self.stage_ms[4],
-            json_string(&self.solver),
-            self.dt_min,
-            self.dt_mean,
-            self.dt_max,
-            self.iterations_mean,
-            warnings.join(","),
-        )
+        let mut r = self.clone();
+        for (v, d) in [
+            (&mut r.sim_seconds, 6),
+            (&mut r.wall_seconds, 3),
+            (&mut r.particle_steps_per_second, 0),
+            (&mut r.density_error_mean_pct, 4),
+            (&mut r.density_error_max_pct, 4),
+            (&mut r.dt_min, 6),
+            (&mut r.dt_mean, 6),
+            (&mut r.dt_max, 6),
+            (&mut r.iterations_mean, 2),
+        ] {
+            *v = round(*v, d);
+        }
+        // A summary of plain numbers and strings always serialises; NaN becomes null.
+        serde_json::to_string(&r).unwrap_or_default()
     }
 }
 
@@ -177,12 +221,8 @@ pub fn write_bodies(world: &mut World, path: &Path) -> std::io::Result<usize> {
     let mut w = BufWriter::new(std::fs::File::create(path)?);
     writeln!(w, "name,x,y,z,qx,qy,qz,qw,vx,vy,vz,wx,wy,wz")?;
     let mut rows = 0;
-    for (b, t, v) in world
-        .query::<(&SceneBody, &Transform, Option<&Velocity>)>()
-        .iter(world)
-    {
+    for (b, t, (lv, av)) in body_states(world) {
         let (x, q) = (t.translation, t.rotation);
-        let (lv, av) = v.map_or((Vec3::ZERO, Vec3::ZERO), |v| (v.linear, v.angular));
         // Names are the scene's: quote them if they hold a comma or quote.
         let name = if b.name.contains([',', '"', '\n']) {
             format!("\"{}\"", b.name.replace('"', "\"\""))
@@ -198,6 +238,30 @@ pub fn write_bodies(world: &mut World, path: &Path) -> std::io::Result<usize> {
     }
     w.flush()?;
     Ok(rows)
+}
+
+/// Each scene body with its pose and (linear, angular) velocity.
+fn body_states(world: &mut World) -> Vec<(SceneBody, Transform, (Vec3, Vec3))> {
+    #[cfg(feature = "rapier")]
+    let rows = world
+        .query::<(
+            &SceneBody,
+            &Transform,
+            Option<&bevy_rapier3d::prelude::Velocity>,
+        )>()
+        .iter(world)
+        .map(|(b, t, v)| {
+            let v = v.map_or((Vec3::ZERO, Vec3::ZERO), |v| (v.linear, v.angular));
+            (b.clone(), *t, v)
+        })
+        .collect();
+    #[cfg(not(feature = "rapier"))]
+    let rows = world
+        .query::<(&SceneBody, &Transform)>()
+        .iter(world)
+        .map(|(b, t)| (b.clone(), *t, (Vec3::ZERO, Vec3::ZERO)))
+        .collect();
+    rows
 }
 
 struct Frames {
@@ -259,13 +323,15 @@ pub fn write_surface(
 }
 
 impl Frames {
-    fn write(&mut self, world: &mut World, t: f64) -> Result<(), String> {
+    fn write(&mut self, world: &mut World, t: f64) -> Result<(), RunError> {
         if self.last_time == Some(t) {
             return Ok(());
         }
         let k = self.count;
-        let err =
-            |e: std::io::Error| format!("cannot write frame {k} to {}: {e}", self.dir.display());
+        let err = |source| RunError::Write {
+            path: self.dir.clone(),
+            source,
+        };
         write_particles(world, &self.dir.join(format!("particles_{k:05}.csv"))).map_err(err)?;
         write_bodies(world, &self.dir.join(format!("bodies_{k:05}.csv"))).map_err(err)?;
         if let Some((meshers, mesh)) = &mut self.surface {
@@ -290,29 +356,45 @@ impl Frames {
 }
 
 /// Runs `scene` headless for `options.seconds` simulated seconds.
-pub fn run(scene: &Scene, options: &RunOptions) -> Result<Summary, String> {
+pub fn run(scene: &Scene, options: &RunOptions) -> Result<Summary, RunError> {
+    run_with(scene, options, |_| {})
+}
+
+/// [`run`], calling `progress` after every tick (the command line draws its progress bar
+/// with it, and prints each warning as it is raised).
+pub fn run_with(
+    scene: &Scene,
+    options: &RunOptions,
+    mut progress: impl FnMut(Progress<'_>),
+) -> Result<Summary, RunError> {
     let every = options.every.unwrap_or(0.1);
     if !(every.is_finite() && every > 0.0) {
-        return Err(format!(
-            "--every must be a number of seconds > 0, got {every}"
-        ));
+        return Err(RunError::Seconds {
+            what: "frame interval",
+            expected: "a number of seconds > 0",
+            got: every,
+        });
     }
     if !(options.seconds.is_finite() && options.seconds >= 0.0) {
-        return Err(format!(
-            "--seconds must be a finite number >= 0, got {}",
-            options.seconds
-        ));
+        return Err(RunError::Seconds {
+            what: "length",
+            expected: "a finite number of seconds >= 0",
+            got: options.seconds,
+        });
     }
     let tick = DEFAULT_TICK.min(every);
     let mut app = app(scene, tick)?;
     let mut frames = match &options.out {
         Some(dir) => {
-            std::fs::create_dir_all(dir)
-                .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
-            let index = std::fs::File::create(dir.join("frames.csv"))
-                .map_err(|e| format!("cannot write {}: {e}", dir.join("frames.csv").display()))?;
+            let at = |path: &Path| {
+                let path = path.to_path_buf();
+                move |source| RunError::Write { path, source }
+            };
+            std::fs::create_dir_all(dir).map_err(at(dir))?;
+            let csv = dir.join("frames.csv");
+            let index = std::fs::File::create(&csv).map_err(at(&csv))?;
             let mut index = BufWriter::new(index);
-            writeln!(index, "k,t").map_err(|e| e.to_string())?;
+            writeln!(index, "k,t").map_err(at(&csv))?;
             Some(Frames {
                 dir: dir.clone(),
                 index: Some(index),
@@ -330,8 +412,6 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<Summary, String> {
     }
     let mut next_frame = every;
     let start = Instant::now();
-    let mut last_progress = start;
-    let draw = options.progress && std::io::stderr().is_terminal();
     let mut warned = 0;
     // A tick never overshoots by more than half a step, so stop within half a tick.
     while app.world().resource::<FluidClock>().target + 0.5 * tick < options.seconds {
@@ -346,24 +426,17 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<Summary, String> {
             }
         }
         let report = app.world().resource::<FluidReport>();
-        if report.warnings.len() > warned {
-            if draw {
-                eprintln!();
-            }
-            for w in &report.warnings[warned..] {
-                eprintln!("warning: {w}");
-            }
-            warned = report.warnings.len();
-        }
-        if draw && last_progress.elapsed().as_secs_f64() > 0.25 {
-            last_progress = Instant::now();
-            progress(&app, t, options.seconds, start.elapsed().as_secs_f64());
-        }
+        let new_warnings = &report.warnings[warned.min(report.warnings.len())..];
+        progress(Progress {
+            time: t,
+            end: options.seconds,
+            steps: report.steps,
+            wall: start.elapsed().as_secs_f64(),
+            new_warnings,
+        });
+        warned = report.warnings.len();
     }
     let wall = start.elapsed().as_secs_f64();
-    if draw {
-        eprintln!();
-    }
     let t = app.world().resource::<FluidClock>().time;
     if let Some(f) = &mut frames {
         f.write(app.world_mut(), t)?;
@@ -427,22 +500,4 @@ pub fn run(scene: &Scene, options: &RunOptions) -> Result<Summary, String> {
             .map(|(w, n)| format!("{}: {w} (in {n} checks)", w.kind.name()))
             .collect(),
     })
-}
-
-fn progress(app: &App, t: f64, end: f64, wall: f64) {
-    let r = app.world().resource::<FluidReport>();
-    let frac = (t / end.max(1e-12)).clamp(0.0, 1.0);
-    let width = 30;
-    let filled = (frac * width as f64).round() as usize;
-    let steps_per_s = r.steps as f64 / wall.max(1e-9);
-    let eta = if frac > 0.0 {
-        wall * (1.0 - frac) / frac
-    } else {
-        f64::NAN
-    };
-    eprint!(
-        "\r[{}{}] t = {t:.3}/{end:.3} s  {steps_per_s:.0} steps/s  ETA {eta:.0} s   ",
-        "#".repeat(filled),
-        ".".repeat(width - filled)
-    );
 }

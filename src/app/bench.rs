@@ -30,7 +30,7 @@ fn median(mut t: Vec<Duration>) -> Duration {
 }
 
 /// Times `frames` frames of each mode on a dam break of about `n` particles.
-pub fn render(n: usize, frames: usize) -> Result<RenderRow, Box<dyn std::error::Error>> {
+pub fn render(n: usize, frames: usize) -> Result<RenderRow, crate::bench::BenchError> {
     let frames = frames.max(1);
     let mut s = scenario::dam_break(FluidParams::water(), n)?;
     let mut solver = Solver::new();

@@ -5,7 +5,9 @@
 //! `tidepool shot`.
 
 use super::{ColourMode, FluidViewPlugin, RenderMode, StagePlugin, ViewSettings, scene_camera};
-use crate::plugin::{FluidClock, FluidContainer, FluidState, SandboxPlugins, spawn_scene};
+use crate::plugin::{
+    FluidClock, FluidContainer, FluidState, SandboxPlugins, SpawnError, spawn_scene,
+};
 use crate::scene::Scene;
 use bevy::app::PluginsState;
 use bevy::camera::RenderTarget;
@@ -142,10 +144,40 @@ impl Shot {
     }
 }
 
+/// Why an offscreen screenshot failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ShotError {
+    /// Bevy found no GPU adapter.
+    #[error(
+        "no renderer: Bevy found no GPU adapter (on a machine without a GPU, install Mesa's lavapipe: apt-get install mesa-vulkan-drivers)"
+    )]
+    NoRenderer,
+    /// The scene did not spawn.
+    #[error(transparent)]
+    Spawn(#[from] SpawnError),
+    /// The renderer did not deliver a picture.
+    #[error("{0}")]
+    Render(&'static str),
+    /// The camera sees no particle.
+    #[error("no particle is in view")]
+    NothingInView,
+    /// The camera entity is missing.
+    #[error("the camera: {0}")]
+    Camera(String),
+    /// A PNG could not be written.
+    #[error("cannot write {}: {reason}", path.display())]
+    Write {
+        /// The file or folder.
+        path: std::path::PathBuf,
+        /// Why.
+        reason: String,
+    },
+}
+
 /// Renders `scene` offscreen: steps it `options.seconds`, pauses it, then one picture per
 /// mode. Errors: no GPU adapter (on a machine without one, install Mesa's lavapipe:
 /// `mesa-vulkan-drivers`), a scene that does not spawn, a picture that never came.
-pub fn render(scene: &Scene, options: &ShotOptions) -> Result<Vec<Shot>, String> {
+pub fn render(scene: &Scene, options: &ShotOptions) -> Result<Vec<Shot>, ShotError> {
     const TICK: f64 = 1.0 / 60.0;
     let mut app = App::new();
     app.add_plugins(
@@ -174,11 +206,7 @@ pub fn render(scene: &Scene, options: &ShotOptions) -> Result<Vec<Shot>, String>
     app.finish();
     app.cleanup();
     if app.get_sub_app(RenderApp).is_none() {
-        return Err(
-            "no renderer: Bevy found no GPU adapter (on a machine without a GPU, \
-                    install Mesa's lavapipe: apt-get install mesa-vulkan-drivers)"
-                .into(),
-        );
+        return Err(ShotError::NoRenderer);
     }
     // A few empty frames first, so Bevy's shader library has loaded before the splat
     // pipeline is specialised (otherwise its first try logs a missing import).
@@ -201,7 +229,7 @@ pub fn render(scene: &Scene, options: &ShotOptions) -> Result<Vec<Shot>, String>
         .iter(world)
         .next()
         .map(|c| c.0)
-        .ok_or("the scene has no fluid")?;
+        .ok_or(ShotError::NothingInView)?;
     let (transform, fov) = scene_camera(Some(scene), &container);
     let camera = world
         .spawn((
@@ -263,13 +291,13 @@ fn file_stem(name: &str) -> String {
 
 /// Frames until no render pipeline is still compiling (at least a few, so a mode switch has
 /// reached the render world and queued its pipelines).
-fn settle(app: &mut App) -> Result<(), String> {
+fn settle(app: &mut App) -> Result<(), ShotError> {
     let mut quiet = 0;
     for _ in 0..600 {
         app.update();
         let cache = app
             .get_sub_app(RenderApp)
-            .ok_or("the renderer went away")?
+            .ok_or(ShotError::Render("the renderer went away"))?
             .world()
             .resource::<PipelineCache>();
         if cache.waiting_pipelines().next().is_none() {
@@ -281,10 +309,12 @@ fn settle(app: &mut App) -> Result<(), String> {
             quiet = 0;
         }
     }
-    Err("render pipelines still compiling after 600 frames".into())
+    Err(ShotError::Render(
+        "render pipelines still compiling after 600 frames",
+    ))
 }
 
-fn capture(app: &mut App, image: &Handle<Image>) -> Result<Vec<u8>, String> {
+fn capture(app: &mut App, image: &Handle<Image>) -> Result<Vec<u8>, ShotError> {
     let slot: Arc<Mutex<Option<Image>>> = Arc::default();
     let sink = slot.clone();
     app.world_mut()
@@ -298,19 +328,23 @@ fn capture(app: &mut App, image: &Handle<Image>) -> Result<Vec<u8>, String> {
         app.update();
         let taken = slot.lock().map(|mut s| s.take()).unwrap_or(None);
         if let Some(img) = taken {
-            let data = img.data.ok_or("the screenshot has no pixels")?;
+            let data = img
+                .data
+                .ok_or(ShotError::Render("the screenshot has no pixels"))?;
             return Ok(data);
         }
     }
-    Err("the screenshot never came back from the GPU".into())
+    Err(ShotError::Render(
+        "the screenshot never came back from the GPU",
+    ))
 }
 
 /// The screen rectangle of all particles, through the camera.
-fn project_particles(world: &mut World, camera: Entity) -> Result<[f32; 4], String> {
+fn project_particles(world: &mut World, camera: Entity) -> Result<[f32; 4], ShotError> {
     let (cam, gt) = world
         .query::<(&Camera, &GlobalTransform)>()
         .get(world, camera)
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| ShotError::Camera(e.to_string()))?;
     let (cam, gt) = (cam.clone(), *gt);
     let mut rect = [
         f32::INFINITY,
@@ -331,18 +365,21 @@ fn project_particles(world: &mut World, camera: Entity) -> Result<[f32; 4], Stri
         }
     }
     if rect[0] > rect[2] {
-        return Err("no particle is in view".into());
+        return Err(ShotError::NothingInView);
     }
     Ok(rect)
 }
 
 /// Writes sRGB pixels as a PNG.
-pub fn write_png(path: &Path, width: u32, height: u32, rgba: &[u8]) -> Result<(), String> {
+pub fn write_png(path: &Path, width: u32, height: u32, rgba: &[u8]) -> Result<(), ShotError> {
+    let fail = |path: &Path, reason: String| ShotError::Write {
+        path: path.to_path_buf(),
+        reason,
+    };
     if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        std::fs::create_dir_all(dir).map_err(|e| fail(dir, e.to_string()))?;
     }
     let img = image::RgbaImage::from_raw(width, height, rgba.to_vec())
-        .ok_or("pixel buffer of the wrong size")?;
-    img.save(path)
-        .map_err(|e| format!("{}: {e}", path.display()))
+        .ok_or_else(|| fail(path, "pixel buffer of the wrong size".into()))?;
+    img.save(path).map_err(|e| fail(path, e.to_string()))
 }

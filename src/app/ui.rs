@@ -604,7 +604,7 @@ fn open_typed_file(world: &mut World) {
             for e in roots {
                 world.despawn(e);
             }
-            crate::plugin::spawn_scene(world, &scene)
+            crate::plugin::spawn_scene(world, &scene).map_err(|e| e.to_string())
         });
     let error = result.err();
     if let Some(e) = &error {

@@ -14,6 +14,42 @@ use crate::sph::{
 use std::fmt::Write;
 use std::time::Duration;
 
+/// Why a benchmark stopped: the core refused its setup or a step, or its output could not be
+/// written.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    /// A fluid or scenario.
+    #[error(transparent)]
+    Fluid(#[from] crate::sph::FluidError),
+    /// A step.
+    #[error(transparent)]
+    Step(#[from] StepError),
+    /// Parameters.
+    #[error(transparent)]
+    Params(#[from] crate::sph::ParamError),
+    /// A rigid body's shape.
+    #[error(transparent)]
+    Shape(#[from] crate::sph::rigid::ShapeError),
+    /// A force field.
+    #[error(transparent)]
+    Field(#[from] crate::sph::fields::FieldError),
+    /// A scene (the dam breaks as text with overrides).
+    #[error(transparent)]
+    Scene(#[from] crate::scene::SceneErrors),
+    /// The scene did not spawn in the plugin.
+    #[cfg(feature = "bevy")]
+    #[error(transparent)]
+    Spawn(#[from] crate::plugin::SpawnError),
+    /// An output file.
+    #[error("cannot write {}: {source}", path.display())]
+    Write {
+        /// The file or folder.
+        path: std::path::PathBuf,
+        /// The system's reason.
+        source: std::io::Error,
+    },
+}
+
 /// One measured row.
 #[derive(Clone, Debug)]
 pub struct BenchRow {
@@ -66,7 +102,7 @@ pub struct BenchConfig {
 }
 
 /// Runs a dam break of about `n` particles as `config` says.
-pub fn run(n: usize, config: BenchConfig) -> Result<BenchRow, Box<dyn std::error::Error>> {
+pub fn run(n: usize, config: BenchConfig) -> Result<BenchRow, BenchError> {
     let BenchConfig {
         warmup,
         steps,
@@ -170,7 +206,7 @@ pub fn run_scene(
     scene: &crate::scene::Scene,
     warmup: usize,
     steps: usize,
-) -> Result<BenchRow, String> {
+) -> Result<BenchRow, BenchError> {
     use crate::plugin::{FluidClock, FluidReport};
     let mut app = crate::headless::app(scene, crate::headless::DEFAULT_TICK)?;
     let steps_done = |app: &bevy::app::App| app.world().resource::<FluidClock>().steps;
@@ -274,7 +310,7 @@ pub struct SurfaceRow {
 /// Times the surface of a dam break of about `n` particles, 0.25 s after the dam broke, at
 /// cell h/2: the median of `frames` extractions after two warm-up ones (the workspace
 /// reused, as a frame loop does).
-pub fn surface(n: usize, frames: usize) -> Result<SurfaceRow, Box<dyn std::error::Error>> {
+pub fn surface(n: usize, frames: usize) -> Result<SurfaceRow, BenchError> {
     use crate::surface::{SurfaceMesh, SurfaceMesher};
     let mut s = scenario::dam_break(FluidParams::water(), n)?;
     let mut solver = Solver::new();

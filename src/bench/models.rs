@@ -3,6 +3,7 @@
 //! added, so that each row's difference to the one above is that model's price, and a model
 //! a scene does not use is seen to cost nothing.
 
+use super::BenchError;
 use crate::sph::rigid::{BodyMotion, RigidBoundary, Shape};
 use crate::sph::{
     Emitter, FieldKind, FluidParams, ForceField, Models, Solver, StageTimings, scenario,
@@ -43,7 +44,7 @@ enum Extra {
 
 /// Runs the configurations on a dam break of about `n` particles: `warmup` untimed steps,
 /// then `steps` timed ones each, three times, keeping the fastest.
-pub fn run(n: usize, warmup: usize, steps: usize) -> Result<Vec<ModelRow>, String> {
+pub fn run(n: usize, warmup: usize, steps: usize) -> Result<Vec<ModelRow>, BenchError> {
     let off = Models {
         pressure: true,
         viscosity: false,
@@ -109,12 +110,12 @@ fn run_one(
     n: usize,
     warmup: usize,
     steps: usize,
-) -> Result<ModelRow, String> {
+) -> Result<ModelRow, BenchError> {
     let params = FluidParams {
         models,
         ..FluidParams::water()
     };
-    let mut s = scenario::dam_break(params.clone(), n).map_err(|e| e.to_string())?;
+    let mut s = scenario::dam_break(params.clone(), n)?;
     let (lo, hi) = (s.container.min, s.container.max);
     let centre = 0.5 * (lo + hi);
     // A ball resting on the floor in the surge's path, a swirl over the far half, a tap
@@ -124,23 +125,19 @@ fn run_one(
             radius: 0.2 * (hi.y - lo.y),
         },
         &params,
-    )
-    .map_err(|e| e.to_string())?;
+    )?;
     let ball_at = Vec3::new(
         lo.x + 0.6 * (hi.x - lo.x),
         lo.y + 0.2 * (hi.y - lo.y),
         centre.z,
     );
     let fields = match extra {
-        Extra::Field => vec![
-            ForceField::new(
-                FieldKind::Swirl { axis: Vec3::Y },
-                ball_at,
-                0.5 * (hi.x - lo.x),
-                20.0,
-            )
-            .map_err(|e| e.to_string())?,
-        ],
+        Extra::Field => vec![ForceField::new(
+            FieldKind::Swirl { axis: Vec3::Y },
+            ball_at,
+            0.5 * (hi.x - lo.x),
+            20.0,
+        )?],
         _ => Vec::new(),
     };
     let mut emitter = Emitter::new(
@@ -171,14 +168,12 @@ fn run_one(
         }
         if extra == Extra::Emitter {
             let dt = s.fluid.params().dt as f64;
-            emitter.emit(&mut s.fluid, dt).map_err(|e| e.to_string())?;
+            emitter.emit(&mut s.fluid, dt)?;
         }
         if timed {
             particle_steps += s.fluid.len() as u64;
         }
-        solver
-            .step(&mut s.fluid, &s.container, &fields)
-            .map_err(|e| e.to_string())?;
+        solver.step(&mut s.fluid, &s.container, &fields)?;
     }
     Ok(ModelRow {
         name,
@@ -189,32 +184,10 @@ fn run_one(
     })
 }
 
-/// `tidepool bench models [--particles N] [--steps K]`: runs [`run`] (default 10 000
-/// particles, 100 steps after 50) and prints [`markdown`].
-pub fn main(args: &[String]) -> Result<(), String> {
-    let (mut n, mut steps) = (10_000usize, 100usize);
-    let mut it = args.iter();
-    while let Some(a) = it.next() {
-        let mut value = |name: &str| -> Result<usize, String> {
-            it.next()
-                .and_then(|v| v.parse().ok())
-                .ok_or(format!("{name} needs a whole number"))
-        };
-        match a.as_str() {
-            "--particles" => n = value("--particles")?,
-            "--steps" => steps = value("--steps")?.max(1),
-            "-h" | "--help" => {
-                println!(
-                    "tidepool bench models [--particles N] [--steps K]\n\nThe dam break of N \
-                     particles (default 10000) with the models switched on one at a time, then \
-                     with a rigid ball, a force field and an emitter: ns per particle-step of \
-                     the step and each stage, and each row's difference (the model's price)."
-                );
-                return Ok(());
-            }
-            other => return Err(format!("unknown option `{other}` (see --help)")),
-        }
-    }
+/// `tidepool bench models`: runs [`run`] on `n` particles (the command line's default
+/// 10 000), `steps` timed steps after 50, and prints [`markdown`].
+pub fn report(n: usize, steps: usize) -> Result<(), BenchError> {
+    let steps = steps.max(1);
     let rows = run(n, 50, steps)?;
     print!("{}", markdown(&rows));
     Ok(())

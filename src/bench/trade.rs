@@ -4,6 +4,7 @@
 //! surge front against the finest run), written as CSV and as an SVG plot of cost against
 //! error with the Pareto front marked.
 
+use super::BenchError;
 use super::svg::{Plot, Series};
 use crate::sph::health::{HealthInput, HealthMonitor, check};
 use crate::sph::{
@@ -234,14 +235,13 @@ pub fn run_one(
     scene: TradeScene,
     setting: &Setting,
     config: &TradeConfig,
-) -> Result<TradeRow, String> {
+) -> Result<TradeRow, BenchError> {
     let params = setting.params.clone();
     let n = particles_at(config.particles, params.spacing);
     let mut s = match scene {
         TradeScene::RestingTank => scenario::resting_tank(params, n, 1.0),
         TradeScene::DamBreak => scenario::dam_break(params, n),
-    }
-    .map_err(|e| e.to_string())?;
+    }?;
     let (seconds, sample) = match scene {
         TradeScene::RestingTank => (config.tank_seconds, 0.05),
         TradeScene::DamBreak => (config.dam_seconds, 0.02),
@@ -265,9 +265,7 @@ pub fn run_one(
     while s.fluid.time() < seconds - 1e-9 {
         let t0 = web_time::Instant::now();
         let choice = max_dt(&s.fluid);
-        solver
-            .step(&mut s.fluid, &s.container, &[])
-            .map_err(|e| e.to_string())?;
+        solver.step(&mut s.fluid, &s.container, &[])?;
         wall += t0.elapsed().as_secs_f64();
         steps += 1;
         dt_sum += choice.dt as f64;
@@ -561,7 +559,10 @@ pub fn svg(rows: &[TradeRow]) -> String {
 }
 
 /// Runs the whole sweep, printing a line per run to `log`.
-pub fn run(config: &TradeConfig, mut log: impl FnMut(&TradeRow)) -> Result<Vec<TradeRow>, String> {
+pub fn run(
+    config: &TradeConfig,
+    mut log: impl FnMut(&TradeRow),
+) -> Result<Vec<TradeRow>, BenchError> {
     let mut rows = Vec::new();
     for setting in settings(config) {
         for scene in [TradeScene::RestingTank, TradeScene::DamBreak] {
@@ -687,9 +688,9 @@ enum Probe {
 pub fn realtime_particles(
     params: &FluidParams,
     seconds: f64,
-) -> Result<(usize, f64, Option<String>), String> {
+) -> Result<(usize, f64, Option<String>), BenchError> {
     let mut unfit = None;
-    let mut probe = |n: usize| -> Result<Probe, String> {
+    let mut probe = |n: usize| -> Result<Probe, BenchError> {
         let config = TradeConfig {
             particles: n,
             tank_seconds: seconds,
@@ -741,36 +742,38 @@ pub fn realtime_particles(
     Ok((lo, lo_cost, unfit))
 }
 
-/// `tidepool bench trade [--quick] [--out DIR]` (also `examples/bench.rs`): runs the sweep, prints a line per run to
-/// stderr and the headline table to stdout, writes `DIR/trade.csv` and `DIR/trade.svg`
-/// (default DIR: `docs`).
-pub fn main(args: &[String]) -> Result<(), String> {
-    let mut config = TradeConfig::full();
-    let mut out = std::path::PathBuf::from("docs");
-    let mut realtime = false;
-    let mut it = args.iter();
-    while let Some(a) = it.next() {
-        match a.as_str() {
-            "--quick" => config = TradeConfig::quick(),
-            "--realtime" => realtime = true,
-            "--out" => {
-                out = it.next().ok_or("--out needs a directory")?.into();
-            }
-            "-h" | "--help" => {
-                println!(
-                    "tidepool bench trade [--quick] [--out DIR] [--realtime]\n\nEvery pressure solver over a \
-                     sweep of its knobs on a resting tank and a dam break; writes DIR/trade.csv \
-                     and DIR/trade.svg (default DIR: docs) and prints the cheapest setting per \
-                     accuracy. --quick: smaller and shorter runs (about a minute). --realtime: \
-                     instead, the most particles of a resting tank each solver's real-time \
-                     setting steps in real time, healthy and at ≤ 1 % compression (3 s runs; 0.5 s \
-                     with --quick)."
-                );
-                return Ok(());
-            }
-            other => return Err(format!("unknown option `{other}` (see --help)")),
+/// What `tidepool bench trade` runs (also `examples/bench.rs`).
+#[derive(Clone, Debug)]
+pub struct TradeOptions {
+    /// Smaller and shorter runs (about a minute).
+    pub quick: bool,
+    /// Where `trade.csv` and `trade.svg` go.
+    pub out: std::path::PathBuf,
+    /// Instead of the sweep: the most particles of a resting tank that each solver's
+    /// real-time setting steps in real time, healthy and at ≤ 1 % compression.
+    pub realtime: bool,
+}
+
+impl Default for TradeOptions {
+    fn default() -> Self {
+        Self {
+            quick: false,
+            out: "docs".into(),
+            realtime: false,
         }
     }
+}
+
+/// `tidepool bench trade`: runs the sweep, prints a line per run to stderr and the headline
+/// table to stdout, writes `out/trade.csv` and `out/trade.svg`; or, with `realtime`, prints
+/// the real-time particle counts.
+pub fn report(options: &TradeOptions) -> Result<(), BenchError> {
+    let config = if options.quick {
+        TradeConfig::quick()
+    } else {
+        TradeConfig::full()
+    };
+    let (out, realtime) = (&options.out, options.realtime);
     if realtime {
         println!(
             "| solver (setting) | particles in real time | wall s / sim s | a larger count failed on |\n|---|---:|---:|---|"
@@ -787,7 +790,10 @@ pub fn main(args: &[String]) -> Result<(), String> {
         }
         return Ok(());
     }
-    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    std::fs::create_dir_all(out).map_err(|source| BenchError::Write {
+        path: out.clone(),
+        source,
+    })?;
     let rows = run(&config, |r| {
         eprintln!(
             "{:<12} {:<10} {}={:<6} spacing {} n {:>6}: {:>8.2} wall s/sim s, density error {:.3} % (max {:.3}, interior {:.3}), compression {:.3} %, hydrostatic {:.1} %, dt {:.2} ms, {:.1} it/step, {} warnings",
@@ -810,7 +816,10 @@ pub fn main(args: &[String]) -> Result<(), String> {
     })?;
     for (name, text) in [("trade.csv", csv(&rows)), ("trade.svg", svg(&rows))] {
         let path = out.join(name);
-        std::fs::write(&path, text).map_err(|e| format!("{}: {e}", path.display()))?;
+        std::fs::write(&path, text).map_err(|source| BenchError::Write {
+            path: path.clone(),
+            source,
+        })?;
         eprintln!("wrote {}", path.display());
     }
     print!("{}", cheapest_markdown(&rows, &[1.0, 0.1]));

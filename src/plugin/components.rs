@@ -6,7 +6,12 @@ use bevy::prelude::*;
 
 /// The particle state of one fluid entity: the core's [`Fluid`] (parameters in force, particle
 /// mass, one array per field in cell order). Systems and users read the arrays directly.
+///
+/// Spawning it with a [`FluidContainer`] is enough to have it stepped: it brings its
+/// [`FluidWorkspace`] and [`FluidStatus`] (`#[require]`). Add [`FluidSettings`] (as
+/// [`spawn_fluid`] does) to edit its parameters while it runs.
 #[derive(Component, Clone, Debug)]
+#[require(FluidWorkspace, FluidStatus)]
 pub struct FluidState(pub Fluid);
 
 /// The reusable workspace of one fluid (grid, neighbour lists, scratch) and its stage
@@ -14,8 +19,10 @@ pub struct FluidState(pub Fluid);
 #[derive(Component, Clone, Debug, Default)]
 pub struct FluidWorkspace(pub Solver);
 
-/// The parameters a user or UI edits. A change takes effect on the next step; invalid values
-/// are refused (see [`FluidStatus::rejected`]) and the last good ones stay in force.
+/// The parameters a user or UI edits: the edit buffer of the fluid's parameters (those in
+/// force are [`FluidState`]'s own, `Fluid::params`). A change takes effect on the next step;
+/// invalid values are refused (see [`FluidStatus::rejected`]) and the last good ones stay in
+/// force.
 #[derive(Component, Clone, Debug, PartialEq)]
 pub struct FluidSettings(pub FluidParams);
 
@@ -86,21 +93,18 @@ pub struct FluidClock {
     pub step_once: bool,
 }
 
-/// Spawns one fluid entity with all its components; returns it.
+/// Spawns one fluid entity, named, in `container`, with its [`FluidSettings`]; returns it.
 pub fn spawn_fluid(
     commands: &mut Commands,
     name: impl Into<String>,
     fluid: Fluid,
     container: BoxContainer,
 ) -> Entity {
-    let settings = FluidSettings(fluid.params().clone());
     commands
         .spawn((
             Name::new(name.into()),
+            FluidSettings(fluid.params().clone()),
             FluidState(fluid),
-            FluidWorkspace::default(),
-            settings,
-            FluidStatus::default(),
             FluidContainer(container),
         ))
         .id()

@@ -10,7 +10,7 @@
 //! 1. [`FluidSystems::Settings`]: edited settings are checked and applied (or refused, with the
 //!    message in [`FluidStatus`], keeping the last good ones); rapier's pipeline follows the
 //!    pause of [`FluidClock`]; the player's tool ([`tools::FluidTool`]) becomes a force field;
-//! 2. [`FluidSystems::Bodies`]: the rapier bodies' state for this tick (see [`coupling`]);
+//! 2. [`FluidSystems::Bodies`]: the rapier bodies' state for this tick (the coupling systems);
 //! 3. [`FluidSystems::Step`]: as many SPH steps as fit in the tick (substeps of the fluids'
 //!    common dt), each running the [`FluidSubstep`] schedule, whose sets are chained:
 //!    [`FluidSystems::Emit`] (emitters, then drains) → [`FluidSystems::Pose`] (bodies to the solvers) →
@@ -27,12 +27,14 @@
 //! Fluids of one world interact: the stages run for every fluid before the next stage starts.
 
 mod components;
+#[cfg(feature = "rapier")]
 mod coupling;
 mod scene;
 mod systems;
 pub mod tools;
 
 pub use components::*;
+#[cfg(feature = "rapier")]
 pub use coupling::{
     BodyKind, CoupledBodies, FLUID_GROUP, FluidBoundary, FluidShape, IgnoreBodies, NoFluidContact,
     shape_of,
@@ -40,21 +42,25 @@ pub use coupling::{
 pub use scene::*;
 pub use systems::{FluidModelsInUse, FluidReport, FluidStageRuns, SlowMotion, StageMillis};
 
+#[cfg(feature = "rapier")]
 use bevy::app::{PluginGroup, PluginGroupBuilder};
 use bevy::diagnostic::{Diagnostic, DiagnosticPath, RegisterDiagnostic};
 use bevy::ecs::intern::Interned;
 use bevy::ecs::schedule::{ScheduleLabel, SystemSet};
 use bevy::prelude::*;
 
-/// The types a user of the plugin needs.
+/// The types a user of the plugin needs: `use tidepool::plugin::prelude::*;`.
 pub mod prelude {
-    pub use super::{FluidBoundary, IgnoreBodies, NoFluidContact};
+    #[cfg(feature = "rapier")]
+    pub use super::{FluidBoundary, FluidShape, IgnoreBodies, NoFluidContact, SandboxPlugins};
     pub use super::{
-        FluidContainer, FluidDrain, FluidEmitter, FluidForceField, FluidPlugin, FluidReport,
-        FluidScenePlugin, FluidSettings, FluidState, FluidStatus, FluidSubstep, FluidSystems,
-        FluidWorkspace, SandboxPlugins, SceneBody, SceneMember, spawn_fluid, spawn_scene,
+        FluidClock, FluidContainer, FluidDrain, FluidEmitter, FluidForceField, FluidPlugin,
+        FluidReport, FluidScenePlugin, FluidSceneRoot, FluidSettings, FluidState, FluidStatus,
+        FluidSubstep, FluidSystems, FluidWorkspace, SceneBody, SceneMember, spawn_fluid,
+        spawn_scene,
     };
-    pub use crate::sph::{BoxContainer, FieldKind, FluidParams, ForceField};
+    pub use crate::scene::TimedField;
+    pub use crate::sph::{BoxContainer, FieldKind, Fluid, FluidParams, ForceField, PressureMethod};
 }
 
 /// The plugin's system sets. `Settings`, `Bodies`, `Step`, `Apply` and `Diagnostics` run,
@@ -185,49 +191,58 @@ impl Plugin for FluidPlugin {
             .init_resource::<FluidReport>()
             .init_resource::<FluidModelsInUse>()
             .init_resource::<FluidStageRuns>()
-            .init_resource::<CoupledBodies>()
             .insert_resource(systems::MaxSubsteps(self.max_substeps));
+        #[cfg(feature = "rapier")]
+        app.init_resource::<CoupledBodies>();
         for path in diagnostic_paths::ALL {
             app.register_diagnostic(Diagnostic::new(path as DiagnosticPath));
         }
-        app.configure_sets(
-            self.schedule,
-            (
-                FluidSystems::Settings,
-                FluidSystems::Bodies,
-                FluidSystems::Step,
-                FluidSystems::Apply,
-                FluidSystems::Diagnostics,
-            )
-                .chain()
-                .before(bevy_rapier3d::plugin::PhysicsSet::SyncBackend),
+        let sets = (
+            FluidSystems::Settings,
+            FluidSystems::Bodies,
+            FluidSystems::Step,
+            FluidSystems::Apply,
+            FluidSystems::Diagnostics,
         )
-        .add_systems(
+            .chain();
+        // Before rapier reads the bodies, so this tick's impulses go into its step.
+        #[cfg(feature = "rapier")]
+        let sets = sets.before(bevy_rapier3d::plugin::PhysicsSet::SyncBackend);
+        app.configure_sets(self.schedule, sets).add_systems(
             self.schedule,
             (
                 (
                     systems::apply_settings,
-                    systems::follow_pause,
                     tools::sync_tool.run_if(resource_exists::<tools::FluidTool>),
                 )
                     .chain()
                     .in_set(FluidSystems::Settings),
-                coupling::read_bodies
-                    .in_set(FluidSystems::Bodies)
-                    .run_if(coupling::has_colliders),
                 systems::run_substeps.in_set(FluidSystems::Step),
-                (
-                    coupling::apply_impulses.run_if(coupling::has_boundaries),
-                    tools::grab_spring.run_if(resource_exists::<tools::Grab>),
-                )
-                    .chain()
-                    .in_set(FluidSystems::Apply),
                 (
                     systems::report,
                     systems::slow_motion.run_if(resource_exists::<systems::SlowMotion>),
                 )
                     .chain()
                     .in_set(FluidSystems::Diagnostics),
+            ),
+        );
+        #[cfg(feature = "rapier")]
+        app.add_systems(
+            self.schedule,
+            (
+                systems::follow_pause
+                    .after(systems::apply_settings)
+                    .before(tools::sync_tool)
+                    .in_set(FluidSystems::Settings),
+                coupling::read_bodies
+                    .in_set(FluidSystems::Bodies)
+                    .run_if(coupling::has_colliders),
+                (
+                    coupling::apply_impulses.run_if(coupling::has_boundaries),
+                    tools::grab_spring.run_if(resource_exists::<tools::Grab>),
+                )
+                    .chain()
+                    .in_set(FluidSystems::Apply),
             ),
         );
 
@@ -266,6 +281,12 @@ impl Plugin for FluidPlugin {
                     .in_set(FluidSystems::Pressure)
                     .run_if(systems::uses_implicit),
                 systems::integrate.in_set(FluidSystems::Integrate),
+            ),
+        );
+        #[cfg(feature = "rapier")]
+        app.add_systems(
+            FluidSubstep,
+            (
                 // Always: a body that left (or opted out) must leave the solvers too.
                 coupling::pose_bodies.in_set(FluidSystems::Pose),
                 coupling::take_forces
@@ -277,9 +298,12 @@ impl Plugin for FluidPlugin {
 }
 
 /// The plugins the sandbox uses with or without a window: rapier (stepped in `FixedUpdate`),
-/// [`FluidPlugin`] and [`FluidScenePlugin`].
+/// [`FluidPlugin`] and [`FluidScenePlugin`]. An app with its own rapier setup adds
+/// [`FluidPlugin`] and [`FluidScenePlugin`] itself instead.
+#[cfg(feature = "rapier")]
 pub struct SandboxPlugins;
 
+#[cfg(feature = "rapier")]
 impl PluginGroup for SandboxPlugins {
     fn build(self) -> PluginGroupBuilder {
         PluginGroupBuilder::start::<Self>()

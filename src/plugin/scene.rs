@@ -4,12 +4,16 @@
 
 use super::FluidReport;
 use super::components::*;
+#[cfg(feature = "rapier")]
 use super::coupling::{FluidShape, NoFluidContact};
-use crate::scene::{self, Scene, SceneErrors, ShapeSpec};
+#[cfg(feature = "rapier")]
+use crate::scene::ShapeSpec;
+use crate::scene::{self, BuildError, Scene, SceneErrors};
 use crate::sph::for_each_with_others;
 use bevy::asset::io::Reader;
 use bevy::asset::{AssetLoader, LoadContext};
 use bevy::prelude::*;
+#[cfg(feature = "rapier")]
 use bevy_rapier3d::prelude::{
     Ccd, Collider, ColliderMassProperties, Friction, Restitution, RigidBody, Velocity,
 };
@@ -19,24 +23,39 @@ use bevy_rapier3d::prelude::{
 pub struct SceneAsset(pub Scene);
 
 /// Why a scene file did not load.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum SceneLoadError {
     /// The file could not be read.
+    #[error("cannot read the scene: {0}")]
     Io(std::io::Error),
     /// The file is not a valid scene (file, line, field, what was expected).
+    #[error(transparent)]
     Scene(SceneErrors),
 }
 
-impl std::fmt::Display for SceneLoadError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            SceneLoadError::Io(e) => write!(f, "cannot read the scene: {e}"),
-            SceneLoadError::Scene(e) => e.fmt(f),
-        }
-    }
+/// Why a scene did not spawn.
+#[derive(Debug, thiserror::Error)]
+pub enum SpawnError {
+    /// The core refused a fluid, drain or the container (not for a validated scene).
+    #[error(transparent)]
+    Build(#[from] BuildError),
+    /// Rapier refused a body's shape.
+    #[error("bodies[{index}].shape: {reason}")]
+    BodyShape {
+        /// Index in `bodies`.
+        index: usize,
+        /// Rapier's reason.
+        reason: String,
+    },
+    /// The scene has rigid bodies and this build has no rapier.
+    #[error(
+        "the scene has {count} rigid bodies, and this build of tidepool has no rigid bodies (its `rapier` feature is off)"
+    )]
+    NoRapier {
+        /// Bodies in the scene.
+        count: usize,
+    },
 }
-
-impl std::error::Error for SceneLoadError {}
 
 /// Loads `.ron` scene files as [`SceneAsset`]s with the checks of [`scene::load_str`].
 #[derive(Default, TypePath)]
@@ -127,7 +146,7 @@ fn spawn_loaded_scenes(
 /// Reset: spawns the [`ActiveScene`] anew (fluids, bodies, emitters, drains and fields back to
 /// their start, everything marked [`SceneMember`] replaced, the clock at zero, a pause kept).
 /// Does nothing without an active scene.
-pub fn reset_scene(world: &mut World) -> Result<(), String> {
+pub fn reset_scene(world: &mut World) -> Result<(), SpawnError> {
     let Some(active) = world.get_resource::<ActiveScene>() else {
         return Ok(());
     };
@@ -143,7 +162,13 @@ fn v3(a: [f32; 3]) -> Vec3 {
 /// entities, rigid bodies, the container's walls, emitters and force fields. Resets the fluid
 /// clock. `scene` must have passed [`scene::validate`] (files loaded by [`scene::load_file`] or
 /// the asset loader have).
-pub fn spawn_scene(world: &mut World, scene: &Scene) -> Result<(), String> {
+pub fn spawn_scene(world: &mut World, scene: &Scene) -> Result<(), SpawnError> {
+    #[cfg(not(feature = "rapier"))]
+    if !scene.bodies.is_empty() {
+        return Err(SpawnError::NoRapier {
+            count: scene.bodies.len(),
+        });
+    }
     let built = scene::build(scene)?;
     let old: Vec<Entity> = world
         .query_filtered::<Entity, With<SceneMember>>()
@@ -235,97 +260,8 @@ pub fn spawn_scene(world: &mut World, scene: &Scene) -> Result<(), String> {
         for f in built.fields {
             commands.spawn((Name::new("force field"), SceneMember, FluidForceField(f)));
         }
-        for (i, b) in scene.bodies.iter().enumerate() {
-            let name = scene::body_name(scene, i);
-            let collider = match b.shape {
-                ShapeSpec::Cuboid { half_extents: e } => Collider::cuboid(e[0], e[1], e[2]),
-                ShapeSpec::Ball { radius } => Collider::ball(radius),
-                ShapeSpec::Capsule {
-                    half_height,
-                    radius,
-                } => Collider::capsule_y(half_height, radius),
-                ShapeSpec::Cylinder {
-                    half_height,
-                    radius,
-                } => Collider::cylinder(half_height, radius),
-                ShapeSpec::Hull {
-                    inner_half_extents: e,
-                    wall: w,
-                } => hull_collider(v3(e), w),
-                ShapeSpec::Glass { .. } | ShapeSpec::HollowBox { .. } => {
-                    let Some(crate::sph::Shape::TriMesh {
-                        vertices,
-                        triangles,
-                    }) = b.shape.to_shape()
-                    else {
-                        return Err(format!("bodies[{i}].shape: invalid sizes"));
-                    };
-                    Collider::trimesh(vertices, triangles)
-                        .map_err(|e| format!("bodies[{i}].shape: {e}"))?
-                }
-            };
-            let mass = match (b.mass, b.density) {
-                (Some(m), _) => ColliderMassProperties::Mass(m),
-                (None, d) => ColliderMassProperties::Density(d.unwrap_or(500.0)),
-            };
-            let r = b.rotation_degrees.map(f32::to_radians);
-            let transform = Transform::from_translation(v3(b.position))
-                .with_rotation(Quat::from_euler(EulerRot::XYZ, r[0], r[1], r[2]));
-            let mut body = commands.spawn((
-                Name::new(name.clone()),
-                SceneMember,
-                SceneBody { name },
-                if b.fixed {
-                    RigidBody::Fixed
-                } else {
-                    RigidBody::Dynamic
-                },
-                collider,
-                mass,
-                Velocity {
-                    linear: v3(b.linear_velocity),
-                    angular: v3(b.angular_velocity),
-                },
-                Friction {
-                    coefficient: b.friction,
-                    ..Default::default()
-                },
-                Restitution {
-                    coefficient: b.restitution,
-                    ..Default::default()
-                },
-                transform,
-                // Fast bodies (a ball thrown at 20 m/s) must not tunnel through thin walls.
-                Ccd::enabled(),
-            ));
-            if let ShapeSpec::Hull { .. } = b.shape
-                && let Some(shape) = b.shape.to_shape()
-            {
-                body.insert(FluidShape(shape));
-            }
-        }
-        // The container's six walls, 10 cm thick, as fixed colliders for the bodies.
-        let (min, max) = (container.min, container.max);
-        let (centre, half) = ((min + max) * 0.5, (max - min) * 0.5);
-        let t = 0.05;
-        for axis in 0..3 {
-            for side in [-1.0f32, 1.0] {
-                let mut offset = Vec3::ZERO;
-                offset[axis] = side * (half[axis] + t);
-                let mut h = half + Vec3::splat(2.0 * t);
-                h[axis] = t;
-                commands.spawn((
-                    Name::new("container wall"),
-                    SceneMember,
-                    ContainerWall,
-                    // The fluid has its own walls (the box container).
-                    NoFluidContact,
-                    RigidBody::Fixed,
-                    Collider::cuboid(h.x, h.y, h.z),
-                    Transform::from_translation(centre + offset),
-                ));
-            }
-        }
+        #[cfg(feature = "rapier")]
+        spawn_bodies(&mut commands, scene, &container)?;
     }
     world.flush();
     // Densities and pressures at t = 0, so the first frame a user sees (or exports) is the
@@ -343,8 +279,115 @@ pub fn spawn_scene(world: &mut World, scene: &Scene) -> Result<(), String> {
     Ok(())
 }
 
+/// The scene's rigid bodies (rapier), and the container's six walls as fixed colliders for them.
+#[cfg(feature = "rapier")]
+fn spawn_bodies(
+    commands: &mut Commands,
+    scene: &Scene,
+    container: &crate::sph::BoxContainer,
+) -> Result<(), SpawnError> {
+    for (i, b) in scene.bodies.iter().enumerate() {
+        let name = scene::body_name(scene, i);
+        let collider = match b.shape {
+            ShapeSpec::Cuboid { half_extents: e } => Collider::cuboid(e[0], e[1], e[2]),
+            ShapeSpec::Ball { radius } => Collider::ball(radius),
+            ShapeSpec::Capsule {
+                half_height,
+                radius,
+            } => Collider::capsule_y(half_height, radius),
+            ShapeSpec::Cylinder {
+                half_height,
+                radius,
+            } => Collider::cylinder(half_height, radius),
+            ShapeSpec::Hull {
+                inner_half_extents: e,
+                wall: w,
+            } => hull_collider(v3(e), w),
+            ShapeSpec::Glass { .. } | ShapeSpec::HollowBox { .. } => {
+                let Some(crate::sph::Shape::TriMesh {
+                    vertices,
+                    triangles,
+                }) = b.shape.to_shape()
+                else {
+                    return Err(SpawnError::BodyShape {
+                        index: i,
+                        reason: "invalid sizes".into(),
+                    });
+                };
+                Collider::trimesh(vertices, triangles).map_err(|e| SpawnError::BodyShape {
+                    index: i,
+                    reason: e.to_string(),
+                })?
+            }
+        };
+        let mass = match (b.mass, b.density) {
+            (Some(m), _) => ColliderMassProperties::Mass(m),
+            (None, d) => ColliderMassProperties::Density(d.unwrap_or(500.0)),
+        };
+        let r = b.rotation_degrees.map(f32::to_radians);
+        let transform = Transform::from_translation(v3(b.position))
+            .with_rotation(Quat::from_euler(EulerRot::XYZ, r[0], r[1], r[2]));
+        let mut body = commands.spawn((
+            Name::new(name.clone()),
+            SceneMember,
+            SceneBody { name },
+            if b.fixed {
+                RigidBody::Fixed
+            } else {
+                RigidBody::Dynamic
+            },
+            collider,
+            mass,
+            Velocity {
+                linear: v3(b.linear_velocity),
+                angular: v3(b.angular_velocity),
+            },
+            Friction {
+                coefficient: b.friction,
+                ..Default::default()
+            },
+            Restitution {
+                coefficient: b.restitution,
+                ..Default::default()
+            },
+            transform,
+            // Fast bodies (a ball thrown at 20 m/s) must not tunnel through thin walls.
+            Ccd::enabled(),
+        ));
+        if let ShapeSpec::Hull { .. } = b.shape
+            && let Some(shape) = b.shape.to_shape()
+        {
+            body.insert(FluidShape(shape));
+        }
+    }
+    // The container's six walls, 10 cm thick, as fixed colliders for the bodies.
+    let (min, max) = (container.min, container.max);
+    let (centre, half) = ((min + max) * 0.5, (max - min) * 0.5);
+    let t = 0.05;
+    for axis in 0..3 {
+        for side in [-1.0f32, 1.0] {
+            let mut offset = Vec3::ZERO;
+            offset[axis] = side * (half[axis] + t);
+            let mut h = half + Vec3::splat(2.0 * t);
+            h[axis] = t;
+            commands.spawn((
+                Name::new("container wall"),
+                SceneMember,
+                ContainerWall,
+                // The fluid has its own walls (the box container).
+                NoFluidContact,
+                RigidBody::Fixed,
+                Collider::cuboid(h.x, h.y, h.z),
+                Transform::from_translation(centre + offset),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// A hull for rapier: its bottom and four walls as cuboids (a compound has the mass, centre of
 /// mass and inertia of the walls, which a dynamic triangle mesh would not).
+#[cfg(feature = "rapier")]
 fn hull_collider(e: Vec3, w: f32) -> Collider {
     let (hw, o) = (0.5 * w, e + Vec3::splat(0.5 * w));
     let wall_y = e.y; // half height of the side walls: the cavity's

@@ -291,6 +291,7 @@ pub(crate) fn run_substeps(world: &mut World) {
 /// runs the tick of a [`FluidClock::step_once`]), so that pausing freezes the bodies with the
 /// water instead of letting them sink through it. Written only when the clock's state
 /// changes, so an app that turns rapier off for its own reasons is not overridden each tick.
+#[cfg(feature = "rapier")]
 pub(crate) fn follow_pause(
     clock: Res<FluidClock>,
     mut configs: Query<&mut bevy_rapier3d::plugin::RapierConfiguration>,

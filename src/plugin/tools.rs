@@ -5,7 +5,7 @@
 //! at the cursor, and grab: a spring through rapier that drags a body ([`Grab`]).
 //!
 //! The app (or a test, or a script) sets [`FluidTool`]: what the tool does, where the cursor
-//! ray meets the water, its radius and strength. [`sync_tool`] keeps one [`ToolField`] entity
+//! ray meets the water, its radius and strength. `sync_tool` keeps one [`ToolField`] entity
 //! with the matching [`FluidForceField`], [`FluidEmitter`] or [`FluidDrain`] while the tool
 //! is held and removes it on release, so the tool costs nothing when unused (no field, no
 //! pass). [`water_hit`] finds where a ray meets the water.
@@ -295,6 +295,7 @@ impl Throwable {
     /// See [`Throwable::LIGHT`].
     pub const HEAVY: f32 = 3000.0;
 
+    #[cfg(feature = "rapier")]
     /// Its collider.
     pub fn collider(&self) -> bevy_rapier3d::prelude::Collider {
         use bevy_rapier3d::prelude::Collider;
@@ -307,6 +308,7 @@ impl Throwable {
     }
 }
 
+#[cfg(feature = "rapier")]
 /// Throws `what` from `from` towards `toward` at its speed: a dynamic rapier body (with
 /// continuous collision detection, so a fast throw does not tunnel) that is a member of the
 /// scene (a reset removes it). Returns the entity.
@@ -330,7 +332,7 @@ pub fn throw(commands: &mut Commands, what: &Throwable, from: Vec3, toward: Vec3
 /// The grab tool: a body held at a point of it (`anchor`, in the body's frame) by a
 /// critically damped spring towards `target` (world), through rapier: each tick the body gets
 /// the spring's impulse at the anchor, its weight's opposite and a damping of its spin
-/// ([`grab_spring`]). `body: None` (the default) holds nothing. The app picks the body under
+/// (`grab_spring`). `body: None` (the default) holds nothing. The app picks the body under
 /// the cursor (a rapier ray cast) and moves the target with the cursor; a test sets it.
 #[derive(Resource, Clone, Copy, Debug, PartialEq)]
 pub struct Grab {
@@ -359,6 +361,7 @@ impl Default for Grab {
 /// it).
 pub const GRAB_MAX_ACCELERATION: f32 = 60.0;
 
+#[cfg(feature = "rapier")]
 /// [`super::FluidSystems::Apply`], with [`Grab`]: adds the spring's impulse over the tick to
 /// the held body's `ExternalImpulse`, F = m (ω² (target − anchor) − 2ω v_anchor − g) at the
 /// anchor (ω = 2π × frequency: critically damped; −g holds its weight), capped at

@@ -38,7 +38,7 @@ pub enum Origin {
         /// 1-based column (characters).
         column: usize,
     },
-    /// In a `--set PATH=VALUE` override (as given).
+    /// In a `PATH=VALUE` override (as given; `tidepool`'s `--set`).
     Override(String),
     /// Not tied to a place (the file could not be read).
     Nowhere,
@@ -61,7 +61,7 @@ impl fmt::Display for SceneError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match &self.origin {
             Origin::File { line, column } => write!(f, "{}:{line}:{column}: ", self.file)?,
-            Origin::Override(o) => write!(f, "{}: --set {o}: ", self.file)?,
+            Origin::Override(o) => write!(f, "{}: override `{o}`: ", self.file)?,
             Origin::Nowhere => write!(f, "{}: ", self.file)?,
         }
         if !self.field.is_empty() {
@@ -367,392 +367,391 @@ fn finite3(a: V3) -> bool {
 }
 
 /// Checks what parsing cannot: numbers in range, blocks inside the container, counts that fit
-/// in memory. Returns every problem found (empty: the scene is valid).
+/// in memory. Returns every problem found (empty: the scene is valid). One function per
+/// section of the file; where the core has its own check (container, parameters, shapes,
+/// force fields) its message is used, located at the scene's field.
 pub fn validate(scene: &Scene) -> Vec<Invalid> {
-    let mut out = Vec::new();
-    let mut bad = |path: String, message: String| out.push(Invalid { path, message });
-    let c = &scene.container;
-    let (cmin, cmax) = (v3(c.min), v3(c.max));
-    let container_ok = finite3(c.min) && finite3(c.max) && cmin.cmplt(cmax).all();
-    if !container_ok {
-        bad(
-            "container.max".into(),
-            format!(
-                "expected finite corners with min < max on every axis, got min {cmin} and max {cmax}"
-            ),
-        );
-    }
-    if !(0.0..=1.0).contains(&c.restitution) {
-        bad(
-            "container.restitution".into(),
-            format!("expected a number in 0..=1, got {}", c.restitution),
-        );
-    }
-    let inside = |p: Vec3| container_ok && p.cmpge(cmin).all() && p.cmple(cmax).all();
-    if !finite3(scene.gravity) || v3(scene.gravity).length() > 1000.0 {
-        bad(
-            "gravity".into(),
-            format!(
-                "expected a finite vector of at most 1000 m/s², got {:?}",
-                scene.gravity
-            ),
-        );
-    }
-    if scene.fluids.is_empty() {
-        bad(
-            "fluids".into(),
-            "the scene has no fluid, so it would have zero particles: add fluids: [(blocks: [(min: .., max: ..)])]"
-                .into(),
-        );
-    }
-    if scene.solver.dt.is_some_and(|dt| !(dt > 0.0 && dt <= 0.1)) {
-        bad(
-            "solver.dt".into(),
-            format!(
-                "expected a time step in (0, 0.1] s, got {}",
-                scene.solver.dt.unwrap_or_default()
-            ),
-        );
-    }
-
-    let mut total: u128 = 0;
-    for (i, f) in scene.fluids.iter().enumerate() {
-        if f.spacing.is_some() && f.particles.is_some() {
-            bad(
-                format!("fluids[{i}].particles"),
-                "give `spacing` or `particles`, not both".into(),
-            );
-            continue;
-        }
-        if f.particles == Some(0) {
-            bad(
-                format!("fluids[{i}].particles"),
-                "expected at least 1 particle, got 0".into(),
-            );
-            continue;
-        }
-        let has_emitter = scene.emitters.iter().any(|e| e.fluid == i);
-        if f.blocks.is_empty() && !has_emitter {
-            bad(
-                format!("fluids[{i}].blocks"),
-                "the fluid has no blocks and no emitter feeds it: it would have zero particles"
-                    .into(),
-            );
-        }
-        let params = fluid_params(scene, i);
-        if let Err(e) = params.validate() {
-            bad(
-                param_path(scene, i, e.field),
-                format!("expected {}, got {}", e.expected, e.value),
-            );
-            continue;
-        }
-        let s = params.spacing;
-        for (k, b) in f.blocks.iter().enumerate() {
-            let at = format!("fluids[{i}].blocks[{k}]");
-            let (bmin, bmax) = (v3(b.min), v3(b.max));
-            if !finite3(b.min) || !finite3(b.max) || !bmin.cmplt(bmax).all() {
-                bad(
-                    format!("{at}.max"),
-                    format!("expected min < max on every axis, got min {bmin} and max {bmax}"),
-                );
-                continue;
-            }
-            if !finite3(b.velocity) {
-                bad(
-                    format!("{at}.velocity"),
-                    "expected a finite velocity".into(),
-                );
-            }
-            let tol = 1e-4 * s;
-            if container_ok && !(inside(bmin + tol) && inside(bmax - tol)) {
-                let corner = if inside(bmin + tol) { "max" } else { "min" };
-                bad(
-                    format!("{at}.{corner}"),
-                    format!(
-                        "the block {bmin} .. {bmax} is not inside the container {cmin} .. {cmax}"
-                    ),
-                );
-            }
-            let n = block_count(b, s);
-            if n == 0 {
-                bad(
-                    format!("{at}.max"),
-                    format!(
-                        "the block {bmin} .. {bmax} is thinner than one spacing ({s} m) on some axis: it would hold no particle"
-                    ),
-                );
-            }
-            total += n;
-        }
-    }
-
-    for (i, d) in scene.drains.iter().enumerate() {
-        let at = format!("drains[{i}]");
-        if d.fluid >= scene.fluids.len() {
-            bad(
-                format!("{at}.fluid"),
-                format!(
-                    "expected the index of a fluid (the scene has {}), got {}",
-                    scene.fluids.len(),
-                    d.fluid
-                ),
-            );
-        }
-        if !finite3(d.position) || !inside(v3(d.position)) {
-            bad(
-                format!("{at}.position"),
-                format!("the drain {:?} is not inside the container", d.position),
-            );
-        }
-        if !(d.radius.is_finite() && d.radius > 0.0 && d.radius < 100.0) {
-            bad(
-                format!("{at}.radius"),
-                format!("expected a radius in (0, 100) m, got {}", d.radius),
-            );
-        }
-        if !(d.start.is_finite() && d.start >= 0.0) {
-            bad(
-                format!("{at}.start"),
-                format!("expected a time >= 0 s, got {}", d.start),
-            );
-        }
-        if let Some(stop) = d.stop
-            && !(stop.is_finite() && stop > d.start)
-        {
-            bad(
-                format!("{at}.stop"),
-                format!(
-                    "expected a stop time after start = {} s, got {stop}",
-                    d.start
-                ),
-            );
-        }
-    }
-
-    for (i, e) in scene.emitters.iter().enumerate() {
-        let at = format!("emitters[{i}]");
-        if e.fluid >= scene.fluids.len() {
-            bad(
-                format!("{at}.fluid"),
-                format!(
-                    "expected the index of a fluid (the scene has {}), got {}",
-                    scene.fluids.len(),
-                    e.fluid
-                ),
-            );
-            continue;
-        }
-        if !finite3(e.position) || !inside(v3(e.position)) {
-            bad(
-                format!("{at}.position"),
-                format!("the nozzle {:?} is not inside the container", e.position),
-            );
-        }
-        if !finite3(e.direction) || v3(e.direction).length() < 1e-6 {
-            bad(
-                format!("{at}.direction"),
-                "expected a finite, non-zero direction".into(),
-            );
-        }
-        if !(e.speed.is_finite() && e.speed > 0.0 && e.speed < 1000.0) {
-            bad(
-                format!("{at}.speed"),
-                format!("expected a speed in (0, 1000) m/s, got {}", e.speed),
-            );
-            continue;
-        }
-        let s = fluid_spacing(scene, e.fluid);
-        if !(e.radius.is_finite() && e.radius >= 0.5 * s && e.radius < 100.0) {
-            bad(
-                format!("{at}.radius"),
-                format!(
-                    "expected a radius of at least half the fluid's spacing ({} m) and below 100 m, got {}",
-                    0.5 * s,
-                    e.radius
-                ),
-            );
-            continue;
-        }
-        let em = to_emitter(e, s);
-        let cont = em.continuous_rate(s);
-        if let Some(r) = e.rate
-            && !(r.is_finite() && r > 0.0 && r <= 2.0 * cont)
-        {
-            bad(
-                format!("{at}.rate"),
-                format!(
-                    "expected particles per second in (0, {}] (twice the rate that keeps the spacing; more would stack particles), got {r}",
-                    2.0 * cont
-                ),
-            );
-        }
-        if !(e.start.is_finite() && e.start >= 0.0) {
-            bad(
-                format!("{at}.start"),
-                format!("expected a time >= 0 s, got {}", e.start),
-            );
-        }
-        if let Some(stop) = e.stop
-            && !(stop.is_finite() && stop > e.start)
-        {
-            bad(
-                format!("{at}.stop"),
-                format!(
-                    "expected a stop time after start = {} s, got {stop}",
-                    e.start
-                ),
-            );
-        }
-        total += e.max_particles as u128;
-    }
-
+    let mut c = Checks {
+        out: Vec::new(),
+        container: container_of(scene),
+    };
+    c.container_and_world(scene);
+    let mut total = c.fluids(scene);
+    c.drains(scene);
+    total += c.emitters(scene);
     if total > MAX_PARTICLES as u128 {
         let gb = total.saturating_mul(BYTES_PER_PARTICLE as u128) as f64 / 1e9;
-        bad(
+        c.bad(
             "fluids".into(),
             format!(
                 "the scene would hold {total} particles (blocks and emitters' max_particles), about {gb:.0} GB; at most {MAX_PARTICLES} are allowed: increase the spacing or shrink the blocks"
             ),
         );
     }
+    c.bodies(scene);
+    c.fields(scene);
+    c.camera(scene);
+    c.out
+}
 
-    let mut names = std::collections::HashSet::new();
-    for (i, b) in scene.bodies.iter().enumerate() {
-        let at = format!("bodies[{i}]");
-        let name = body_name(scene, i);
-        if !names.insert(name.clone()) {
-            bad(
-                format!("{at}.name"),
-                format!("the name `{name}` is used by another body (names must be unique)"),
+/// The scene's container, if the core accepts it.
+fn container_of(scene: &Scene) -> Option<BoxContainer> {
+    let c = &scene.container;
+    BoxContainer::new(v3(c.min), v3(c.max), c.restitution).ok()
+}
+
+/// The problems found so far, and the container every position is checked against.
+struct Checks {
+    out: Vec<Invalid>,
+    container: Option<BoxContainer>,
+}
+
+impl Checks {
+    fn bad(&mut self, path: String, message: String) {
+        self.out.push(Invalid { path, message });
+    }
+
+    /// Whether `p` is finite and inside a valid container.
+    fn inside(&self, p: V3) -> bool {
+        finite3(p) && self.container.is_some_and(|c| c.contains(v3(p)))
+    }
+
+    /// A time window `start` .. `stop` of an emitter, drain or field at `at`.
+    fn window(&mut self, at: &str, start: f32, stop: Option<f32>) {
+        if !(start.is_finite() && start >= 0.0) {
+            self.bad(
+                format!("{at}.start"),
+                format!("expected a time >= 0 s, got {start}"),
             );
         }
-        let dims_ok = match b.shape {
-            ShapeSpec::Cuboid { half_extents } => {
-                half_extents.iter().all(|v| *v > 0.0 && v.is_finite())
-            }
-            ShapeSpec::Ball { radius } => radius > 0.0 && radius.is_finite(),
-            ShapeSpec::Capsule {
-                half_height,
-                radius,
-            }
-            | ShapeSpec::Cylinder {
-                half_height,
-                radius,
-            } => half_height > 0.0 && radius > 0.0 && half_height.is_finite() && radius.is_finite(),
-            ShapeSpec::Glass {
-                radius,
-                height,
-                wall,
-            } => {
-                [radius, height, wall]
-                    .iter()
-                    .all(|v| *v > 0.0 && v.is_finite())
-                    && wall < radius
-                    && wall < height
-            }
-            ShapeSpec::HollowBox {
-                inner_half_extents,
-                wall,
-            }
-            | ShapeSpec::Hull {
-                inner_half_extents,
-                wall,
-            } => inner_half_extents
-                .iter()
-                .chain(std::iter::once(&wall))
-                .all(|v| *v > 0.0 && v.is_finite()),
-        };
-        if !dims_ok {
-            bad(
-                format!("{at}.shape"),
-                "expected finite sizes > 0 m (a glass's wall thinner than its radius and height)"
+        if let Some(stop) = stop
+            && !(stop.is_finite() && stop > start)
+        {
+            self.bad(
+                format!("{at}.stop"),
+                format!("expected a stop time after start = {start} s, got {stop}"),
+            );
+        }
+    }
+
+    /// `fluid` at `at` is the index of one of the scene's fluids.
+    fn fluid_index(&mut self, scene: &Scene, at: &str, fluid: usize) -> bool {
+        let ok = fluid < scene.fluids.len();
+        if !ok {
+            self.bad(
+                format!("{at}.fluid"),
+                format!(
+                    "expected the index of a fluid (the scene has {}), got {fluid}",
+                    scene.fluids.len()
+                ),
+            );
+        }
+        ok
+    }
+
+    /// `container` (the core's own check), `gravity`, `solver.dt`.
+    fn container_and_world(&mut self, scene: &Scene) {
+        let c = &scene.container;
+        let restitution_ok = (0.0..=1.0).contains(&c.restitution);
+        // The core checks corners and restitution together; the corners are checked with a
+        // valid restitution, so that each field gets its own message.
+        if let Err(e) = BoxContainer::new(v3(c.min), v3(c.max), 0.0) {
+            self.bad(
+                "container.max".into(),
+                format!(
+                    "expected finite corners with min < max on every axis: {}",
+                    e.0
+                ),
+            );
+        }
+        if !restitution_ok {
+            self.bad(
+                "container.restitution".into(),
+                format!("expected a number in 0..=1, got {}", c.restitution),
+            );
+        }
+        if !finite3(scene.gravity) || v3(scene.gravity).length() > 1000.0 {
+            self.bad(
+                "gravity".into(),
+                format!(
+                    "expected a finite vector of at most 1000 m/s², got {:?}",
+                    scene.gravity
+                ),
+            );
+        }
+        if scene.solver.dt.is_some_and(|dt| !(dt > 0.0 && dt <= 0.1)) {
+            self.bad(
+                "solver.dt".into(),
+                format!(
+                    "expected a time step in (0, 0.1] s, got {}",
+                    scene.solver.dt.unwrap_or_default()
+                ),
+            );
+        }
+    }
+
+    /// `fluids`: counts, parameters (the core's [`FluidParams::validate`]) and blocks; returns
+    /// the particles the blocks hold.
+    fn fluids(&mut self, scene: &Scene) -> u128 {
+        if scene.fluids.is_empty() {
+            self.bad(
+                "fluids".into(),
+                "the scene has no fluid, so it would have zero particles: add fluids: [(blocks: [(min: .., max: ..)])]"
                     .into(),
             );
         }
-        match (b.density, b.mass) {
-            (Some(_), Some(_)) => bad(
-                format!("{at}.mass"),
-                "give `density` or `mass`, not both".into(),
-            ),
-            (Some(d), None) if !(d.is_finite() && d > 0.0) => bad(
-                format!("{at}.density"),
-                format!("expected a density > 0 kg/m³, got {d}"),
-            ),
-            (None, Some(m)) if !(m.is_finite() && m > 0.0) => bad(
-                format!("{at}.mass"),
-                format!("expected a mass > 0 kg, got {m}"),
-            ),
-            _ => {}
-        }
-        if !finite3(b.position) || !inside(v3(b.position)) {
-            bad(
-                format!("{at}.position"),
-                format!(
-                    "the body's centre {:?} is not inside the container",
-                    b.position
-                ),
-            );
-        }
-        for (field, v) in [
-            ("rotation_degrees", b.rotation_degrees),
-            ("linear_velocity", b.linear_velocity),
-            ("angular_velocity", b.angular_velocity),
-        ] {
-            if !finite3(v) {
-                bad(format!("{at}.{field}"), "expected finite numbers".into());
+        let mut total: u128 = 0;
+        for (i, f) in scene.fluids.iter().enumerate() {
+            if f.spacing.is_some() && f.particles.is_some() {
+                self.bad(
+                    format!("fluids[{i}].particles"),
+                    "give `spacing` or `particles`, not both".into(),
+                );
+                continue;
+            }
+            if f.particles == Some(0) {
+                self.bad(
+                    format!("fluids[{i}].particles"),
+                    "expected at least 1 particle, got 0".into(),
+                );
+                continue;
+            }
+            let has_emitter = scene.emitters.iter().any(|e| e.fluid == i);
+            if f.blocks.is_empty() && !has_emitter {
+                self.bad(
+                    format!("fluids[{i}].blocks"),
+                    "the fluid has no blocks and no emitter feeds it: it would have zero particles"
+                        .into(),
+                );
+            }
+            let params = fluid_params(scene, i);
+            if let Err(e) = params.validate() {
+                self.bad(
+                    param_path(scene, i, e.field),
+                    format!("expected {}, got {}", e.expected, e.value),
+                );
+                continue;
+            }
+            for (k, b) in f.blocks.iter().enumerate() {
+                total += self.block(&format!("fluids[{i}].blocks[{k}]"), b, params.spacing);
             }
         }
-        if !(b.friction.is_finite() && b.friction >= 0.0) {
-            bad(
-                format!("{at}.friction"),
-                format!("expected a coefficient >= 0, got {}", b.friction),
-            );
-        }
-        if !(0.0..=1.0).contains(&b.restitution) {
-            bad(
-                format!("{at}.restitution"),
-                format!("expected a number in 0..=1, got {}", b.restitution),
-            );
-        }
+        total
     }
 
-    for (i, f) in scene.fields.iter().enumerate() {
-        let at = format!("fields[{i}]");
-        if let Err(e) = to_field(f).validate() {
-            let field = if e.0.starts_with("radius") {
-                "radius"
-            } else if e.0.starts_with("strength") {
-                "strength"
-            } else if e.0.starts_with("position") {
-                "position"
-            } else {
-                "kind"
-            };
-            bad(format!("{at}.{field}"), e.0);
+    /// One block of a fluid of spacing `s`; returns its particles.
+    fn block(&mut self, at: &str, b: &BlockSpec, s: f32) -> u128 {
+        let (bmin, bmax) = (v3(b.min), v3(b.max));
+        if !finite3(b.min) || !finite3(b.max) || !bmin.cmplt(bmax).all() {
+            self.bad(
+                format!("{at}.max"),
+                format!("expected min < max on every axis, got min {bmin} and max {bmax}"),
+            );
+            return 0;
         }
-        if !(f.start.is_finite() && f.start >= 0.0) {
-            bad(
-                format!("{at}.start"),
-                format!("expected a time >= 0 s, got {}", f.start),
+        if !finite3(b.velocity) {
+            self.bad(
+                format!("{at}.velocity"),
+                "expected a finite velocity".into(),
             );
         }
-        if let Some(stop) = f.stop
-            && !(stop.is_finite() && stop > f.start)
+        let tol = 1e-4 * s;
+        let inside = |p: Vec3| self.inside(p.to_array());
+        if let Some(c) = self.container
+            && !(inside(bmin + tol) && inside(bmax - tol))
         {
-            bad(
-                format!("{at}.stop"),
+            let corner = if inside(bmin + tol) { "max" } else { "min" };
+            let (cmin, cmax) = (c.min, c.max);
+            self.bad(
+                format!("{at}.{corner}"),
+                format!("the block {bmin} .. {bmax} is not inside the container {cmin} .. {cmax}"),
+            );
+        }
+        let n = block_count(b, s);
+        if n == 0 {
+            self.bad(
+                format!("{at}.max"),
                 format!(
-                    "expected a stop time after start = {} s, got {stop}",
-                    f.start
+                    "the block {bmin} .. {bmax} is thinner than one spacing ({s} m) on some axis: it would hold no particle"
                 ),
             );
         }
+        n
     }
 
-    if let Some(cam) = &scene.camera {
+    /// `drains`: fluid, place, size (below 100 m, which the core does not ask) and window.
+    fn drains(&mut self, scene: &Scene) {
+        for (i, d) in scene.drains.iter().enumerate() {
+            let at = format!("drains[{i}]");
+            self.fluid_index(scene, &at, d.fluid);
+            if !self.inside(d.position) {
+                self.bad(
+                    format!("{at}.position"),
+                    format!("the drain {:?} is not inside the container", d.position),
+                );
+            }
+            if !(d.radius.is_finite() && d.radius > 0.0 && d.radius < 100.0) {
+                self.bad(
+                    format!("{at}.radius"),
+                    format!("expected a radius in (0, 100) m, got {}", d.radius),
+                );
+            }
+            self.window(&at, d.start, d.stop);
+        }
+    }
+
+    /// `emitters`: fluid, nozzle, speed, radius against the fluid's spacing, rate, window;
+    /// returns the particles they may add.
+    fn emitters(&mut self, scene: &Scene) -> u128 {
+        let mut total = 0;
+        for (i, e) in scene.emitters.iter().enumerate() {
+            let at = format!("emitters[{i}]");
+            if !self.fluid_index(scene, &at, e.fluid) {
+                continue;
+            }
+            if !self.inside(e.position) {
+                self.bad(
+                    format!("{at}.position"),
+                    format!("the nozzle {:?} is not inside the container", e.position),
+                );
+            }
+            if !finite3(e.direction) || v3(e.direction).length() < 1e-6 {
+                self.bad(
+                    format!("{at}.direction"),
+                    "expected a finite, non-zero direction".into(),
+                );
+            }
+            if !(e.speed.is_finite() && e.speed > 0.0 && e.speed < 1000.0) {
+                self.bad(
+                    format!("{at}.speed"),
+                    format!("expected a speed in (0, 1000) m/s, got {}", e.speed),
+                );
+                continue;
+            }
+            let s = fluid_spacing(scene, e.fluid);
+            if !(e.radius.is_finite() && e.radius >= 0.5 * s && e.radius < 100.0) {
+                self.bad(
+                    format!("{at}.radius"),
+                    format!(
+                        "expected a radius of at least half the fluid's spacing ({} m) and below 100 m, got {}",
+                        0.5 * s,
+                        e.radius
+                    ),
+                );
+                continue;
+            }
+            let cont = to_emitter(e, s).continuous_rate(s);
+            if let Some(r) = e.rate
+                && !(r.is_finite() && r > 0.0 && r <= 2.0 * cont)
+            {
+                self.bad(
+                    format!("{at}.rate"),
+                    format!(
+                        "expected particles per second in (0, {}] (twice the rate that keeps the spacing; more would stack particles), got {r}",
+                        2.0 * cont
+                    ),
+                );
+            }
+            self.window(&at, e.start, e.stop);
+            total += e.max_particles as u128;
+        }
+        total
+    }
+
+    /// `bodies`: unique names, shapes (the core's [`crate::sph::Shape::validate`]), mass,
+    /// place, motion, contact coefficients.
+    fn bodies(&mut self, scene: &Scene) {
+        let mut names = std::collections::HashSet::new();
+        for (i, b) in scene.bodies.iter().enumerate() {
+            let at = format!("bodies[{i}]");
+            let name = body_name(scene, i);
+            if !names.insert(name.clone()) {
+                self.bad(
+                    format!("{at}.name"),
+                    format!("the name `{name}` is used by another body (names must be unique)"),
+                );
+            }
+            let checked = b.shape.to_shape().map(|s| s.validate());
+            if let None | Some(Err(_)) = checked {
+                let why = match checked {
+                    Some(Err(e)) => format!(": {}", e.0),
+                    _ => " (a glass's wall thinner than its radius and height)".into(),
+                };
+                self.bad(
+                    format!("{at}.shape"),
+                    format!("expected finite sizes > 0 m{why}"),
+                );
+            }
+            match (b.density, b.mass) {
+                (Some(_), Some(_)) => self.bad(
+                    format!("{at}.mass"),
+                    "give `density` or `mass`, not both".into(),
+                ),
+                (Some(d), None) if !(d.is_finite() && d > 0.0) => self.bad(
+                    format!("{at}.density"),
+                    format!("expected a density > 0 kg/m³, got {d}"),
+                ),
+                (None, Some(m)) if !(m.is_finite() && m > 0.0) => self.bad(
+                    format!("{at}.mass"),
+                    format!("expected a mass > 0 kg, got {m}"),
+                ),
+                _ => {}
+            }
+            if !self.inside(b.position) {
+                self.bad(
+                    format!("{at}.position"),
+                    format!(
+                        "the body's centre {:?} is not inside the container",
+                        b.position
+                    ),
+                );
+            }
+            for (field, v) in [
+                ("rotation_degrees", b.rotation_degrees),
+                ("linear_velocity", b.linear_velocity),
+                ("angular_velocity", b.angular_velocity),
+            ] {
+                if !finite3(v) {
+                    self.bad(format!("{at}.{field}"), "expected finite numbers".into());
+                }
+            }
+            if !(b.friction.is_finite() && b.friction >= 0.0) {
+                self.bad(
+                    format!("{at}.friction"),
+                    format!("expected a coefficient >= 0, got {}", b.friction),
+                );
+            }
+            if !(0.0..=1.0).contains(&b.restitution) {
+                self.bad(
+                    format!("{at}.restitution"),
+                    format!("expected a number in 0..=1, got {}", b.restitution),
+                );
+            }
+        }
+    }
+
+    /// `fields`: the core's [`ForceField::validate`], and the window.
+    fn fields(&mut self, scene: &Scene) {
+        for (i, f) in scene.fields.iter().enumerate() {
+            let at = format!("fields[{i}]");
+            if let Err(e) = to_field(f).validate() {
+                let field = ["radius", "strength", "position"]
+                    .into_iter()
+                    .find(|n| e.0.starts_with(n))
+                    .unwrap_or("kind");
+                self.bad(format!("{at}.{field}"), e.0);
+            }
+            self.window(&at, f.start, f.stop);
+        }
+    }
+
+    /// `camera`: field of view and a view direction.
+    fn camera(&mut self, scene: &Scene) {
+        let Some(cam) = &scene.camera else {
+            return;
+        };
         if !(cam.fov_degrees > 1.0 && cam.fov_degrees < 179.0) {
-            bad(
+            self.bad(
                 "camera.fov_degrees".into(),
                 format!(
                     "expected an angle in (1, 179) degrees, got {}",
@@ -764,13 +763,12 @@ pub fn validate(scene: &Scene) -> Vec<Invalid> {
             || !finite3(cam.look_at)
             || (v3(cam.position) - v3(cam.look_at)).length() < 1e-6
         {
-            bad(
+            self.bad(
                 "camera.look_at".into(),
                 "expected finite points with look_at away from position".into(),
             );
         }
     }
-    out
 }
 
 /// The name of body `i` (its own, or `body<i>`).
@@ -874,23 +872,45 @@ pub struct BuiltScene {
     pub fields: Vec<TimedField>,
 }
 
+/// Why [`build`] refused a scene: the core's own checks, which a scene that passed
+/// [`validate`] does not fail.
+#[derive(Debug, thiserror::Error)]
+pub enum BuildError {
+    /// The container.
+    #[error("container: {0}")]
+    Container(#[from] crate::sph::boundary::ContainerError),
+    /// A fluid (its parameters or a block).
+    #[error("fluids[{index}]: {source}")]
+    Fluid {
+        /// Index in `fluids`.
+        index: usize,
+        /// The core's reason.
+        source: crate::sph::fluid::FluidError,
+    },
+    /// A drain.
+    #[error("drains[{index}]: {source}")]
+    Drain {
+        /// Index in `drains`.
+        index: usize,
+        /// The core's reason.
+        source: crate::sph::drain::DrainError,
+    },
+}
+
 /// Builds the SPH objects of a scene that passed [`validate`]. The errors here are the core's
 /// own checks, and do not happen for a validated scene.
-pub fn build(scene: &Scene) -> Result<BuiltScene, String> {
+pub fn build(scene: &Scene) -> Result<BuiltScene, BuildError> {
     let c = &scene.container;
-    let container =
-        BoxContainer::new(v3(c.min), v3(c.max), c.restitution).map_err(|e| e.to_string())?;
+    let container = BoxContainer::new(v3(c.min), v3(c.max), c.restitution)?;
     let mut fluids = Vec::new();
     for (i, f) in scene.fluids.iter().enumerate() {
         let params = fluid_params(scene, i);
-        let mut fluid =
-            Fluid::new(params.clone(), Vec::new(), Vec3::ZERO).map_err(|e| e.to_string())?;
+        let err = |source| BuildError::Fluid { index: i, source };
+        let mut fluid = Fluid::new(params.clone(), Vec::new(), Vec3::ZERO).map_err(err)?;
         for b in &f.blocks {
-            let pts = crate::sph::fluid::lattice(v3(b.min), v3(b.max), params.spacing)
-                .map_err(|e| e.to_string())?;
-            fluid
-                .add_particles(&pts, v3(b.velocity))
-                .map_err(|e| e.to_string())?;
+            let pts =
+                crate::sph::fluid::lattice(v3(b.min), v3(b.max), params.spacing).map_err(err)?;
+            fluid.add_particles(&pts, v3(b.velocity)).map_err(err)?;
         }
         fluids.push((fluid_name(scene, i), fluid));
     }
@@ -905,7 +925,8 @@ pub fn build(scene: &Scene) -> Result<BuiltScene, String> {
     let drains = scene
         .drains
         .iter()
-        .map(|d| {
+        .enumerate()
+        .map(|(index, d)| {
             Drain::new(
                 v3(d.position),
                 d.radius,
@@ -916,9 +937,9 @@ pub fn build(scene: &Scene) -> Result<BuiltScene, String> {
                 fluid: d.fluid,
                 drain,
             })
-            .map_err(|e| e.to_string())
+            .map_err(|source| BuildError::Drain { index, source })
         })
-        .collect::<Result<Vec<_>, String>>()?;
+        .collect::<Result<Vec<_>, _>>()?;
     let fields = scene
         .fields
         .iter()

@@ -282,7 +282,7 @@ impl Default for SolverSpec {
 #[derive(Clone, Debug, PartialEq, Default, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FluidSpec {
-    /// Name. Default "fluid<i>".
+    /// Name. Default `fluid<i>`.
     pub name: String,
     /// Boxes filled with particles. Default: none (an emitter may fill the fluid).
     pub blocks: Vec<BlockSpec>,
@@ -466,7 +466,7 @@ impl ShapeSpec {
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct BodySpec {
-    /// Name, used in `bodies_*.csv`; unique. Default "body<i>".
+    /// Name, used in `bodies_*.csv`; unique. Default `body<i>`.
     pub name: String,
     /// Shape. Default a 10 cm cube.
     pub shape: ShapeSpec,

@@ -7,7 +7,7 @@
 //! force on each sample is exactly the opposite of what the particles receive, so momentum
 //! goes both ways and buoyancy, drag and splashes come out of it with no separate formula.
 //! The paper's push-out-and-reflect (Müller et al. 2003, section 3.4) stays as a safety net
-//! ([`BoundarySet::resolve`]) for the rare particle that still gets inside.
+//! (`BoundarySet::resolve`) for the rare particle that still gets inside.
 //!
 //! Each sample `b` has a volume `V_b = γ / Σ_k W_poly6(x_b − x_k)` over the samples `k` of its
 //! body (Akinci eq. 4: a dense patch of samples weighs as much as a sparse one). A fluid
@@ -411,7 +411,7 @@ impl Shape {
 
     /// If the local point `p` lies inside the shape: the nearest point of the surface and the
     /// outward normal there. `None` outside, and always for meshes (their samples serve, see
-    /// [`BoundarySet::resolve`]).
+    /// `BoundarySet::resolve`).
     pub fn penetration(&self, p: Vec3) -> Option<(Vec3, Vec3)> {
         match self {
             Shape::Ball { radius } => {

@@ -432,7 +432,7 @@ impl Solver {
     /// Stage 5: gravity and external fields, integration over `dt` (the parameters' dt, or
     /// the adaptive one of [`super::timestep::max_dt`]; fluids that interact step together
     /// with a common one), container collisions, and the rigid bodies' safety net
-    /// ([`BoundarySet::resolve`]). Ends the step. The explicit methods integrate with
+    /// (`BoundarySet::resolve`). Ends the step. The explicit methods integrate with
     /// leap-frog; the implicit ones, whose stage 4 already set the velocity at `t + dt`,
     /// move the particles with it (symplectic Euler).
     pub fn integrate(

@@ -192,7 +192,7 @@ fn check_accepts_the_shipped_scenes_and_refuses_malformed_ones_by_line() {
 
 #[test]
 fn every_subcommand_has_help_and_errors_are_one_line() {
-    for cmd in ["run", "check", "bench", "play"] {
+    for cmd in ["run", "check", "bench", "play", "shot", "completions"] {
         let out = tidepool(&[cmd, "--help"]);
         assert!(out.status.success(), "{cmd} --help");
         let text = String::from_utf8_lossy(&out.stdout);
@@ -405,4 +405,38 @@ fn a_run_that_blows_up_says_so() {
     );
     assert_eq!(text_field(&json, "solver"), "Muller2003");
     assert_eq!(field(&json, "dt_min"), 0.01, "{json}");
+}
+
+#[test]
+fn version_and_completions_come_from_the_same_definitions() {
+    let out = tidepool(&["--version"]);
+    assert!(out.status.success());
+    assert_eq!(
+        String::from_utf8_lossy(&out.stdout).trim(),
+        format!("tidepool {}", env!("CARGO_PKG_VERSION"))
+    );
+    let out = tidepool(&["completions", "bash"]);
+    assert!(out.status.success());
+    let script = String::from_utf8_lossy(&out.stdout);
+    for word in [
+        "tidepool",
+        "run",
+        "check",
+        "bench",
+        "--seconds",
+        "--set",
+        "trade",
+    ] {
+        assert!(script.contains(word), "the bash completion knows `{word}`");
+    }
+    // A missing required flag names it, on one line, and points at the subcommand's help.
+    let out = tidepool(&["run", "assets/validation/dam_break.ron"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        err.contains("--seconds")
+            && err.contains("tidepool run --help")
+            && err.lines().count() == 1,
+        "{err}"
+    );
 }

@@ -2,12 +2,13 @@
 //! Bevy plugin in headless apps, and the command line. Every test asserts a physical quantity
 //! or an exact contract (row counts, line numbers) with a message.
 
-#[cfg(feature = "bevy")]
+#[cfg(feature = "cli")]
 mod cli;
-#[cfg(feature = "bevy")]
+#[cfg(feature = "rapier")]
 mod coupling;
+mod docs;
 mod physics;
-#[cfg(feature = "bevy")]
+#[cfg(feature = "rapier")]
 mod plugin;
 #[cfg(feature = "app")]
 mod render;
@@ -15,6 +16,6 @@ mod rigid;
 mod scenes;
 mod solvers;
 mod surface;
-#[cfg(feature = "bevy")]
+#[cfg(feature = "rapier")]
 mod tools;
 mod trade;

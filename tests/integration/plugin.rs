@@ -658,3 +658,49 @@ fn the_zero_gravity_droplet_pulls_itself_round() {
         (c - c0).length()
     );
 }
+
+#[test]
+fn the_fluid_plugin_alone_steps_a_bare_fluid_entity() {
+    // No rapier plugin, no scene plugin: an app of its own with only FluidPlugin, and a fluid
+    // spawned as two components (its workspace and status are required components).
+    let tick = Duration::from_secs_f64(TICK);
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, FluidPlugin::default()))
+        .insert_resource(TimeUpdateStrategy::ManualDuration(tick))
+        .insert_resource(Time::<Fixed>::from_duration(tick));
+    app.finish();
+    app.cleanup();
+    let mut params = FluidParams::water_with_spacing(0.03);
+    (params.cfl, params.dt) = (Some(0.6), 0.01);
+    params.method = PressureMethod::Dfsph(Default::default());
+    let (min, max) = (Vec3::ZERO, Vec3::new(0.3, 0.6, 0.3));
+    let fluid = Fluid::block(params, min, Vec3::splat(0.3), Vec3::ZERO).unwrap();
+    let n = fluid.len();
+    let container = BoxContainer::new(min, max, 0.0).unwrap();
+    let e = app
+        .world_mut()
+        .spawn((FluidState(fluid), FluidContainer(container)))
+        .id();
+    // 30 ticks: the first update only starts the clock.
+    run_ticks(&mut app, 31);
+    let world = app.world();
+    assert!(
+        world.get::<FluidWorkspace>(e).is_some(),
+        "workspace required"
+    );
+    assert!(world.get::<FluidStatus>(e).is_some(), "status required");
+    let clock = world.resource::<FluidClock>();
+    assert!(
+        (clock.time - 0.5).abs() < 0.01,
+        "half a second stepped: {}",
+        clock.time
+    );
+    let state = world.get::<FluidState>(e).unwrap();
+    let stats = tidepool::sph::FluidStats::measure(&state.0, &container);
+    assert_eq!(stats.particles, n, "particles kept");
+    assert!(
+        stats.compression_mean_pct < 0.3,
+        "a resting block under DFSPH at 0.1 %: compression {:.3} %",
+        stats.compression_mean_pct
+    );
+}

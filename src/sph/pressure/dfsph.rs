@@ -3,7 +3,7 @@
 //! solves per step, one that makes the velocity field divergence-free (algorithm 3) and one
 //! that keeps the density at ρ0 (algorithm 2), each with the per-particle factor α_i (eq. 9).
 //!
-//! Notation, with `∇W_ij = ∇_i W_spiky(x_i − x_j)` for fluid pairs (see [`grad`] for why
+//! Notation, with `∇W_ij = ∇_i W_spiky(x_i − x_j)` for fluid pairs (see `grad` for why
 //! not the density kernel's) and boundaries entering like in the density: box walls and rigid-body samples as `ρ0 ∇D_i` ([`crate::sph::boundary`],
 //! [`crate::sph::rigid`]), other fluids' particles as `m_o ∇W_io`, both at their own velocity:
 //!
