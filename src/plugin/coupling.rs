@@ -84,6 +84,17 @@ pub struct FluidBoundary {
     elapsed: f32,
 }
 
+impl FluidBoundary {
+    /// This collider's boundary samples for the fluid entity `fluid` (made for its current
+    /// spacing and smoothing radius), if it has any.
+    pub fn samples_for(&self, fluid: Entity) -> Option<&RigidBoundary> {
+        self.samples
+            .iter()
+            .find(|(f, _)| *f == fluid)
+            .map(|(_, rb)| &**rb)
+    }
+}
+
 /// The bodies each fluid was given in the current substep, in the order of its
 /// [`crate::sph::BoundarySet`].
 #[derive(Resource, Clone, Debug, Default)]
@@ -273,14 +284,19 @@ pub(crate) fn read_bodies(
     }
 }
 
-/// Samples the boundary for every fluid that has none yet (drops those of removed fluids).
+/// Samples the boundary for every fluid that has none yet, or whose spacing or smoothing
+/// radius changed since (a live edit, a hot reload); drops those of removed fluids.
 fn ensure_samples(
     b: &mut FluidBoundary,
     fluids: &Query<(Entity, &FluidState), Without<IgnoreBodies>>,
     entity: Entity,
 ) {
     let Some(shape) = &b.shape else { return };
-    b.samples.retain(|(f, _)| fluids.contains(*f));
+    b.samples.retain(|(f, rb)| {
+        fluids
+            .get(*f)
+            .is_ok_and(|(_, state)| rb.fits(state.0.params()))
+    });
     for (fe, state) in fluids {
         if b.samples.iter().any(|(f, _)| *f == fe) {
             continue;

@@ -824,6 +824,8 @@ pub struct RigidBoundary {
     /// `V_b` in m³ (see the module documentation).
     volumes: Vec<f32>,
     spacing: f32,
+    /// The fluid smoothing radius the volumes are for, m.
+    smoothing_radius: f32,
     /// Bounds of the samples in the local frame.
     local_bounds: (Vec3, Vec3),
 }
@@ -868,8 +870,17 @@ impl RigidBoundary {
             normals,
             volumes,
             spacing,
+            smoothing_radius: params.smoothing_radius,
             local_bounds,
         })
+    }
+
+    /// Whether these samples were made for a fluid with `params`: the same spacing (the
+    /// samples') and smoothing radius (their volumes). A fluid whose spacing or h changed
+    /// needs new ones.
+    pub fn fits(&self, params: &FluidParams) -> bool {
+        self.spacing == params.spacing / SAMPLES_PER_SPACING
+            && self.smoothing_radius == params.smoothing_radius
     }
 
     /// The shape.

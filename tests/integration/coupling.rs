@@ -702,3 +702,77 @@ fn reset_restores_the_water_the_bodies_and_the_clock() {
         .count();
     assert_eq!(thrown, 0, "the thrown ball is gone");
 }
+
+#[test]
+fn a_live_edit_of_spacing_and_h_rebuilds_the_bodies_samples() {
+    // A fixed cube in the pool; the fluid's spacing and h are edited through FluidSettings
+    // while it runs: the cube's samples follow (sample spacing = spacing / 2, volumes for
+    // the new h), and the water stays out of the cube.
+    let mut app = pool(
+        "(name: \"block\", shape: Cuboid(half_extents: (0.08, 0.08, 0.08)), fixed: true,
+          position: (0.3, 0.2, 0.3))",
+        &["solver.spacing=0.03"],
+    );
+    let samples = |app: &mut App| {
+        let world = app.world_mut();
+        let fe = world
+            .query_filtered::<Entity, With<FluidState>>()
+            .single(world)
+            .unwrap();
+        let mut q = world.query::<(&SceneBody, &FluidBoundary)>();
+        let (_, b) = q.iter(world).find(|(b, _)| b.name == "block").unwrap();
+        let rb = b
+            .samples_for(fe)
+            .expect("the block has samples for the fluid");
+        (
+            rb.spacing(),
+            rb.points().len(),
+            rb.volumes().iter().sum::<f32>(),
+        )
+    };
+    for _ in 0..3 {
+        app.update();
+    }
+    let (s0, n0, v0) = samples(&mut app);
+    assert!(
+        (s0 - 0.015).abs() < 1e-6,
+        "sample spacing {s0} for a 3 cm fluid"
+    );
+    {
+        let world = app.world_mut();
+        let mut settings = world
+            .query::<&mut FluidSettings>()
+            .single_mut(world)
+            .unwrap();
+        settings.0.spacing = 0.02;
+        settings.0.smoothing_radius *= 0.02 / 0.03;
+    }
+    for _ in 0..3 {
+        app.update();
+    }
+    let (s1, n1, v1) = samples(&mut app);
+    assert!(
+        (s1 - 0.01).abs() < 1e-6,
+        "sample spacing {s1} after the edit to 2 cm"
+    );
+    assert!(
+        n1 as f32 > 1.8 * n0 as f32,
+        "a finer sampling: {n0} samples before, {n1} after"
+    );
+    // V_b ∝ (sample spacing)² h on a flat face: (2/3)³ ≈ 0.3 of the old mean volume.
+    let ratio = (v1 / n1 as f32) / (v0 / n0 as f32);
+    assert!(
+        (0.15..0.6).contains(&ratio),
+        "volumes for the new h: the mean sample volume became {ratio:.2} of the old"
+    );
+    let f = fluid(&mut app);
+    let inside = f
+        .particles
+        .position
+        .iter()
+        .filter(|p| {
+            ((**p - Vec3::new(0.3, 0.2, 0.3)).abs() - Vec3::splat(0.08)).max_element() < -0.005
+        })
+        .count();
+    assert_eq!(inside, 0, "no particle inside the block after the edit");
+}

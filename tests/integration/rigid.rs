@@ -397,3 +397,22 @@ fn water_stays_in_a_sealed_mesh_tank_with_walls_half_a_spacing_thick() {
     }
     assert_eq!(fluid.len(), n0);
 }
+
+#[test]
+fn samples_fit_the_spacing_and_h_they_were_made_for() {
+    let params = FluidParams::water();
+    let cube = Shape::Cuboid {
+        half_extents: Vec3::splat(0.1),
+    };
+    let rb = RigidBoundary::new(cube, &params).unwrap();
+    assert!(rb.fits(&params), "made for these parameters");
+    let mut finer = params.clone();
+    finer.spacing *= 0.5;
+    assert!(!rb.fits(&finer), "another spacing needs new samples");
+    let mut wider = params.clone();
+    wider.smoothing_radius *= 1.2;
+    assert!(!rb.fits(&wider), "another h needs new volumes");
+    let mut viscous = params;
+    viscous.viscosity *= 10.0;
+    assert!(rb.fits(&viscous), "a viscosity edit keeps the samples");
+}
