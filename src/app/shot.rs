@@ -161,6 +161,9 @@ pub enum ShotError {
     /// The camera sees no particle.
     #[error("no particle is in view")]
     NothingInView,
+    /// The scene spawned no fluid to frame.
+    #[error("the scene has no fluid")]
+    NoFluid,
     /// The camera entity is missing.
     #[error("the camera: {0}")]
     Camera(String),
@@ -229,7 +232,7 @@ pub fn render(scene: &Scene, options: &ShotOptions) -> Result<Vec<Shot>, ShotErr
         .iter(world)
         .next()
         .map(|c| c.0)
-        .ok_or(ShotError::NothingInView)?;
+        .ok_or(ShotError::NoFluid)?;
     let (transform, fov) = scene_camera(Some(scene), &container);
     let camera = world
         .spawn((

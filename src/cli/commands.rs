@@ -65,6 +65,9 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         for w in p.new_warnings {
             bar.suspend(|| eprintln!("warning: {w}"));
         }
+        if bar.is_hidden() {
+            return;
+        }
         let frac = (p.time / p.end.max(1e-12)).clamp(0.0, 1.0);
         bar.set_position((frac * 1000.0) as u64);
         bar.set_message(format!(
@@ -186,8 +189,7 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
                 bench::run(n, config)?
             } else {
                 let text = bench::dam_break_scene_text(n);
-                let s = scene::load_str(&text, "dam break", overrides)
-                    .map_err(|e| anyhow::anyhow!("{e}"))?;
+                let s = scene::load_str(&text, "dam break", overrides)?;
                 bench::run_scene(&s, config.warmup, config.steps)?
             };
             eprintln!("measured {} particles", row.particles);

@@ -394,10 +394,16 @@ pub fn validate(scene: &Scene) -> Vec<Invalid> {
     c.out
 }
 
-/// The scene's container, if the core accepts it.
+/// The scene's container, if the core accepts its corners (the restitution is checked
+/// apart, so that positions are still checked against a box with a bad restitution).
 fn container_of(scene: &Scene) -> Option<BoxContainer> {
     let c = &scene.container;
-    BoxContainer::new(v3(c.min), v3(c.max), c.restitution).ok()
+    BoxContainer::new(v3(c.min), v3(c.max), 0.0)
+        .ok()
+        .map(|b| BoxContainer {
+            restitution: c.restitution,
+            ..b
+        })
 }
 
 /// The problems found so far, and the container every position is checked against.
@@ -454,7 +460,7 @@ impl Checks {
         let c = &scene.container;
         let restitution_ok = (0.0..=1.0).contains(&c.restitution);
         // The core checks corners and restitution together; the corners are checked with a
-        // valid restitution, so that each field gets its own message.
+        // valid restitution, so that each field gets its own message (as in `container_of`).
         if let Err(e) = BoxContainer::new(v3(c.min), v3(c.max), 0.0) {
             self.bad(
                 "container.max".into(),
