@@ -198,6 +198,15 @@ impl Summary {
 /// Writes `particles_KKKKK.csv` for all fluids of the world.
 pub fn write_particles(world: &mut World, path: &Path) -> std::io::Result<usize> {
     let mut w = BufWriter::new(std::fs::File::create(path)?);
+    let rows = write_particles_to(world, &mut w)?;
+    w.flush()?;
+    Ok(rows)
+}
+
+/// Writes the particle CSV of [`write_particles`] (header
+/// `x,y,z,vx,vy,vz,density,pressure,surface`, one row per particle) to any writer; returns the
+/// row count.
+pub fn write_particles_to(world: &mut World, w: &mut impl Write) -> std::io::Result<usize> {
     writeln!(w, "x,y,z,vx,vy,vz,density,pressure,surface")?;
     let mut rows = 0;
     for s in world.query::<&FluidState>().iter(world) {
@@ -212,7 +221,6 @@ pub fn write_particles(world: &mut World, path: &Path) -> std::io::Result<usize>
             rows += 1;
         }
     }
-    w.flush()?;
     Ok(rows)
 }
 
@@ -285,6 +293,22 @@ pub fn write_surface(
     obj: &Path,
     ply: &Path,
 ) -> std::io::Result<usize> {
+    let mut o = BufWriter::new(std::fs::File::create(obj)?);
+    let mut p = BufWriter::new(std::fs::File::create(ply)?);
+    let triangles = write_surface_to(world, meshers, mesh, &mut o, &mut p)?;
+    o.flush()?;
+    p.flush()?;
+    Ok(triangles)
+}
+
+/// [`write_surface`] to any two writers (the web build's downloads are made in memory).
+pub fn write_surface_to(
+    world: &mut World,
+    meshers: &mut Vec<crate::surface::SurfaceMesher>,
+    mesh: &mut crate::surface::SurfaceMesh,
+    obj: &mut impl Write,
+    ply: &mut impl Write,
+) -> std::io::Result<usize> {
     use crate::surface::{SurfaceMesh, SurfaceMesher, write_ply};
     let mut all = SurfaceMesh::default();
     let (mut points, mut density, mut pressure, mut surface) =
@@ -305,12 +329,9 @@ pub fn write_surface(
         pressure.extend_from_slice(&p.pressure);
         surface.extend(p.surface.iter().map(|&b| b as u8 as f32));
     }
-    let mut w = BufWriter::new(std::fs::File::create(obj)?);
-    all.write_obj(&mut w)?;
-    w.flush()?;
-    let mut w = BufWriter::new(std::fs::File::create(ply)?);
+    all.write_obj(obj)?;
     write_ply(
-        &mut w,
+        ply,
         &points,
         &[
             ("density", &density),
@@ -318,7 +339,6 @@ pub fn write_surface(
             ("surface", &surface),
         ],
     )?;
-    w.flush()?;
     Ok(all.triangles.len())
 }
 

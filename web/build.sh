@@ -1,17 +1,65 @@
 #!/usr/bin/env bash
-# The web build: the sandbox for wasm32 (WebGL2) with the dam break bundled, into web/pkg.
-# Needs wasm-bindgen-cli of the version in Cargo.lock:
-#   cargo install wasm-bindgen-cli --version =$(grep -A1 'name = "wasm-bindgen"' Cargo.lock | sed -n 's/version = "\(.*\)"/\1/p')
-# Then serve the folder: python3 -m http.server 8080 --bind 127.0.0.1 --directory web
+# The web build: the sandbox for wasm32 with every play scene bundled, into a static folder
+# ready to host (web/dist: index.html, webgl2/, webgpu/). The page loads the WebGPU build where
+# the browser has WebGPU and the WebGL2 one otherwise.
+#
+#   web/build.sh                 both renderers
+#   web/build.sh --webgl2-only   the WebGL2 build alone (half the build time; every browser)
+#   web/build.sh --no-wasm-opt   skip wasm-opt (5 minutes on 2 cores; the tests do not need it)
+#
+# Installs the one tool it needs from the crate registry, pinned to the version in Cargo.lock:
+# wasm-bindgen-cli. Runs wasm-opt -Oz (binaryen 116 or later) on the result if one is on PATH
+# (`cargo install wasm-opt --version =0.116.1 --locked` builds it from source). Prints each
+# wasm's size, raw and gzipped.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+
+renderers=(webgl2 webgpu)
+wasm_opt=1
+for arg in "$@"; do
+    case "$arg" in
+        --webgl2-only) renderers=(webgl2) ;;
+        --no-wasm-opt) wasm_opt=0 ;;
+        -h | --help) sed -n '2,13p' "$0"; exit 0 ;;
+        *) echo "web/build.sh: unknown argument $arg (see --help)" >&2; exit 2 ;;
+    esac
+done
+
 want=$(grep -A1 '^name = "wasm-bindgen"$' Cargo.lock | sed -n 's/^version = "\(.*\)"$/\1/p')
 have=$(wasm-bindgen --version 2>/dev/null | awk '{print $2}' || true)
 if [ "$have" != "$want" ]; then
-    echo "web: wasm-bindgen $want needed (have: ${have:-none}): cargo install wasm-bindgen-cli --version =$want" >&2
-    exit 1
+    echo "web: installing wasm-bindgen-cli $want (have: ${have:-none})" >&2
+    # --locked first; a registry without one of its locked dependencies gets a fresh resolve.
+    cargo install wasm-bindgen-cli --version "=$want" --locked ||
+        cargo install wasm-bindgen-cli --version "=$want"
 fi
-cargo build --release --target wasm32-unknown-unknown --bin tidepool
-wasm-bindgen --target web --no-typescript --remove-name-section --out-dir web/pkg --out-name tidepool \
-    "${CARGO_TARGET_DIR:-target}/wasm32-unknown-unknown/release/tidepool.wasm"
-ls -l web/pkg
+rustup target list --installed | grep -qx wasm32-unknown-unknown ||
+    rustup target add wasm32-unknown-unknown
+
+target="${CARGO_TARGET_DIR:-target}"
+out=web/dist
+rm -rf "$out"
+mkdir -p "$out"
+for r in "${renderers[@]}"; do
+    echo "web: building the $r sandbox (profile web)" >&2
+    cargo build --profile web --target wasm32-unknown-unknown --no-default-features \
+        --features "$r" --bin tidepool
+    wasm-bindgen --target web --no-typescript --remove-name-section --remove-producers-section \
+        --out-dir "$out/$r" --out-name tidepool \
+        "$target/wasm32-unknown-unknown/web/tidepool.wasm"
+    wasm="$out/$r/tidepool_bg.wasm"
+    # binaryen before 116 writes wasm that browsers refuse (measured: Debian 12's 108).
+    opt=$(wasm-opt --version 2>/dev/null | sed -n 's/^wasm-opt version \([0-9]*\).*/\1/p' || true)
+    if [ "$wasm_opt" = 1 ] && [ "${opt:-0}" -ge 116 ]; then
+        echo "web: wasm-opt -Oz (binaryen $opt)" >&2
+        wasm-opt -Oz --all-features "$wasm" -o "$wasm.opt" && mv "$wasm.opt" "$wasm"
+    elif [ "$wasm_opt" = 1 ]; then
+        echo "web: no wasm-opt 116 or later on PATH (have: ${opt:-none}); the wasm is not post-optimised" >&2
+    fi
+    raw=$(stat -c %s "$wasm")
+    gz=$(gzip -9 -c "$wasm" | wc -c)
+    awk -v r="$r" -v raw="$raw" -v gz="$gz" \
+        'BEGIN { printf "web: %s/tidepool_bg.wasm %.1f MB, gzip %.1f MB\n", r, raw / 1e6, gz / 1e6 }'
+done
+cp web/index.html "$out/"
+echo "web: $out is ready to host (web/serve.sh serves it on http://127.0.0.1:8080)" >&2

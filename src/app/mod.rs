@@ -22,6 +22,8 @@ pub mod shot;
 pub mod splat;
 mod stage;
 mod ui;
+#[cfg(target_arch = "wasm32")]
+pub mod web;
 
 pub use stage::{BodyView, StagePlugin, frame_camera, scene_camera, shape_mesh};
 pub use ui::{HelpShown, KEYS, SandboxAppPlugin, SceneFiles};

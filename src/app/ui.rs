@@ -1,6 +1,6 @@
 //! The game around the render layer: an orbit camera that frames each new container, keys,
 //! an egui panel (render and colour modes, ranges, surface settings, stats), pause, throwing
-//! balls, and exporting the surface (OBJ) and particles (PLY).
+//! balls, and exporting the surface (OBJ) and particles (PLY, CSV).
 //!
 //! Keys: 1-4 render modes, C colour modes, Space pause, . one step while paused, R reset, T tool
 //! (orbit, push, pull, stir, pour, drain: left drag in the water uses it), E export, B throw a ball, F frame
@@ -54,6 +54,7 @@ impl Plugin for SandboxAppPlugin {
             .init_resource::<Grab>()
             .init_resource::<ToolSelection>()
             .init_resource::<ResetRequested>()
+            .init_resource::<SpacingOnReset>()
             .init_resource::<Throwable>()
             .init_resource::<Screenshots>()
             .init_resource::<History>()
@@ -80,6 +81,27 @@ impl Plugin for SandboxAppPlugin {
                 EguiPrimaryContextPass,
                 (panel, solver_panel, help_overlay).chain(),
             );
+        #[cfg(target_arch = "wasm32")]
+        app.add_systems(Last, super::web::page_status);
+    }
+}
+
+/// The renderer's name as a user knows it: WebGL2 or WebGPU in the browser, the native API
+/// (Vulkan, Metal, ...) elsewhere, with the adapter (e.g. `llvmpipe` for Mesa's software one).
+pub(crate) fn backend_name(info: &bevy::render::renderer::RenderAdapterInfo) -> String {
+    let api = match info.backend.to_str() {
+        "gl" if cfg!(target_arch = "wasm32") => "WebGL2",
+        "gl" => "OpenGL",
+        "webgpu" => "WebGPU",
+        "vulkan" => "Vulkan",
+        "metal" => "Metal",
+        "dx12" => "DirectX 12",
+        other => other,
+    };
+    if info.name.is_empty() {
+        api.to_string()
+    } else {
+        format!("{api} ({})", info.name)
     }
 }
 
@@ -183,7 +205,7 @@ pub const KEYS: &[(&str, &str)] = &[
     ("C", "colour: water, speed, density error, pressure"),
     (
         "E",
-        "export the surface (OBJ) and the particles (PLY) to exports/",
+        "export the surface (OBJ) and the particles (PLY, CSV) to exports/ (downloads on the web)",
     ),
     ("P", "screenshot of the window to screenshots/"),
     ("F11", "fullscreen"),
@@ -211,7 +233,13 @@ fn window_keys(
     if input.just_pressed(KeyCode::KeyP) {
         use bevy::render::view::screenshot::{Screenshot, save_to_disk};
         let path = PathBuf::from(format!("screenshots/screenshot_{:03}.png", shots.0));
-        if let Err(e) = std::fs::create_dir_all("screenshots") {
+        // In the browser Bevy offers the picture as a download (no folder to make).
+        let made = if cfg!(target_arch = "wasm32") {
+            Ok(())
+        } else {
+            std::fs::create_dir_all("screenshots")
+        };
+        if let Err(e) = made {
             bevy::log::error!("screenshot: screenshots/: {e}");
         } else {
             info!("screenshot: {}", path.display());
@@ -249,7 +277,9 @@ fn solver_panel(
     mut contexts: EguiContexts,
     report: Res<FluidReport>,
     mut history: ResMut<History>,
-    mut fluids: Query<(&Name, &mut FluidSettings)>,
+    mut fluids: Query<(&Name, &mut FluidSettings, &FluidState)>,
+    mut respace: ResMut<SpacingOnReset>,
+    mut reset: ResMut<ResetRequested>,
 ) -> Result {
     let t = &report.last_tick;
     let step_ms = (t.neighbours + t.density + t.forces + t.pressure + t.integrate) as f32;
@@ -268,14 +298,32 @@ fn solver_panel(
         .show(ctx, |ui| {
             plot(ui, &history.samples);
             let count = fluids.iter().count();
-            let Some((name, mut settings)) = fluids.iter_mut().next() else {
+            let Some((name, mut settings, state)) = fluids.iter_mut().next() else {
                 ui.label("no fluid");
                 return;
             };
-            ui.label(format!(
-                "fluid \"{name}\" (1 of {count}); spacing is the scene's (edit the file)"
-            ));
+            ui.label(format!("fluid \"{name}\" (1 of {count})"));
             let mut p = settings.0.clone();
+            // The lattice is made when the scene spawns: a new spacing takes a reset.
+            ui.horizontal(|ui| {
+                let now = p.spacing;
+                let mut want = respace.spacing.unwrap_or(now);
+                ui.add(
+                    egui::Slider::new(&mut want, 0.5 * now..=2.0 * now)
+                        .text("spacing m")
+                        .fixed_decimals(4),
+                );
+                respace.spacing = ((want - now).abs() > 1e-5 * now).then_some(want);
+                if let Some(w) = respace.spacing {
+                    let n = state.0.len() as f32 * (now / w).powi(3);
+                    if ui.button(format!("reset: ~{n:.0} particles")).clicked() {
+                        reset.0 = true;
+                    }
+                }
+            });
+            if let Some(e) = &respace.error {
+                ui.colored_label(egui::Color32::from_rgb(230, 120, 60), e);
+            }
             ui.horizontal(|ui| {
                 use crate::sph::{DfsphParams, PbfParams, PressureMethod, TaitParams};
                 for (label, m) in [
@@ -531,20 +579,74 @@ fn reset_requested(r: Res<ResetRequested>) -> bool {
     r.0
 }
 
-/// Spawns the active scene anew ([`crate::plugin::reset_scene`]).
+/// A particle spacing the Solver panel set, for the next reset (the lattice is made when a
+/// scene spawns).
+#[derive(Resource, Clone, Debug, Default)]
+struct SpacingOnReset {
+    /// The first fluid's new spacing, metres (`None`: the scene's).
+    spacing: Option<f32>,
+    /// Why the last respaced reset was refused (the scene's check).
+    error: Option<String>,
+}
+
+/// Spawns the active scene anew ([`crate::plugin::reset_scene`]); with a new spacing from the
+/// panel, the scene scaled to it first ([`respaced`]).
 fn reset(world: &mut World) {
     world.resource_mut::<ResetRequested>().0 = false;
+    let spacing = world.resource_mut::<SpacingOnReset>().spacing.take();
+    let active = world
+        .get_resource::<crate::plugin::ActiveScene>()
+        .map(|a| a.0.clone());
+    if let (Some(spacing), Some(scene)) = (spacing, active) {
+        let scene = respaced(&scene, spacing);
+        let problems = crate::scene::validate(&scene);
+        let error = match problems.first() {
+            Some(p) => Some(format!(
+                "spacing {spacing} m refused: {}: {}",
+                p.path, p.message
+            )),
+            None => crate::plugin::spawn_scene(world, &scene)
+                .err()
+                .map(|e| e.to_string()),
+        };
+        if let Some(e) = &error {
+            bevy::log::error!("reset: {e}");
+        }
+        world.resource_mut::<SpacingOnReset>().error = error;
+        return;
+    }
     if let Err(e) = crate::plugin::reset_scene(world) {
         bevy::log::error!("reset: {e}");
     }
 }
 
-/// The scene files the panel offers (the `*.ron` beside the one `tidepool play` opened; the
-/// asset root). Absent in the web build.
+/// `scene` with its first fluid at `spacing` and every other length of the lattice scaled
+/// with it: the other fluids' spacings, the solver's spacing and its smoothing radius h, if the
+/// scene sets one (so h / spacing stays the scene's).
+fn respaced(scene: &crate::scene::Scene, spacing: f32) -> crate::scene::Scene {
+    let mut s = scene.clone();
+    if s.fluids.is_empty() {
+        return s;
+    }
+    let f = spacing / crate::scene::fluid_spacing(scene, 0);
+    for i in 0..s.fluids.len() {
+        s.fluids[i].spacing = Some(crate::scene::fluid_spacing(scene, i) * f);
+        s.fluids[i].particles = None;
+    }
+    s.solver.spacing *= f;
+    s.solver.smoothing_radius = s.solver.smoothing_radius.map(|h| h * f);
+    s
+}
+
+/// The scene files the panel offers: the `*.ron` beside the one `tidepool play` opened (the
+/// asset root), or in the web build the bundled play scenes ([`crate::scene::bundled`]).
 #[derive(Resource, Clone, Debug, Default)]
 pub struct SceneFiles {
-    /// The folder.
+    /// The folder (empty for the bundled scenes).
     pub dir: PathBuf,
+    /// The names are [`crate::scene::bundled::SCENES`]: picking one spawns its text (no files,
+    /// no hot reload, no "open file").
+    pub bundled: bool,
     /// File names in it, sorted.
     pub names: Vec<String>,
     /// The one picked in the panel, to open next.
@@ -575,6 +677,30 @@ impl SceneFiles {
             ..Default::default()
         }
     }
+
+    /// The bundled play scenes (the web build's picker).
+    pub fn bundled() -> Self {
+        Self {
+            names: crate::scene::bundled::SCENES
+                .iter()
+                .map(|(file, _)| file.to_string())
+                .collect(),
+            bundled: true,
+            ..Default::default()
+        }
+    }
+}
+
+/// Despawns the running scene and spawns `scene` in its place.
+fn replace_scene(world: &mut World, scene: &crate::scene::Scene) -> Result<(), String> {
+    let roots: Vec<Entity> = world
+        .query_filtered::<Entity, With<FluidSceneRoot>>()
+        .iter(world)
+        .collect();
+    for e in roots {
+        world.despawn(e);
+    }
+    crate::plugin::spawn_scene(world, scene).map_err(|e| e.to_string())
 }
 
 fn scene_picked(files: Option<Res<SceneFiles>>) -> bool {
@@ -596,16 +722,7 @@ fn open_typed_file(world: &mut World) {
     };
     let result = crate::scene::load_file(&path, &[])
         .map_err(|e| e.to_string())
-        .and_then(|scene| {
-            let roots: Vec<Entity> = world
-                .query_filtered::<Entity, With<FluidSceneRoot>>()
-                .iter(world)
-                .collect();
-            for e in roots {
-                world.despawn(e);
-            }
-            crate::plugin::spawn_scene(world, &scene).map_err(|e| e.to_string())
-        });
+        .and_then(|scene| replace_scene(world, &scene));
     let error = result.err();
     if let Some(e) = &error {
         bevy::log::error!("open {}: {e}", path.display());
@@ -613,21 +730,39 @@ fn open_typed_file(world: &mut World) {
     world.resource_mut::<SceneFiles>().open_error = error;
 }
 
-/// Opens the picked scene file through the asset server (hot reload included): the old
-/// scene root goes, the new one replaces the scene when it has loaded.
-fn open_picked_scene(
-    mut commands: Commands,
-    mut files: ResMut<SceneFiles>,
-    server: Res<AssetServer>,
-    roots: Query<Entity, With<FluidSceneRoot>>,
-) {
-    let Some(name) = files.picked.take() else {
-        return;
+/// Opens the picked scene: a file through the asset server (hot reload included; the old
+/// scene root goes, the new one replaces the scene when it has loaded), a bundled scene from
+/// its text at once.
+fn open_picked_scene(world: &mut World) {
+    let (name, bundled) = {
+        let mut files = world.resource_mut::<SceneFiles>();
+        let Some(name) = files.picked.take() else {
+            return;
+        };
+        (name, files.bundled)
     };
-    for e in &roots {
-        commands.entity(e).despawn();
+    if bundled {
+        let result = match crate::scene::bundled::text(&name) {
+            Some(text) => crate::scene::load_str(text, &name, &[])
+                .map_err(|e| e.to_string())
+                .and_then(|scene| replace_scene(world, &scene)),
+            None => Err(format!("no bundled scene {name}")),
+        };
+        if let Err(e) = &result {
+            bevy::log::error!("open {name}: {e}");
+        }
+        world.resource_mut::<SceneFiles>().open_error = result.err();
+        return;
     }
-    commands.spawn(FluidSceneRoot(server.load(name)));
+    let roots: Vec<Entity> = world
+        .query_filtered::<Entity, With<FluidSceneRoot>>()
+        .iter(world)
+        .collect();
+    for e in roots {
+        world.despawn(e);
+    }
+    let handle = world.resource::<AssetServer>().load(name);
+    world.spawn(FluidSceneRoot(handle));
 }
 
 /// T cycles the tool, R resets the scene.
@@ -792,32 +927,79 @@ fn export_requested(export: Res<Export>) -> bool {
     export.requested
 }
 
+/// E: the surface of every fluid as OBJ, its particles as PLY and as CSV (the columns of
+/// `tidepool run`'s frames), numbered; files in the export folder, downloads in the browser.
 fn export(world: &mut World) {
     world.resource_scope(|world, mut export: Mut<Export>| {
         export.requested = false;
         let k = export.count;
-        let dir = export.dir.clone();
-        let obj = dir.join(format!("surface_{k:05}.obj"));
-        let ply = dir.join(format!("particles_{k:05}.ply"));
+        let names = [
+            format!("surface_{k:05}.obj"),
+            format!("particles_{k:05}.ply"),
+            format!("particles_{k:05}.csv"),
+        ];
         let export = &mut *export;
-        let result = std::fs::create_dir_all(&dir).and_then(|_| {
-            crate::headless::write_surface(world, &mut export.meshers, &mut export.mesh, &obj, &ply)
-        });
+        let (mut obj, mut ply, mut csv) = (Vec::new(), Vec::new(), Vec::new());
+        let made = crate::headless::write_surface_to(
+            world,
+            &mut export.meshers,
+            &mut export.mesh,
+            &mut obj,
+            &mut ply,
+        )
+        .and_then(|t| crate::headless::write_particles_to(world, &mut csv).map(|_| t));
+        let files = [(&names[0], obj), (&names[1], ply), (&names[2], csv)];
+        let result = match made {
+            Ok(triangles) => save(&export.dir, files).map(|_| triangles),
+            Err(e) => Err(e.to_string()),
+        };
         export.last = Some(match result {
             Ok(triangles) => {
                 export.count += 1;
                 format!(
-                    "wrote {} ({triangles} triangles) and {}",
-                    obj.display(),
-                    ply.display()
+                    "exported {} ({triangles} triangles), {} and {}{}",
+                    names[0],
+                    names[1],
+                    names[2],
+                    if cfg!(target_arch = "wasm32") {
+                        " (downloads)".to_string()
+                    } else {
+                        format!(" to {}", export.dir.display())
+                    }
                 )
             }
-            Err(e) => format!("export failed: {}: {e}", dir.display()),
+            Err(e) => format!("export failed: {e}"),
         });
         if let Some(m) = &export.last {
             info!("{m}");
         }
     });
+}
+
+/// Writes an export's files into `dir`.
+#[cfg(not(target_arch = "wasm32"))]
+fn save(dir: &std::path::Path, files: [(&String, Vec<u8>); 3]) -> Result<(), String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    for (name, bytes) in files {
+        let path = dir.join(name);
+        std::fs::write(&path, bytes).map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    Ok(())
+}
+
+/// Offers an export's files to the browser as downloads (a page has no folder to write).
+#[cfg(target_arch = "wasm32")]
+fn save(_dir: &std::path::Path, files: [(&String, Vec<u8>); 3]) -> Result<(), String> {
+    super::web::forget_downloads();
+    for (name, bytes) in files {
+        let mime = if name.ends_with(".csv") {
+            "text/csv"
+        } else {
+            "application/octet-stream"
+        };
+        super::web::download(name, &bytes, mime)?;
+    }
+    Ok(())
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -835,6 +1017,7 @@ fn panel(
     mut files: Option<ResMut<SceneFiles>>,
     fluids: Query<&FluidState>,
     time: Res<Time<Real>>,
+    adapter: Option<Res<bevy::render::renderer::RenderAdapterInfo>>,
     mut fps: Local<f32>,
 ) -> Result {
     let dt = time.delta_secs();
@@ -863,16 +1046,21 @@ fn panel(
                     if picked.is_some() {
                         files.picked = picked;
                     }
-                    ui.horizontal(|ui| {
-                        ui.add(
-                            egui::TextEdit::singleline(&mut files.open_path)
-                                .hint_text("path/to/scene.ron")
-                                .desired_width(200.0),
-                        );
-                        if ui.button("Open file").clicked() && !files.open_path.trim().is_empty() {
-                            files.open_requested = true;
-                        }
-                    });
+                    // A browser page has no files to open.
+                    if !files.bundled {
+                        ui.horizontal(|ui| {
+                            ui.add(
+                                egui::TextEdit::singleline(&mut files.open_path)
+                                    .hint_text("path/to/scene.ron")
+                                    .desired_width(200.0),
+                            );
+                            if ui.button("Open file").clicked()
+                                && !files.open_path.trim().is_empty()
+                            {
+                                files.open_requested = true;
+                            }
+                        });
+                    }
                     if let Some(e) = &files.open_error {
                         ui.colored_label(egui::Color32::from_rgb(230, 120, 60), e);
                     }
@@ -973,7 +1161,7 @@ fn panel(
                 if ui.button("Reset (R)").clicked() {
                     reset.0 = true;
                 }
-                if ui.button("Export OBJ + PLY (E)").clicked() {
+                if ui.button("Export OBJ + PLY + CSV (E)").clicked() {
                     export.requested = true;
                 }
             });
@@ -1019,7 +1207,53 @@ fn panel(
             if let Some(m) = &export.last {
                 ui.label(m);
             }
+            if let Some(a) = &adapter {
+                ui.small(format!("renderer: {}", backend_name(a)));
+            }
             ui.small("H: every key");
         });
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::respaced;
+    use crate::scene;
+
+    #[test]
+    fn a_new_spacing_on_reset_scales_the_lattice() {
+        let text = scene::bundled::text("pool").expect("the pool is bundled");
+        let pool = scene::load_str(text, "pool.ron", &[]).expect("the pool loads");
+        let s0 = scene::fluid_spacing(&pool, 0);
+        let n0 = scene::build(&pool).expect("builds").fluids[0].1.len() as f64;
+        let half = respaced(&pool, 0.5 * s0);
+        assert!(
+            scene::validate(&half).is_empty(),
+            "the respaced pool validates: {:?}",
+            scene::validate(&half)
+                .first()
+                .map(|p| (&p.path, &p.message))
+        );
+        let built = scene::build(&half).expect("the respaced pool builds");
+        let fluid = &built.fluids[0].1;
+        let p = fluid.params();
+        assert!(
+            (p.spacing - 0.5 * s0).abs() < 1e-6,
+            "spacing {} m, wanted {} m",
+            p.spacing,
+            0.5 * s0
+        );
+        let n = fluid.len() as f64;
+        assert!(
+            (n / n0 - 8.0).abs() < 0.25 * 8.0,
+            "half the spacing gives ~8x the particles: {n0} -> {n} ({:.2}x)",
+            n / n0
+        );
+        let ratio0 = scene::fluid_params(&pool, 0).smoothing_radius / s0;
+        assert!(
+            (p.smoothing_radius / p.spacing - ratio0).abs() < 1e-4,
+            "h / spacing stays the scene's {ratio0}: {}",
+            p.smoothing_radius / p.spacing
+        );
+    }
 }

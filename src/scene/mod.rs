@@ -7,6 +7,7 @@
 //! `fluids[0].spacing`) and what was expected. `--set PATH=VALUE` overrides are applied to the
 //! text, so an override is checked exactly like the file; its errors name the override.
 
+pub mod bundled;
 pub mod locate;
 pub mod schema;
 

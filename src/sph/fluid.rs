@@ -15,6 +15,13 @@ use std::fmt;
 /// four floating bodies ran 1.2 × real time on one thread).
 pub const PARALLEL_MIN_PARTICLES: usize = 1000;
 
+/// Whether rayon has more than one thread to give: not in the browser (wasm32 without
+/// threads: rayon would run every pass on the calling thread through its job machinery) nor
+/// on a one-core machine, where the passes run serially.
+pub fn threads_available() -> bool {
+    !cfg!(target_arch = "wasm32") && rayon::current_num_threads() > 1
+}
+
 /// The most particles one fluid may hold (≈ 6 GB of state and neighbour lists): more is
 /// refused with an error instead of exhausting memory.
 pub const MAX_PARTICLES: usize = 20_000_000;
@@ -212,10 +219,10 @@ impl Fluid {
         self.steps
     }
 
-    /// Whether this step runs its passes on rayon's pool: [`FluidParams::parallel`] and at
-    /// least [`PARALLEL_MIN_PARTICLES`] particles.
+    /// Whether this step runs its passes on rayon's pool: [`FluidParams::parallel`], at
+    /// least [`PARALLEL_MIN_PARTICLES`] particles and [`threads_available`].
     pub fn threads(&self) -> bool {
-        self.params.parallel && self.len() >= PARALLEL_MIN_PARTICLES
+        self.params.parallel && self.len() >= PARALLEL_MIN_PARTICLES && threads_available()
     }
 
     /// Number of particles.

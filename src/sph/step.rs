@@ -168,7 +168,8 @@ impl Solver {
         // Boundary samples cost a pass about what particles do (their own neighbour loops in
         // the reaction gather, and the particles near them loop over them): they count.
         self.threads = fluid.params().parallel
-            && fluid.len() + self.bodies.sample_count() >= super::fluid::PARALLEL_MIN_PARTICLES;
+            && fluid.len() + self.bodies.sample_count() >= super::fluid::PARALLEL_MIN_PARTICLES
+            && super::fluid::threads_available();
         let params = fluid.params();
         if !params.models.needs_density() {
             return;
