@@ -4,8 +4,8 @@ protocol (through a pipe: no extra packages, no network), then checks what a per
 
 - the loading indicator goes once the sandbox draws, and the water is on screen (a pixel count
   against a bound, the rule of `tidepool shot`);
-- B (throw) adds a rigid body and visibly changes the picture, against the change over the
-  same time without a key;
+- Space pauses (the picture holds still), B throws a rigid body that visibly changes the
+  picture, Space resumes;
 - E (export) downloads the OBJ, PLY and CSV with their headers;
 - `?scene=NAME` opens that play scene;
 - the console has no panic and no error.
@@ -309,6 +309,13 @@ def open_scene(browser, base, query, width, height, downloads, timeout):
     return page, loaded
 
 
+def paused_time(page):
+    """Whether the simulated time stands still over half a second."""
+    t = page.stats()["time"]
+    time.sleep(0.6)
+    return page.stats()["time"] == t
+
+
 def errors(console):
     bad = [(k, t) for k, t in console if k in ("error", "exception", "assert")]
     return bad + [(k, t) for k, t in console if "panicked" in t and (k, t) not in bad]
@@ -352,22 +359,30 @@ def main():
             water > 0.03 * width * height,
             f"water is visible: {water} water pixels ({100 * water / (width * height):.1f} % of the page, bound 3 %)",
         )
-        # What changes in 1.5 s without a key, then with B.
-        time.sleep(1.5)
+        # Space pauses everything: the picture holds still (but for the panel's fps). Then B
+        # throws a body, which appears where it was thrown from and stays there while paused.
+        page.key(" ", "Space", 32)
+        page.wait("the pause", lambda: page.stats()["clock_speed"] >= 0 and paused_time(page), 20)
+        time.sleep(1.0)
         still = png_rgb(page.screenshot())
-        idle = changed_pixels(before, still)
+        time.sleep(1.5)
+        idle = changed_pixels(still, png_rgb(page.screenshot()))
+        c.check(idle < 0.002 * width * height, f"Space froze the picture: {idle} pixels changed in 1.5 s")
         bodies = page.stats()["bodies"]
         page.key("b", "KeyB", 66)
         page.wait("the thrown body", lambda: page.stats()["bodies"] > bodies, 30)
-        time.sleep(1.5)
-        raw = page.screenshot()
-        open(os.path.join(shots, "web_pool_throw.png"), "wb").write(raw)
-        thrown = changed_pixels(still, png_rgb(raw))
+        time.sleep(1.0)
+        thrown = changed_pixels(still, png_rgb(page.screenshot()))
         c.check(page.stats()["bodies"] == bodies + 1, f"B threw one body ({bodies} -> {page.stats()['bodies']})")
         c.check(
-            thrown > max(3 * idle, 0.002 * width * height),
+            thrown > max(3 * idle, 0.001 * width * height),
             f"the throw changed the picture: {thrown} pixels changed against {idle} without a key",
         )
+        # Space again: it falls into the water.
+        page.key(" ", "Space", 32)
+        t = page.stats()["time"]
+        page.wait("the run to go on", lambda: page.stats()["time"] > t + 0.6, 60)
+        open(os.path.join(shots, "web_pool_throw.png"), "wb").write(page.screenshot())
         # E: the three exports as downloads.
         page.key("e", "KeyE", 69)
         want = ["surface_00000.obj", "particles_00000.ply", "particles_00000.csv"]

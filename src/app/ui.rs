@@ -1217,8 +1217,62 @@ fn panel(
 
 #[cfg(test)]
 mod tests {
-    use super::respaced;
+    use super::{Export, export, respaced};
+    use crate::plugin::FluidState;
     use crate::scene;
+    use crate::surface::SurfaceMesh;
+    use bevy::prelude::World;
+
+    #[test]
+    fn export_writes_the_surface_and_the_particles_in_two_formats() {
+        let text = scene::bundled::text("dam_break").expect("bundled");
+        let built = scene::build(&scene::load_str(text, "dam_break.ron", &[]).unwrap()).unwrap();
+        let fluid = built.fluids[0].1.clone();
+        let n = fluid.len();
+        let dir = std::env::temp_dir().join(format!("tidepool-export-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut world = World::new();
+        world.spawn(FluidState(fluid));
+        world.insert_resource(Export {
+            dir: dir.clone(),
+            requested: true,
+            count: 0,
+            last: None,
+            meshers: Vec::new(),
+            mesh: SurfaceMesh::default(),
+        });
+        export(&mut world);
+        let read = |name: &str| {
+            std::fs::read_to_string(dir.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"))
+        };
+        let csv = read("particles_00000.csv");
+        assert_eq!(
+            csv.lines().count(),
+            n + 1,
+            "the CSV has a header and one row per particle"
+        );
+        assert_eq!(
+            csv.lines().next(),
+            Some("x,y,z,vx,vy,vz,density,pressure,surface"),
+            "the CSV's columns are tidepool run's"
+        );
+        let ply = read("particles_00000.ply");
+        assert!(
+            ply.contains(&format!("element vertex {n}")),
+            "the PLY holds every particle"
+        );
+        let obj = read("surface_00000.obj");
+        let faces = obj.lines().filter(|l| l.starts_with("f ")).count();
+        assert!(faces > 100, "the OBJ holds the surface: {faces} triangles");
+        let w = world.resource::<Export>();
+        assert_eq!(w.count, 1, "the next export gets the next number");
+        assert!(
+            w.last.as_deref().is_some_and(|m| m.starts_with("exported")),
+            "the panel says what it wrote: {:?}",
+            w.last
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 
     #[test]
     fn a_new_spacing_on_reset_scales_the_lattice() {
