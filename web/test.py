@@ -7,7 +7,7 @@ protocol (through a pipe: no extra packages, no network), then checks what a per
 - Space pauses (the picture holds still), B throws a rigid body that visibly changes the
   picture, Space resumes;
 - E (export) downloads the OBJ, PLY and CSV with their headers;
-- `?scene=NAME` opens that play scene;
+- `?scene=NAME` opens that play scene, and its canvas follows a resize;
 - the console has no panic and no error.
 
 Usage: python3 web/test.py [--dist web/dist] [--shots DIR] [--bench]
@@ -420,6 +420,26 @@ def main():
         )
         page.wait("a second of the dam break", lambda: page.stats()["time"] > 1.0, 120)
         open(os.path.join(shots, "web_dam_break.png"), "wb").write(page.screenshot())
+        # The canvas follows the page's size. (Its pixels at a device pixel ratio of 2 are
+        # printed, not checked: under Chromium's emulated ratio the sandbox draws at CSS
+        # pixels, issue 14's note.)
+        size = "(() => { const c = document.getElementById('tidepool'); return [innerWidth, innerHeight, devicePixelRatio, c.width, c.height]; })()"
+        page.call("Emulation.setDeviceMetricsOverride", width=900, height=560, deviceScaleFactor=1, mobile=False)
+
+        def follows():
+            w, h, dpr, cw, ch = page.eval(size)
+            return w == 900 and abs(cw - w * dpr) <= 2 and abs(ch - h * dpr) <= 2
+
+        try:
+            page.wait("the canvas to follow the resize", follows, 20)
+        except RuntimeError:
+            pass
+        w, h, dpr, cw, ch = page.eval(size)
+        c.check(follows(), f"the canvas follows a resize to {w}x{h}: {cw}x{ch} pixels")
+        page.call("Emulation.setDeviceMetricsOverride", width=900, height=560, deviceScaleFactor=2, mobile=False)
+        time.sleep(3)
+        w, h, dpr, cw, ch = page.eval(size)
+        print(f"     at pixel ratio {dpr} the {w}x{h} page's canvas has {cw}x{ch} pixels")
         page.pump()
         console += page.console
         page.call("Page.close")
