@@ -691,8 +691,8 @@ impl SceneFiles {
     }
 }
 
-/// Despawns the running scene and spawns `scene` in its place.
-fn replace_scene(world: &mut World, scene: &crate::scene::Scene) -> Result<(), String> {
+/// Despawns the scene roots (what the asset server spawned from a file).
+fn despawn_scene_roots(world: &mut World) {
     let roots: Vec<Entity> = world
         .query_filtered::<Entity, With<FluidSceneRoot>>()
         .iter(world)
@@ -700,6 +700,11 @@ fn replace_scene(world: &mut World, scene: &crate::scene::Scene) -> Result<(), S
     for e in roots {
         world.despawn(e);
     }
+}
+
+/// Despawns the running scene and spawns `scene` in its place.
+fn replace_scene(world: &mut World, scene: &crate::scene::Scene) -> Result<(), String> {
+    despawn_scene_roots(world);
     crate::plugin::spawn_scene(world, scene).map_err(|e| e.to_string())
 }
 
@@ -754,13 +759,7 @@ fn open_picked_scene(world: &mut World) {
         world.resource_mut::<SceneFiles>().open_error = result.err();
         return;
     }
-    let roots: Vec<Entity> = world
-        .query_filtered::<Entity, With<FluidSceneRoot>>()
-        .iter(world)
-        .collect();
-    for e in roots {
-        world.despawn(e);
-    }
+    despawn_scene_roots(world);
     let handle = world.resource::<AssetServer>().load(name);
     world.spawn(FluidSceneRoot(handle));
 }
