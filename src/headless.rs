@@ -147,6 +147,20 @@ pub struct Summary {
     /// The first warning of each kind (blow-up, Courant, dt at its minimum, a solve that did
     /// not converge), `t = … s: message`; empty for a healthy run.
     pub warnings: Vec<String>,
+    /// The scene's particle sensors (bodies with `sensor: Count` or `Drain`) at the end, in
+    /// the scene's order; empty without any.
+    pub sensors: Vec<SensorCount>,
+}
+
+/// One particle sensor in the [`Summary`].
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct SensorCount {
+    /// The body's name.
+    pub name: String,
+    /// Particles inside at the last tick (a drain: removed in the last tick).
+    pub inside: usize,
+    /// Particles removed over the run (0 for a counter).
+    pub removed: u64,
 }
 
 /// `stage_ms` as `{"neighbours": .., "density": .., "forces": .., "pressure": .., "integrate": ..}`.
@@ -463,6 +477,26 @@ pub fn run_with(
     }
     let world = app.world_mut();
     let bodies = world.query::<&SceneBody>().iter(world).count();
+    #[cfg(feature = "rapier")]
+    let sensors = {
+        let mut rows: Vec<(Entity, SensorCount)> = world
+            .query::<(Entity, &SceneBody, &crate::plugin::FluidSensor)>()
+            .iter(world)
+            .map(|(e, b, s)| {
+                let row = SensorCount {
+                    name: b.name.clone(),
+                    inside: s.inside,
+                    removed: s.removed,
+                };
+                (e, row)
+            })
+            .collect();
+        // Spawned in the scene's order.
+        rows.sort_by_key(|(e, _)| *e);
+        rows.into_iter().map(|(_, r)| r).collect()
+    };
+    #[cfg(not(feature = "rapier"))]
+    let sensors = Vec::new();
     let r = world.resource::<FluidReport>().clone();
     // The state at the end, measured now (the report is that of the last tick; a run
     // shorter than a tick has none).
@@ -519,5 +553,6 @@ pub fn run_with(
             .iter()
             .map(|(w, n)| format!("{}: {w} (in {n} checks)", w.kind.name()))
             .collect(),
+        sensors,
     })
 }

@@ -52,7 +52,11 @@ for r in "${renderers[@]}"; do
     opt=$(wasm-opt --version 2>/dev/null | sed -n 's/^wasm-opt version \([0-9]*\).*/\1/p' || true)
     if [ "$wasm_opt" = 1 ] && [ "${opt:-0}" -ge 116 ]; then
         echo "web: wasm-opt -Oz (binaryen $opt)" >&2
-        wasm-opt -Oz --all-features "$wasm" -o "$wasm.opt" && mv "$wasm.opt" "$wasm"
+        # The wasm features Rust's wasm32-unknown-unknown emits, no more (--all-features would
+        # let binaryen use ones browsers lack).
+        wasm-opt -Oz --enable-bulk-memory --enable-mutable-globals --enable-nontrapping-float-to-int \
+            --enable-sign-ext --enable-reference-types --enable-multivalue \
+            "$wasm" -o "$wasm.opt" && mv "$wasm.opt" "$wasm"
     elif [ "$wasm_opt" = 1 ]; then
         echo "web: no wasm-opt 116 or later on PATH (have: ${opt:-none}); the wasm is not post-optimised" >&2
     fi

@@ -10,8 +10,8 @@
 use super::{ColourMode, FluidViewPlugin, RenderMode, StagePlugin, ViewSettings, scene_camera};
 use crate::plugin::tools::{FluidTool, Grab, ThrowShape, Throwable, ToolAction, throw, water_hit};
 use crate::plugin::{
-    ActiveScene, FluidClock, FluidContainer, FluidReport, FluidSceneRoot, FluidSettings,
-    FluidState, SlowMotion,
+    ActiveScene, FluidClock, FluidContainer, FluidReport, FluidSceneRoot, FluidSensor,
+    FluidSettings, FluidState, SlowMotion,
 };
 use crate::surface::{SurfaceMesh, SurfaceMesher};
 use bevy::input::mouse::{AccumulatedMouseMotion, AccumulatedMouseScroll};
@@ -1015,6 +1015,7 @@ fn panel(
     mut throwable: ResMut<Throwable>,
     mut files: Option<ResMut<SceneFiles>>,
     fluids: Query<&FluidState>,
+    sensors: Query<(&Name, &FluidSensor)>,
     time: Res<Time<Real>>,
     adapter: Option<Res<bevy::render::renderer::RenderAdapterInfo>>,
     mut fps: Local<f32>,
@@ -1100,6 +1101,22 @@ fn panel(
                 "t = {:.2} s   {particles} particles (poured {}, drained {})   {:.0} fps",
                 report.time, report.emitted, report.drained, *fps
             ));
+            // Particle sensors (a bucket's counter, a drain of any shape): the water inside
+            // as a count and a volume (a particle holds mass / ρ0).
+            let litres = fluids.iter().next().map_or(0.0, |f| {
+                1e3 * f.0.particle_mass() / f.0.params().rest_density
+            });
+            for (name, sensor) in &sensors {
+                ui.label(if sensor.remove {
+                    format!("drain {name}: {} particles removed", sensor.removed)
+                } else {
+                    format!(
+                        "sensor {name}: {} particles inside ({:.2} L)",
+                        sensor.inside,
+                        sensor.inside as f32 * litres
+                    )
+                });
+            }
             // The trade at a glance: solver and knobs beside what they buy and cost.
             let knobs = fluids
                 .iter()

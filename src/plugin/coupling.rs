@@ -2,8 +2,9 @@
 //!
 //! Every collider (static, kinematic or dynamic; ball, cuboid, capsule, cylinder, convex hull,
 //! triangle mesh) is a boundary of every fluid, through boundary samples on its surface (see
-//! [`crate::sph::rigid`]), unless the collider has [`NoFluidContact`] or the fluid has
-//! [`IgnoreBodies`]. Per tick of the fixed schedule:
+//! [`crate::sph::rigid`]), unless the collider has [`NoFluidContact`], is a sensor (rapier's
+//! `Sensor`, or a [`super::FluidSensor`]) or the fluid has [`IgnoreBodies`]. Per tick of the
+//! fixed schedule:
 //!
 //! 1. [`FluidSystems::Bodies`](super::FluidSystems::Bodies) (before the SPH steps): each
 //!    coupled collider gets a [`FluidBoundary`] (samples built once per fluid), and its motion
@@ -21,11 +22,13 @@
 //! With no collider in the world none of these systems runs.
 
 use super::components::{FluidState, FluidWorkspace};
+use crate::sph::rigid::{BodyForce, MassProperties, contact};
 use crate::sph::{BodyMotion, RigidBoundary, Shape};
 use bevy::prelude::*;
 use bevy_rapier3d::geometry::ColliderView;
 use bevy_rapier3d::prelude::{
-    Collider, CollisionGroups, ExternalImpulse, Group, ReadMassProperties, RigidBody, Velocity,
+    Collider, CollisionGroups, ExternalImpulse, Group, ReadMassProperties, RigidBody, Sensor,
+    Velocity,
 };
 
 /// The rapier collision group of the fluids: a collider whose `CollisionGroups` filter leaves
@@ -159,8 +162,16 @@ pub(crate) fn has_boundaries(q: Query<(), With<FluidBoundary>>) -> bool {
     !q.is_empty()
 }
 
+/// The colliders that may be boundaries: not opted out, not rapier sensors (nothing collides
+/// with them) and not particle sensors.
+type MayBeBoundary = (
+    Without<NoFluidContact>,
+    Without<Sensor>,
+    Without<super::FluidSensor>,
+);
+
 /// Whether any collider could be coupled.
-pub(crate) fn has_colliders(q: Query<(), (With<Collider>, Without<NoFluidContact>)>) -> bool {
+pub(crate) fn has_colliders(q: Query<(), (With<Collider>, MayBeBoundary)>) -> bool {
     !q.is_empty()
 }
 
@@ -188,7 +199,7 @@ pub struct FluidShape(pub Shape);
 /// every coupled body's state from rapier for this tick.
 pub(crate) fn read_bodies(
     mut commands: Commands,
-    mut colliders: Query<BodyQuery, Without<NoFluidContact>>,
+    mut colliders: Query<BodyQuery, MayBeBoundary>,
     fluids: Query<(Entity, &FluidState), Without<IgnoreBodies>>,
 ) {
     for (entity, collider, body, transform, global, velocity, mass, groups, boundary, own) in
@@ -437,71 +448,34 @@ pub(crate) fn take_forces(
             b.impulse += force * dt;
             b.angular_impulse += torque * dt;
         }
-        let (kind, mass, inertia, frame) = (b.kind, b.mass, b.inertia, b.inertia_frame);
+        let kind = b.kind;
+        let props = MassProperties {
+            mass: b.mass,
+            inertia: b.inertia,
+            inertia_frame: b.inertia_frame,
+        };
         let m = &mut b.motion;
-        if kind == BodyKind::Dynamic {
-            m.linear_velocity += (force / mass + g) * dt;
-            // ω += I⁻¹ τ dt, world inertia R diag(I) Rᵀ (R: rotation × principal frame).
-            let r = m.rotation * frame;
-            let local = r.inverse() * torque;
-            let inv = Vec3::select(inertia.cmpgt(Vec3::ZERO), inertia.recip(), Vec3::ZERO);
-            m.angular_velocity += r * (local * inv) * dt;
+        // The core's one integrator of free bodies; driven bodies move on with their velocity
+        // (kinematic, velocity-based).
+        match kind {
+            BodyKind::Dynamic => props.integrate(m, BodyForce { force, torque }, g, dt),
+            BodyKind::Driven => m.advance(dt),
         }
         if m.linear_velocity == Vec3::ZERO && m.angular_velocity == Vec3::ZERO {
             continue;
         }
-        // Driven bodies move on with their velocity too (kinematic, velocity-based).
-        let step = m.linear_velocity * dt;
-        let spin = Quat::from_scaled_axis(m.angular_velocity * dt);
-        let arm = m.translation - m.center_of_mass;
-        m.center_of_mass += step;
-        m.rotation = (spin * m.rotation).normalize();
-        m.translation = m.center_of_mass + spin * arm;
         // The prediction knows no contacts; rapier will stop a dynamic body at the container's
-        // walls, so the prediction does too (else the fluid would see the body in the wall
-        // and particles would be caught between the two).
+        // walls and at fixed and kinematic colliders (a mesh tank's floor), so the prediction
+        // does too (the core's contact clamps).
+        let step = m.linear_velocity * dt;
         let b = &mut *b;
-        if let (BodyKind::Dynamic, Some((lo, hi)), Some((_, rb))) = (kind, walls, b.samples.first())
-        {
+        if let (BodyKind::Dynamic, Some((_, rb))) = (kind, b.samples.first()) {
             let m = &mut b.motion;
-            let (mut below, mut above) = (Vec3::ZERO, Vec3::ZERO);
-            for p in rb.points() {
-                let x = m.translation + m.rotation * *p;
-                below = below.max(lo - x);
-                above = above.max(x - hi);
+            if let Some((lo, hi)) = walls {
+                contact::clamp_to_box(m, rb.points(), lo, hi);
             }
-            let shift = below.max(Vec3::ZERO) - above.max(Vec3::ZERO);
-            if shift != Vec3::ZERO {
-                m.translation += shift;
-                m.center_of_mass += shift;
-                for a in 0..3 {
-                    if shift[a] * m.linear_velocity[a] < 0.0 {
-                        m.linear_velocity[a] = 0.0;
-                    }
-                }
-            }
-            // Likewise at fixed and kinematic colliders (a mesh tank's floor): the deepest
-            // sample inside one moves the body back out along its normal.
             for (other, pose) in &driven {
-                let mut deepest: Option<(f32, Vec3)> = None;
-                for p in rb.points() {
-                    let x = m.translation + m.rotation * *p;
-                    let from = x - step;
-                    if let Some((q, n)) = other.penetration(pose, x, from) {
-                        let depth = (q - x).dot(n);
-                        if deepest.is_none_or(|(d, _)| depth > d) {
-                            deepest = Some((depth, n));
-                        }
-                    }
-                }
-                if let Some((depth, n)) = deepest {
-                    m.translation += n * depth;
-                    m.center_of_mass += n * depth;
-                    let vn = m.linear_velocity.dot(n);
-                    if vn < 0.0 {
-                        m.linear_velocity -= n * vn;
-                    }
-                }
+                contact::clamp_out_of(m, rb.points(), step, other, pose);
             }
         }
     }

@@ -30,6 +30,8 @@ mod components;
 #[cfg(feature = "rapier")]
 mod coupling;
 mod scene;
+#[cfg(feature = "rapier")]
+mod sensor;
 mod systems;
 pub mod tools;
 
@@ -40,6 +42,8 @@ pub use coupling::{
     shape_of,
 };
 pub use scene::*;
+#[cfg(feature = "rapier")]
+pub use sensor::FluidSensor;
 pub use systems::{FluidModelsInUse, FluidReport, FluidStageRuns, SlowMotion, StageMillis};
 
 #[cfg(feature = "rapier")]
@@ -52,7 +56,9 @@ use bevy::prelude::*;
 /// The types a user of the plugin needs: `use tidepool::plugin::prelude::*;`.
 pub mod prelude {
     #[cfg(feature = "rapier")]
-    pub use super::{FluidBoundary, FluidShape, IgnoreBodies, NoFluidContact, SandboxPlugins};
+    pub use super::{
+        FluidBoundary, FluidSensor, FluidShape, IgnoreBodies, NoFluidContact, SandboxPlugins,
+    };
     pub use super::{
         FluidClock, FluidContainer, FluidDrain, FluidEmitter, FluidForceField, FluidPlugin,
         FluidReport, FluidScenePlugin, FluidSceneRoot, FluidSettings, FluidState, FluidStatus,
@@ -240,6 +246,7 @@ impl Plugin for FluidPlugin {
                 (
                     coupling::apply_impulses.run_if(coupling::has_boundaries),
                     tools::grab_spring.run_if(resource_exists::<tools::Grab>),
+                    sensor::sense.run_if(any_with_component::<FluidSensor>),
                 )
                     .chain()
                     .in_set(FluidSystems::Apply),

@@ -7,15 +7,17 @@ use super::components::*;
 #[cfg(feature = "rapier")]
 use super::coupling::{FluidShape, NoFluidContact};
 #[cfg(feature = "rapier")]
-use crate::scene::ShapeSpec;
+use super::sensor::FluidSensor;
 use crate::scene::{self, BuildError, Scene, SceneErrors};
+#[cfg(feature = "rapier")]
+use crate::scene::{SensorSpec, ShapeSpec};
 use crate::sph::for_each_with_others;
 use bevy::asset::io::Reader;
 use bevy::asset::{AssetLoader, LoadContext};
 use bevy::prelude::*;
 #[cfg(feature = "rapier")]
 use bevy_rapier3d::prelude::{
-    Ccd, Collider, ColliderMassProperties, Friction, Restitution, RigidBody, Velocity,
+    Ccd, Collider, ColliderMassProperties, Friction, Restitution, RigidBody, Sensor, Velocity,
 };
 
 /// A checked scene file, loaded through the asset server.
@@ -191,10 +193,12 @@ pub fn spawn_scene(world: &mut World, scene: &Scene) -> Result<(), SpawnError> {
     let container = built.container;
     let mut fluids = built.fluids;
     // The bodies' room: lattice points inside a body (or within 0.4 spacing of it) are
-    // not created, so that no particle starts inside a body.
+    // not created, so that no particle starts inside a body (a sensor is no body: water may
+    // start in it).
     let shapes: Vec<(crate::sph::Shape, Vec3, Quat)> = scene
         .bodies
         .iter()
+        .filter(|b| b.sensor == scene::SensorSpec::Off)
         .filter_map(|b| {
             let r = b.rotation_degrees.map(f32::to_radians);
             Some((
@@ -320,13 +324,38 @@ fn spawn_bodies(
                 })?
             }
         };
-        let mass = match (b.mass, b.density) {
-            (Some(m), _) => ColliderMassProperties::Mass(m),
-            (None, d) => ColliderMassProperties::Density(d.unwrap_or(500.0)),
+        let fluid_shape = match b.shape {
+            ShapeSpec::Hull { .. } => b.shape.to_shape().map(FluidShape),
+            _ => None,
         };
         let r = b.rotation_degrees.map(f32::to_radians);
         let transform = Transform::from_translation(v3(b.position))
             .with_rotation(Quat::from_euler(EulerRot::XYZ, r[0], r[1], r[2]));
+        if b.sensor != SensorSpec::Off {
+            // A particle sensor: a fixed rapier sensor (nothing collides with it, the water
+            // flows through) that counts or drains.
+            let mut sensor = commands.spawn((
+                Name::new(name.clone()),
+                SceneMember,
+                SceneBody { name },
+                collider,
+                Sensor,
+                if b.sensor == SensorSpec::Drain {
+                    FluidSensor::drain()
+                } else {
+                    FluidSensor::counter()
+                },
+                transform,
+            ));
+            if let Some(shape) = fluid_shape {
+                sensor.insert(shape);
+            }
+            continue;
+        }
+        let mass = match (b.mass, b.density) {
+            (Some(m), _) => ColliderMassProperties::Mass(m),
+            (None, d) => ColliderMassProperties::Density(d.unwrap_or(500.0)),
+        };
         let mut body = commands.spawn((
             Name::new(name.clone()),
             SceneMember,
@@ -354,10 +383,8 @@ fn spawn_bodies(
             // Fast bodies (a ball thrown at 20 m/s) must not tunnel through thin walls.
             Ccd::enabled(),
         ));
-        if let ShapeSpec::Hull { .. } = b.shape
-            && let Some(shape) = b.shape.to_shape()
-        {
-            body.insert(FluidShape(shape));
+        if let Some(shape) = fluid_shape {
+            body.insert(shape);
         }
     }
     // The container's six walls, 10 cm thick, as fixed colliders for the bodies.

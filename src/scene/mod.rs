@@ -689,7 +689,12 @@ impl Checks {
                     format!("expected finite sizes > 0 m{why}"),
                 );
             }
+            let solid = b.sensor == SensorSpec::Off;
             match (b.density, b.mass) {
+                (Some(_), _) | (_, Some(_)) if !solid => self.bad(
+                    format!("{at}.sensor"),
+                    "a sensor has no mass: leave out `density` and `mass`".into(),
+                ),
                 (Some(_), Some(_)) => self.bad(
                     format!("{at}.mass"),
                     "give `density` or `mass`, not both".into(),

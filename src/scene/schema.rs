@@ -488,6 +488,23 @@ pub struct BodySpec {
     pub friction: f32,
     /// Restitution of contacts between bodies, 0..=1. Default 0.1.
     pub restitution: f32,
+    /// A particle sensor instead of a solid body: the water flows through it and it counts
+    /// (or drains) the particles inside its shape each tick. A sensor is fixed and has no
+    /// mass. Default `Off`.
+    pub sensor: SensorSpec,
+}
+
+/// What a body's [`BodySpec::sensor`] does.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+pub enum SensorSpec {
+    /// A solid body (the default).
+    #[default]
+    Off,
+    /// Counts the particles inside (the plugin's `FluidSensor`; shown in the panel, in the
+    /// JSON summary's `sensors`).
+    Count,
+    /// Removes the particles inside, counted as drained (a drain of the body's shape).
+    Drain,
 }
 
 impl Default for BodySpec {
@@ -504,6 +521,7 @@ impl Default for BodySpec {
             fixed: false,
             friction: 0.5,
             restitution: 0.1,
+            sensor: SensorSpec::Off,
         }
     }
 }

@@ -29,6 +29,7 @@ pub mod kernel;
 pub mod params;
 pub mod particles;
 pub mod pressure;
+pub mod region;
 pub mod rigid;
 pub mod scenario;
 pub mod step;
@@ -47,7 +48,10 @@ pub use kernel::Kernels;
 pub use params::{CellOrdering, FluidParams, Models, ParamError};
 pub use particles::ParticleSet;
 pub use pressure::{DfsphParams, PbfParams, PressureMethod, SolveStats, TaitParams};
-pub use rigid::{BodyForce, BodyMotion, BoundarySet, FreeBody, RigidBoundary, Shape, ShapeError};
+pub use region::Region;
+pub use rigid::{
+    BodyForce, BodyMotion, BoundarySet, FreeBody, MassProperties, RigidBoundary, Shape, ShapeError,
+};
 pub use step::{
     Solver, StageTimings, StepError, for_each_with_others, step_coupled, validate_inputs,
 };

@@ -14,6 +14,8 @@ mod plugin;
 mod render;
 mod rigid;
 mod scenes;
+#[cfg(feature = "rapier")]
+mod sensors;
 mod solvers;
 mod surface;
 #[cfg(feature = "rapier")]

@@ -598,8 +598,9 @@ fn the_boat_floats_upright_and_capsizes_when_loaded_on_one_side() {
         "the hull's bottom ({:.3} m) should be in the water ({level:.3} m)",
         t.translation.y - 0.052
     );
-    // Four 5 cm stones of 3000 kg/m³ (0.375 kg each, the boat is 0.6 kg) dropped on its +x
-    // side.
+    // Four 5 cm stones of 3000 kg/m³ (0.375 kg each; the boat is 0.6 kg) dropped into its
+    // empty −x half (its crates ride at +x), inside the hull: a stone dropped onto the rim
+    // or onto a crate may fall either way, and the outcome would hang on rounding.
     for k in 0..4 {
         let what = Throwable {
             shape: ThrowShape::Box,
@@ -607,7 +608,7 @@ fn the_boat_floats_upright_and_capsizes_when_loaded_on_one_side() {
             density: 3000.0,
             speed: 0.5,
         };
-        let side = t.translation + t.rotation * Vec3::new(0.08, 0.0, -0.04 + 0.03 * k as f32);
+        let side = t.translation + t.rotation * Vec3::new(-0.06, 0.0, -0.04 + 0.03 * k as f32);
         let world = app.world_mut();
         throw(&mut world.commands(), &what, side + Vec3::Y * 0.12, side);
         world.flush();
@@ -619,17 +620,23 @@ fn the_boat_floats_upright_and_capsizes_when_loaded_on_one_side() {
         app.update();
     }
     let (t2, level2) = (pose(&app), surface(&mut app));
-    let rim2 = t2.translation.y + (t2.rotation * Vec3::Y).y * 0.04;
+    // The lowest corner of the rim (the hull's outer top corners): under the water, the
+    // water pours in.
+    let rim2 = [-1.0, 1.0]
+        .into_iter()
+        .flat_map(|x| [-1.0, 1.0].map(|z| Vec3::new(0.112 * x, 0.04, 0.072 * z)))
+        .map(|c| (t2.translation + t2.rotation * c).y)
+        .fold(f32::INFINITY, f32::min);
     eprintln!(
-        "boat: afloat tilt {:.1}°, rim {rim:.3} m, water {level:.3} m; loaded tilt {:.1}°, rim \
-         {rim2:.3} m, water {level2:.3} m",
+        "boat: afloat tilt {:.1}°, rim {rim:.3} m, water {level:.3} m; loaded tilt {:.1}°, \
+         lowest rim corner {rim2:.3} m, water {level2:.3} m",
         tilt(&t),
         tilt(&t2)
     );
     assert!(
         tilt(&t2) > 60.0 || rim2 < level2,
-        "loaded on one side the boat should capsize or swamp: tilt {:.0}°, rim {rim2:.3} m, \
-         water {level2:.3} m",
+        "loaded on one side the boat should capsize or swamp: tilt {:.0}°, lowest rim corner \
+         {rim2:.3} m, water {level2:.3} m",
         tilt(&t2)
     );
 }

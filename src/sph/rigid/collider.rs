@@ -1,0 +1,161 @@
+//! One collider's boundary samples for one fluid: points, normals and volumes (Akinci et al.
+//! 2012, eq. 4, scaled by the γ of [`super`]'s documentation), built once per collider and fluid.
+
+use super::SAMPLES_PER_SPACING;
+use super::body::BodyMotion;
+use super::mesh::MeshQuery;
+use super::shape::{Shape, ShapeError};
+use crate::sph::grid::NeighbourGrid;
+use crate::sph::kernel::Kernels;
+use crate::sph::params::FluidParams;
+use glam::Vec3;
+use std::sync::Arc;
+
+/// One collider's boundary samples in its local frame, with their volumes for one fluid's
+/// kernel. Built once per collider and fluid; posed each step with [`BoundarySet::add`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct RigidBoundary {
+    pub(super) shape: Arc<Shape>,
+    /// For meshes: the closest-point structure of the safety net.
+    pub(super) mesh: Option<Arc<MeshQuery>>,
+    pub(super) points: Vec<Vec3>,
+    pub(super) normals: Vec<Vec3>,
+    /// `V_b` in m³ (see the module documentation).
+    pub(super) volumes: Vec<f32>,
+    spacing: f32,
+    /// The fluid smoothing radius the volumes are for, m.
+    smoothing_radius: f32,
+    /// Bounds of the samples in the local frame.
+    pub(super) local_bounds: (Vec3, Vec3),
+}
+
+impl RigidBoundary {
+    /// Samples `shape` for a fluid with `params` (sample spacing = fluid spacing /
+    /// [`SAMPLES_PER_SPACING`]) and computes the sample volumes for its kernel.
+    pub fn new(shape: Shape, params: &FluidParams) -> Result<Self, ShapeError> {
+        let spacing = params.spacing / SAMPLES_PER_SPACING;
+        let (points, normals) = shape.sample(spacing)?;
+        let kernels = Kernels::new(params.smoothing_radius);
+        let h = kernels.h;
+        let s = params.spacing;
+        // γ: a flat sampled wall matches the continuum wall at the first fluid layer (d = s/2).
+        let gamma = kernels.poly6_half_space(0.5 * s)
+            / (kernels.poly6_plane(0.5 * s) / kernels.poly6_plane(0.0));
+        let mut grid = NeighbourGrid::new();
+        grid.build_cells(&points, h, true);
+        let volumes = points
+            .iter()
+            .map(|&p| {
+                let mut sum = 0.0;
+                grid.for_each_within(p, h, |_, r2| sum += kernels.poly6_inside(r2));
+                gamma / sum // the sample itself is in the sum: never zero
+            })
+            .collect();
+        let mesh = match &shape {
+            Shape::TriMesh {
+                vertices,
+                triangles,
+            } => Some(Arc::new(MeshQuery::new(vertices, triangles, h))),
+            _ => None,
+        };
+        let local_bounds = points.iter().fold(
+            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+        );
+        Ok(Self {
+            shape: Arc::new(shape),
+            mesh,
+            points,
+            normals,
+            volumes,
+            spacing,
+            smoothing_radius: params.smoothing_radius,
+            local_bounds,
+        })
+    }
+
+    /// Whether these samples were made for a fluid with `params`: the same spacing (the
+    /// samples') and smoothing radius (their volumes). A fluid whose spacing or h changed
+    /// needs new ones.
+    pub fn fits(&self, params: &FluidParams) -> bool {
+        self.spacing == params.spacing / SAMPLES_PER_SPACING
+            && self.smoothing_radius == params.smoothing_radius
+    }
+
+    /// The shape.
+    pub fn shape(&self) -> &Shape {
+        &self.shape
+    }
+
+    /// If the world point `x` (which was at `from` a moment before) lies inside this body
+    /// posed by `motion`: the nearest surface point and the outward normal there. Exact for
+    /// primitives; meshes judged from `from`'s side (see [`MeshQuery::closest`]).
+    pub fn penetration(&self, motion: &BodyMotion, x: Vec3, from: Vec3) -> Option<(Vec3, Vec3)> {
+        penetration(&self.shape, self.mesh.as_deref(), motion, x, from)
+    }
+
+    /// The world-space bounds of the samples when posed by `motion`, widened by `pad`.
+    pub fn bounds(&self, motion: &BodyMotion, pad: f32) -> (Vec3, Vec3) {
+        let (lo, hi) = self.local_bounds;
+        let (c, e) = (0.5 * (lo + hi), 0.5 * (hi - lo));
+        // The rotated box's extent along each world axis: |R| e.
+        let m = glam::Mat3::from_quat(motion.rotation);
+        let extent = Vec3::new(
+            m.row(0).abs().dot(e),
+            m.row(1).abs().dot(e),
+            m.row(2).abs().dot(e),
+        ) + Vec3::splat(pad);
+        let centre = motion.translation + motion.rotation * c;
+        (centre - extent, centre + extent)
+    }
+
+    /// Sample positions in the local frame.
+    pub fn points(&self) -> &[Vec3] {
+        &self.points
+    }
+
+    /// Outward unit normals of the samples in the local frame.
+    pub fn normals(&self) -> &[Vec3] {
+        &self.normals
+    }
+
+    /// Sample volumes `V_b` in m³.
+    pub fn volumes(&self) -> &[f32] {
+        &self.volumes
+    }
+
+    /// The sample spacing in metres.
+    pub fn spacing(&self) -> f32 {
+        self.spacing
+    }
+}
+
+/// If the world point `x` (at `from` a moment before) is inside `shape` posed by `motion`: the
+/// nearest surface point and the outward normal, in world coordinates. Primitives exactly;
+/// meshes through their `mesh` query, judged from `from`'s side (none without one).
+#[inline]
+pub(super) fn penetration(
+    shape: &Shape,
+    mesh: Option<&MeshQuery>,
+    motion: &BodyMotion,
+    x: Vec3,
+    from: Vec3,
+) -> Option<(Vec3, Vec3)> {
+    let inv = motion.rotation.inverse();
+    let local = inv * (x - motion.translation);
+    let hit = match (shape, mesh) {
+        (Shape::TriMesh { .. }, Some(mesh)) => {
+            let from = inv * (from - motion.translation);
+            mesh.closest(local, from)
+                .filter(|(q, n)| (local - *q).dot(*n) < 0.0)
+        }
+        (Shape::TriMesh { .. }, None) => None,
+        (shape, _) => shape.penetration(local),
+    };
+    hit.map(|(q, n)| {
+        (
+            motion.translation + motion.rotation * q,
+            motion.rotation * n,
+        )
+    })
+}

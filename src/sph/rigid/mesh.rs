@@ -1,0 +1,153 @@
+//! The signed closest-point query of closed triangle meshes (the safety net's inside test).
+
+use glam::Vec3;
+use std::collections::HashMap;
+
+/// Exact closest-point queries on a closed triangle mesh, for the safety net: triangles
+/// bucketed in a uniform grid, and the angle-weighted pseudo-normals of faces, edges and
+/// vertices, whose sign tells inside from outside at any closest feature (Bærentzen & Aanæs
+/// 2005, "Signed distance computation using the angle weighted pseudonormal").
+#[derive(Clone, Debug, PartialEq)]
+pub struct MeshQuery {
+    vertices: Vec<Vec3>,
+    triangles: Vec<[u32; 3]>,
+    face_normal: Vec<Vec3>,
+    edge_normal: HashMap<(u32, u32), Vec3>,
+    vertex_normal: Vec<Vec3>,
+    cell: f32,
+    cells: HashMap<[i32; 3], Vec<u32>>,
+}
+
+impl MeshQuery {
+    /// The query structure for a mesh; triangles within `cell` of a point are found by one
+    /// lookup.
+    pub fn new(vertices: &[Vec3], triangles: &[[u32; 3]], cell: f32) -> Self {
+        let mut face_normal = Vec::with_capacity(triangles.len());
+        let mut edge_normal: HashMap<(u32, u32), Vec3> = HashMap::new();
+        let mut vertex_normal = vec![Vec3::ZERO; vertices.len()];
+        let mut cells: HashMap<[i32; 3], Vec<u32>> = HashMap::new();
+        let key = |p: Vec3| (p / cell).floor().as_ivec3().to_array();
+        for (t, tri) in triangles.iter().enumerate() {
+            let [a, b, c] = tri.map(|i| vertices[i as usize]);
+            let n = (b - a).cross(c - a).normalize_or_zero();
+            face_normal.push(n);
+            for k in 0..3 {
+                let (i, j, l) = (tri[k], tri[(k + 1) % 3], tri[(k + 2) % 3]);
+                *edge_normal.entry((i.min(j), i.max(j))).or_default() += n;
+                let (p, q, r) = (
+                    vertices[i as usize],
+                    vertices[j as usize],
+                    vertices[l as usize],
+                );
+                let angle = (q - p)
+                    .normalize_or_zero()
+                    .dot((r - p).normalize_or_zero())
+                    .clamp(-1.0, 1.0)
+                    .acos();
+                vertex_normal[i as usize] += n * angle;
+            }
+            let (lo, hi) = (
+                a.min(b).min(c) - Vec3::splat(cell),
+                a.max(b).max(c) + Vec3::splat(cell),
+            );
+            let (lo, hi) = (key(lo), key(hi));
+            for z in lo[2]..=hi[2] {
+                for y in lo[1]..=hi[1] {
+                    for x in lo[0]..=hi[0] {
+                        cells.entry([x, y, z]).or_default().push(t as u32);
+                    }
+                }
+            }
+        }
+        Self {
+            vertices: vertices.to_vec(),
+            triangles: triangles.to_vec(),
+            face_normal,
+            edge_normal,
+            vertex_normal,
+            cell,
+            cells,
+        }
+    }
+
+    /// The point of the mesh nearest to `p` among the triangles within the cell size whose
+    /// plane `from` is not behind (so that the far side of a thin wall is never chosen), and
+    /// the pseudo-normal of its feature; `None` if no triangle qualifies.
+    pub fn closest(&self, p: Vec3, from: Vec3) -> Option<(Vec3, Vec3)> {
+        let list = self
+            .cells
+            .get(&(p / self.cell).floor().as_ivec3().to_array())?;
+        let tolerance = 1e-4 * self.cell;
+        let mut best: Option<(f32, Vec3, Vec3)> = None;
+        for &t in list {
+            let tri = self.triangles[t as usize];
+            let [a, b, c] = tri.map(|i| self.vertices[i as usize]);
+            let n = self.face_normal[t as usize];
+            if n == Vec3::ZERO || (from - a).dot(n) < -tolerance {
+                continue;
+            }
+            let (q, feature) = closest_on_triangle(p, a, b, c);
+            let d2 = (p - q).length_squared();
+            if best.is_some_and(|(b2, _, _)| b2 <= d2) {
+                continue;
+            }
+            let pseudo = match feature {
+                Feature::Face => n,
+                Feature::Edge(k) => {
+                    let (i, j) = (tri[k], tri[(k + 1) % 3]);
+                    self.edge_normal[&(i.min(j), i.max(j))]
+                }
+                Feature::Vertex(k) => self.vertex_normal[tri[k] as usize],
+            };
+            best = Some((d2, q, pseudo.normalize_or(n)));
+        }
+        best.map(|(_, q, n)| (q, n))
+    }
+}
+
+/// Where on a triangle the closest point lies.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Feature {
+    Face,
+    /// Edge k: from vertex k to vertex k + 1.
+    Edge(usize),
+    Vertex(usize),
+}
+
+/// The closest point of triangle abc to p, and its feature (Ericson 2005, "Real-Time
+/// Collision Detection", 5.1.5).
+fn closest_on_triangle(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> (Vec3, Feature) {
+    let (ab, ac, ap) = (b - a, c - a, p - a);
+    let (d1, d2) = (ab.dot(ap), ac.dot(ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return (a, Feature::Vertex(0));
+    }
+    let bp = p - b;
+    let (d3, d4) = (ab.dot(bp), ac.dot(bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return (b, Feature::Vertex(1));
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        let v = d1 / (d1 - d3);
+        return (a + ab * v, Feature::Edge(0));
+    }
+    let cp = p - c;
+    let (d5, d6) = (ab.dot(cp), ac.dot(cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return (c, Feature::Vertex(2));
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        let w = d2 / (d2 - d6);
+        return (a + ac * w, Feature::Edge(2));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        return (b + (c - b) * w, Feature::Edge(1));
+    }
+    let denom = 1.0 / (va + vb + vc);
+    let (v, w) = (vb * denom, vc * denom);
+    (a + ab * v + ac * w, Feature::Face)
+}

@@ -1,0 +1,57 @@
+//! Rigid bodies as boundaries of the fluid, with forces both ways: boundary particles sampled
+//! on each collider's surface (Akinci, Ihmsen, Akinci, Solenthaler & Teschner 2012,
+//! "Versatile rigid-fluid coupling for incompressible SPH", ACM TOG 31(4), section 3).
+//!
+//! Why boundary particles: they give a smooth density and pressure at any surface (curved,
+//! moving, thin), they act on the fluid through the same sums as fluid particles, and the
+//! force on each sample is exactly the opposite of what the particles receive, so momentum
+//! goes both ways and buoyancy, drag and splashes come out of it with no separate formula.
+//! The paper's push-out-and-reflect (Müller et al. 2003, section 3.4) stays as a safety net
+//! (`BoundarySet::resolve`) for the rare particle that still gets inside.
+//!
+//! Each sample `b` has a volume `V_b = γ / Σ_k W_poly6(x_b − x_k)` over the samples `k` of its
+//! body (Akinci eq. 4: a dense patch of samples weighs as much as a sparse one). A fluid
+//! particle `i` then gets, as from the box walls (see [`super::boundary`]):
+//! - density `ρ0 D_i` with `D_i = Σ_b V_b W_poly6(x_i − x_b)` (Akinci eqs. 5-6),
+//! - the pressure force that conserves that energy, `−½ m (p_i ρ0 / ρ_i²) ∇D_i` (the ½ as in
+//!   eq. 10 of Müller et al.),
+//! - viscosity `μ m/ρ_i Σ_b V_b (v_b − v_i) ∇²W_visc` (eq. 14 with the sample as a fluid
+//!   particle of volume `V_b` moving with the body: no-slip friction and drag),
+//! - the walls' part of the colour field (a particle touching a body is not a surface one).
+//!
+//! `γ` (Akinci's is 1) scales a flat sampled wall to the continuum wall of the box
+//! container at the first fluid layer, half a spacing `s` out:
+//! `γ = Φ(s/2) / (Ψ(s/2) / Ψ(0))` with `Φ`, `Ψ` the half-space and plane integrals of poly6
+//! ([`Kernels::poly6_half_space`], [`Kernels::poly6_plane`]): a flat sampled wall has
+//! `D(d) ≈ γ Ψ(d)/Ψ(0)`. With `γ = 1` the wall's share at the first layer is 3.6× the
+//! continuum's (h = 2s) and the fluid keeps a gap of about a spacing from every body, which
+//! inflates the displaced volume (a floating cube rides high).
+//!
+//! One file a concern: [`shape`] (collider shapes, their checks, inside tests and
+//! penetration), [`sampling`] (boundary samples on a shape's surface), [`mesh`] (the signed
+//! closest-point query of triangle meshes), [`collider`] (one collider's samples and volumes
+//! for one fluid), [`set`] (the bodies a fluid sees in a step, their terms and forces),
+//! [`body`] (a body's motion, the force on it and the one integrator of free bodies) and
+//! [`contact`] (the contact clamps of a body's predicted motion at walls and fixed colliders).
+
+pub mod body;
+pub mod collider;
+pub mod contact;
+pub mod mesh;
+pub mod sampling;
+pub mod set;
+pub mod shape;
+
+pub use body::{BodyForce, BodyMotion, FreeBody, MassProperties};
+pub use collider::RigidBoundary;
+pub use mesh::MeshQuery;
+pub use set::BoundarySet;
+pub use shape::{Shape, ShapeError};
+
+/// The most boundary samples one body may have: more is refused (a finer spacing than the
+/// body's size warrants would exhaust memory).
+pub const MAX_SAMPLES_PER_BODY: usize = 4_000_000;
+
+/// Boundary samples per fluid spacing along a surface (sample spacing = fluid spacing / 2):
+/// on a flat wall the density share then varies by under 1 % from point to point.
+pub const SAMPLES_PER_SPACING: f32 = 2.0;

@@ -1,0 +1,386 @@
+//! The rigid bodies a fluid sees in one step: their samples posed in world coordinates with a
+//! grid to find them, their share of each particle's wall terms, the forces on them, and the
+//! safety net that pushes a particle found inside a body back out.
+
+use super::body::{BodyForce, BodyMotion};
+use super::collider::{RigidBoundary, penetration};
+use super::mesh::MeshQuery;
+use super::shape::Shape;
+use crate::sph::boundary::{BoxContainer, WallTerms};
+use crate::sph::grid::NeighbourGrid;
+use crate::sph::kernel::Kernels;
+use crate::sph::params::FluidParams;
+use glam::{Vec3, Vec3A, Vec4};
+use rayon::prelude::*;
+use std::sync::Arc;
+
+/// What the safety net did to one particle: the body, the point, the impulse it received.
+type Hit = Option<(u32, Vec3, Vec3)>;
+
+/// One body in a [`BoundarySet`].
+#[derive(Clone, Debug)]
+struct BodySlot {
+    shape: Arc<Shape>,
+    mesh: Option<Arc<MeshQuery>>,
+    motion: BodyMotion,
+    /// Whether the fluid's force on it is gathered.
+    react: bool,
+    /// Its samples: `start..end` of the set's arrays.
+    start: usize,
+    end: usize,
+    /// Bounds of its samples, and the same widened by the kernel radius.
+    lo: Vec3,
+    hi: Vec3,
+    min: Vec3,
+    max: Vec3,
+}
+
+/// The rigid bodies a fluid sees in one step: their samples in world coordinates, with a grid
+/// to find them. A [`crate::sph::Solver`] holds one ([`crate::sph::Solver::bodies_mut`]); fill
+/// it before each step with [`BoundarySet::clear`] and [`BoundarySet::add`]. After the force
+/// stage, [`BoundarySet::forces`] holds what the fluid exerted on each body (equal and
+/// opposite to what the particles received). Empty, it costs the step nothing.
+#[derive(Clone, Debug, Default)]
+pub struct BoundarySet {
+    bodies: Vec<BodySlot>,
+    position: Vec<Vec3>,
+    velocity: Vec<Vec3>,
+    normal: Vec<Vec3>,
+    volume: Vec<f32>,
+    grid: NeighbourGrid,
+    /// Radius the grid was built for; 0 when it must be rebuilt.
+    grid_h: f32,
+    /// Bounds of all samples, widened by h.
+    min: Vec3,
+    max: Vec3,
+    forces: Vec<BodyForce>,
+    sample_force: Vec<Vec3>,
+    sample_react: Vec<bool>,
+    /// Per particle: the body the safety net pushed it out of, where, and the impulse.
+    hits: Vec<Hit>,
+    /// Particles put back out of a body by the safety net, summed over steps.
+    pub resolved: u64,
+}
+
+impl BoundarySet {
+    /// An empty set.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Removes all bodies (keeps the memory).
+    pub fn clear(&mut self) {
+        self.bodies.clear();
+        self.position.clear();
+        self.velocity.clear();
+        self.normal.clear();
+        self.volume.clear();
+        self.forces.clear();
+        self.grid_h = 0.0;
+    }
+
+    /// Number of bodies.
+    pub fn len(&self) -> usize {
+        self.bodies.len()
+    }
+
+    /// Whether there are no bodies.
+    pub fn is_empty(&self) -> bool {
+        self.bodies.is_empty()
+    }
+
+    /// Number of boundary samples of all bodies.
+    pub fn sample_count(&self) -> usize {
+        self.position.len()
+    }
+
+    /// World positions of all samples.
+    pub fn positions(&self) -> &[Vec3] {
+        &self.position
+    }
+
+    /// Adds a body with its boundary posed by `motion`; returns its index (as in
+    /// [`BoundarySet::forces`]).
+    pub fn add(&mut self, boundary: &RigidBoundary, motion: BodyMotion) -> usize {
+        self.add_body(boundary, motion, true)
+    }
+
+    /// Adds a body that moves the fluid but that nothing moves (a fixed or kinematic
+    /// collider): the fluid's force on it is not computed (its entry in
+    /// [`BoundarySet::forces`] stays zero), which saves a pass over its samples.
+    pub fn add_driven(&mut self, boundary: &RigidBoundary, motion: BodyMotion) -> usize {
+        self.add_body(boundary, motion, false)
+    }
+
+    fn add_body(&mut self, boundary: &RigidBoundary, motion: BodyMotion, react: bool) -> usize {
+        let start = self.position.len();
+        let (mut min, mut max) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+        for ((p, n), v) in boundary
+            .points
+            .iter()
+            .zip(&boundary.normals)
+            .zip(&boundary.volumes)
+        {
+            let x = motion.translation + motion.rotation * *p;
+            min = min.min(x);
+            max = max.max(x);
+            self.position.push(x);
+            self.velocity.push(motion.velocity_at(x));
+            self.normal.push(motion.rotation * *n);
+            self.volume.push(*v);
+        }
+        self.bodies.push(BodySlot {
+            shape: boundary.shape.clone(),
+            mesh: boundary.mesh.clone(),
+            react,
+            motion,
+            start,
+            end: self.position.len(),
+            lo: min,
+            hi: max,
+            min,
+            max,
+        });
+        self.forces.push(BodyForce::default());
+        self.grid_h = 0.0;
+        self.bodies.len() - 1
+    }
+
+    /// What the fluid exerted on each body in the last force stage, by index of
+    /// [`BoundarySet::add`].
+    pub fn forces(&self) -> &[BodyForce] {
+        &self.forces
+    }
+
+    /// Builds the grid for kernel radius `h` (once per step, before the density stage).
+    pub(crate) fn prepare(&mut self, h: f32, parallel: bool) {
+        if self.bodies.is_empty() || self.grid_h == h {
+            return;
+        }
+        self.grid.build_cells(&self.position, h, parallel);
+        self.grid_h = h;
+        let pad = Vec3::splat(h);
+        for b in &mut self.bodies {
+            b.min = b.lo - pad;
+            b.max = b.hi + pad;
+        }
+        self.min = self
+            .bodies
+            .iter()
+            .fold(Vec3::splat(f32::INFINITY), |m, b| m.min(b.min));
+        self.max = self
+            .bodies
+            .iter()
+            .fold(Vec3::splat(f32::NEG_INFINITY), |m, b| m.max(b.max));
+    }
+
+    /// Whether `p` is within h of some body's sample bounds: the union of the bounds first,
+    /// then each body's (a particle between small bodies skips the 27 cell lookups).
+    #[inline]
+    fn near(&self, p: Vec3) -> bool {
+        !self.bodies.is_empty()
+            && p.cmpge(self.min).all()
+            && p.cmple(self.max).all()
+            && self
+                .bodies
+                .iter()
+                .any(|b| p.cmpge(b.min).all() && p.cmple(b.max).all())
+    }
+
+    /// Adds the bodies' share to a particle's wall terms: `D`, `∇D`, `∇²D` of the samples
+    /// within h of `p`, and the viscosity sums `Σ V_b v_b ∇²W_visc`, `Σ V_b ∇²W_visc`.
+    #[inline]
+    pub(crate) fn add_terms(&self, p: Vec3, kernels: &Kernels, terms: &mut WallTerms) {
+        if !self.near(p) {
+            return;
+        }
+        let pa = Vec3A::from(p);
+        let (mut d, mut grad, mut lap) = (0.0, Vec3A::ZERO, 0.0);
+        let (mut vis_v, mut vis_w, mut flux) = (Vec3A::ZERO, 0.0, 0.0);
+        let (position, velocity, volume) = (&self.position, &self.velocity, &self.volume);
+        self.grid.for_each_within(p, kernels.h, |b, r2| {
+            let v_b = volume[b];
+            let r = pa - Vec3A::from(position[b]);
+            d += v_b * kernels.poly6_inside(r2);
+            let g = r * (v_b * kernels.poly6_grad_factor(r2));
+            grad += g;
+            flux += Vec3A::from(velocity[b]).dot(g);
+            lap += v_b * kernels.poly6_laplacian(r2);
+            let w = v_b * kernels.viscosity_laplacian(r2.sqrt());
+            vis_v += Vec3A::from(velocity[b]) * w;
+            vis_w += w;
+        });
+        terms.density_fraction += d;
+        terms.density_gradient += Vec3::from(grad);
+        terms.density_laplacian += lap;
+        terms.viscous_velocity += Vec3::from(vis_v);
+        terms.viscous_weight += vis_w;
+        terms.boundary_flux += flux;
+    }
+
+    /// The forces on the samples from a fluid's particles: for each sample, the opposite of
+    /// what it adds to the particles' accelerations (times their mass), then summed per body
+    /// (force and torque about its centre of mass), in a fixed order.
+    /// `position_pw`, `velocity_w` are the fluid's packed (x, p/ρ), (v, 1/ρ).
+    pub(crate) fn gather_forces(
+        &mut self,
+        fluid_grid: &NeighbourGrid,
+        packed: (&[Vec4], &[Vec4]),
+        kernels: &Kernels,
+        mass: f32,
+        params: &FluidParams,
+    ) {
+        let (position_pw, velocity_w) = packed;
+        let models = params.models;
+        let (pressure_on, viscosity_on) = (models.pressure, models.viscosity);
+        let (rho0, mu) = (params.rest_density, params.viscosity);
+        let (position, velocity, volume) = (&self.position, &self.velocity, &self.volume);
+        self.sample_force.resize(position.len(), Vec3::ZERO);
+        // Samples of driven bodies get no force (nothing reads it).
+        let react = &mut self.sample_react;
+        react.clear();
+        for slot in &self.bodies {
+            react.extend(std::iter::repeat_n(slot.react, slot.end - slot.start));
+        }
+        let react = &*react;
+        let per_sample = |b: usize| -> Vec3 {
+            if !react[b] {
+                return Vec3::ZERO;
+            }
+            let xb = Vec3A::from(position[b]);
+            let vb = Vec3A::from(velocity[b]);
+            let mut f = Vec3A::ZERO;
+            fluid_grid.for_each_within(position[b], kernels.h, |i, r2| {
+                let (xi, vi) = (position_pw[i], velocity_w[i]);
+                let r = Vec3A::from_vec4(xi) - xb;
+                let inv_rho = vi.w;
+                if pressure_on {
+                    // Opposite of −½ m (p_i ρ0/ρ_i²) V_b ∇W_poly6(x_i − x_b) on the particle.
+                    let p_over_rho2 = xi.w * inv_rho;
+                    f += r * (0.5 * rho0 * p_over_rho2 * kernels.poly6_grad_factor(r2));
+                }
+                if viscosity_on {
+                    // Opposite of μ m/ρ_i V_b (v_b − v_i) ∇²W_visc on the particle.
+                    let w = kernels.viscosity_laplacian(r2.sqrt());
+                    f -= (vb - Vec3A::from_vec4(vi)) * (mu * inv_rho * w);
+                }
+            });
+            Vec3::from(f * (mass * volume[b]))
+        };
+        crate::sph::forces::fill(params.parallel, &mut self.sample_force, per_sample);
+        for (slot, out) in self.bodies.iter().zip(self.forces.iter_mut()) {
+            let c = slot.motion.center_of_mass;
+            let mut total = BodyForce::default();
+            for b in slot.start..slot.end {
+                let f = self.sample_force[b];
+                total.force += f;
+                total.torque += (self.position[b] - c).cross(f);
+            }
+            *out = total;
+        }
+    }
+
+    /// Zeroes the forces (a step in which the fluid exerted none).
+    pub(crate) fn zero_forces(&mut self) {
+        self.forces
+            .iter_mut()
+            .for_each(|f| *f = BodyForce::default());
+    }
+
+    /// The safety net (Müller et al. 2003, section 3.4, against a moving surface), after the
+    /// integration: a particle found inside a body is put back on its surface and the normal
+    /// component of its velocity relative to the body is cancelled if it points inwards: an
+    /// inelastic collision, whose opposite impulse goes to the body (added to
+    /// [`BoundarySet::forces`] as impulse / dt), so momentum is conserved even here.
+    /// Primitives are tested exactly; meshes by the nearest sample within h and its normal.
+    /// `mass` is the particle mass.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn resolve_particles(
+        &mut self,
+        x: &mut [Vec3],
+        v: &mut [Vec3],
+        v_half: &mut [Vec3],
+        mass: f32,
+        dt: f32,
+        container: &BoxContainer,
+        parallel: bool,
+    ) {
+        if self.bodies.is_empty() {
+            return;
+        }
+        let mut hits = std::mem::take(&mut self.hits);
+        hits.resize(x.len(), None);
+        let this = &*self;
+        let per_particle =
+            |(((x, v), vh), hit): (((&mut Vec3, &mut Vec3), &mut Vec3), &mut Hit)| {
+                let before = *vh;
+                *hit = this.resolve(x, v, vh, dt).map(|(k, point)| {
+                    // A body may have pushed it out through a container wall.
+                    container.resolve(x, v, vh);
+                    (k as u32, point, (*vh - before) * mass)
+                });
+            };
+        if parallel {
+            x.par_iter_mut()
+                .zip(v.par_iter_mut())
+                .zip(v_half.par_iter_mut())
+                .zip(hits.par_iter_mut())
+                .with_min_len(1024)
+                .for_each(per_particle);
+        } else {
+            x.iter_mut()
+                .zip(v.iter_mut())
+                .zip(v_half.iter_mut())
+                .zip(hits.iter_mut())
+                .for_each(per_particle);
+        }
+        // The opposite impulses, summed in particle order (deterministic).
+        let inv_dt = 1.0 / dt;
+        for (k, point, impulse) in hits.iter().flatten() {
+            let slot = &self.bodies[*k as usize];
+            let f = -*impulse * inv_dt;
+            let out = &mut self.forces[*k as usize];
+            out.force += f;
+            out.torque += (*point - slot.motion.center_of_mass).cross(f);
+            self.resolved += 1;
+        }
+        self.hits = hits;
+    }
+
+    /// One particle through the safety net: the body it was last pushed out of, and where.
+    #[inline]
+    fn resolve(
+        &self,
+        x: &mut Vec3,
+        v: &mut Vec3,
+        v_half: &mut Vec3,
+        dt: f32,
+    ) -> Option<(usize, Vec3)> {
+        if !self.near(*x) {
+            return None;
+        }
+        let mut moved = None;
+        // Where the particle was before this step (before any body moved it): meshes are
+        // judged from there, so that a thin wall is seen from the right side.
+        let before = *x - *v_half * dt;
+        for (k, body) in self.bodies.iter().enumerate() {
+            if !(x.cmpge(body.min).all() && x.cmple(body.max).all()) {
+                continue;
+            }
+            let m = &body.motion;
+            let hit = penetration(&body.shape, body.mesh.as_deref(), m, *x, before);
+            if let Some((surface, n)) = hit {
+                *x = surface;
+                let vb = m.velocity_at(surface);
+                for vel in [&mut *v, &mut *v_half] {
+                    let vn = (*vel - vb).dot(n);
+                    if vn < 0.0 {
+                        *vel -= n * vn;
+                    }
+                }
+                moved = Some((k, surface));
+            }
+        }
+        moved
+    }
+}

@@ -1,0 +1,447 @@
+//! Collider shapes in their local frame: their checks, areas, the built-in containers (glass,
+//! hollow box, hull), inside tests and penetration (the nearest surface point and normal).
+
+use glam::Vec3;
+use std::fmt;
+
+/// A collider shape, in its local frame (centre at the origin, y the axis of capsules and
+/// cylinders, as rapier's `capsule_y` and `cylinder`).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Shape {
+    /// A sphere.
+    Ball {
+        /// Radius in metres.
+        radius: f32,
+    },
+    /// A box.
+    Cuboid {
+        /// Half the size along each axis, in metres.
+        half_extents: Vec3,
+    },
+    /// A cylinder with hemispherical caps along y.
+    Capsule {
+        /// Half the length of the cylindrical part, in metres.
+        half_height: f32,
+        /// Radius in metres.
+        radius: f32,
+    },
+    /// A cylinder along y.
+    Cylinder {
+        /// Half the height, in metres.
+        half_height: f32,
+        /// Radius in metres.
+        radius: f32,
+    },
+    /// A triangle mesh (also convex hulls, as their triangles). Triangles wound
+    /// counter-clockwise seen from outside (outward normals), as rapier expects. A container
+    /// such as a glass is a closed mesh of its walls.
+    TriMesh {
+        /// Vertex positions in metres.
+        vertices: Vec<Vec3>,
+        /// Vertex indices of each triangle.
+        triangles: Vec<[u32; 3]>,
+    },
+}
+
+/// An invalid shape, or one that would need too many samples.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ShapeError(pub String);
+
+impl fmt::Display for ShapeError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "invalid boundary shape: {}", self.0)
+    }
+}
+
+impl std::error::Error for ShapeError {}
+
+pub(super) fn positive(name: &str, v: f32) -> Result<(), ShapeError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(ShapeError(format!(
+            "{name} must be positive and finite, got {v}"
+        )))
+    }
+}
+
+impl Shape {
+    /// Checks sizes and mesh indices.
+    pub fn validate(&self) -> Result<(), ShapeError> {
+        match self {
+            Shape::Ball { radius } => positive("radius", *radius),
+            Shape::Cuboid { half_extents: h } => {
+                positive("half extent x", h.x)?;
+                positive("half extent y", h.y)?;
+                positive("half extent z", h.z)
+            }
+            Shape::Capsule {
+                half_height,
+                radius,
+            } => {
+                positive("radius", *radius)?;
+                if half_height.is_finite() && *half_height >= 0.0 {
+                    Ok(())
+                } else {
+                    Err(ShapeError(format!(
+                        "half height must be non-negative and finite, got {half_height}"
+                    )))
+                }
+            }
+            Shape::Cylinder {
+                half_height,
+                radius,
+            } => {
+                positive("radius", *radius)?;
+                positive("half height", *half_height)
+            }
+            Shape::TriMesh {
+                vertices,
+                triangles,
+            } => {
+                if triangles.is_empty() {
+                    return Err(ShapeError("the mesh has no triangles".into()));
+                }
+                if let Some((i, v)) = vertices.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+                    return Err(ShapeError(format!("vertex {i} is not finite: {v}")));
+                }
+                let n = vertices.len();
+                if let Some((t, tri)) = triangles
+                    .iter()
+                    .enumerate()
+                    .find(|(_, t)| t.iter().any(|&i| i as usize >= n))
+                {
+                    return Err(ShapeError(format!(
+                        "triangle {t} refers to vertex {tri:?}, the mesh has {n} vertices"
+                    )));
+                }
+                Ok(())
+            }
+        }
+    }
+
+    /// Surface area in m².
+    pub fn area(&self) -> f32 {
+        use std::f32::consts::PI;
+        match self {
+            Shape::Ball { radius: r } => 4.0 * PI * r * r,
+            Shape::Cuboid { half_extents: h } => 8.0 * (h.x * h.y + h.y * h.z + h.z * h.x),
+            Shape::Capsule {
+                half_height,
+                radius: r,
+            } => 4.0 * PI * r * r + 4.0 * PI * r * half_height,
+            Shape::Cylinder {
+                half_height,
+                radius: r,
+            } => 2.0 * PI * r * r + 4.0 * PI * r * half_height,
+            Shape::TriMesh {
+                vertices,
+                triangles,
+            } => triangles
+                .iter()
+                .map(|t| {
+                    let [a, b, c] = t.map(|i| vertices[i as usize]);
+                    0.5 * (b - a).cross(c - a).length()
+                })
+                .sum(),
+        }
+    }
+
+    /// A drinking glass centred at the origin: outer `radius`, `height` along y, walls and base
+    /// `wall` thick, open at the top; a closed triangle mesh of its material with `segments`
+    /// around (normals pointing out of the material: into the air and into the cavity).
+    pub fn glass(radius: f32, height: f32, wall: f32, segments: u32) -> Result<Self, ShapeError> {
+        positive("radius", radius)?;
+        positive("height", height)?;
+        positive("wall", wall)?;
+        if wall >= radius || wall >= height {
+            return Err(ShapeError(format!(
+                "the wall ({wall} m) must be thinner than the radius ({radius} m) and the height \
+                 ({height} m)"
+            )));
+        }
+        let n = segments.max(8);
+        let (y0, y1, inner) = (-0.5 * height, 0.5 * height, radius - wall);
+        // Profile rings, in order around the material: outer bottom, outer top (rim), inner
+        // top, inner bottom (the floor of the cavity).
+        let rings = [(radius, y0), (radius, y1), (inner, y1), (inner, y0 + wall)];
+        let mut vertices = Vec::new();
+        for (r, y) in rings {
+            for j in 0..n {
+                let phi = std::f32::consts::TAU * j as f32 / n as f32;
+                vertices.push(Vec3::new(r * phi.cos(), y, r * phi.sin()));
+            }
+        }
+        let (bottom, floor) = (4 * n, 4 * n + 1);
+        vertices.push(Vec3::new(0.0, y0, 0.0));
+        vertices.push(Vec3::new(0.0, y0 + wall, 0.0));
+        let mut triangles = Vec::new();
+        let at = |ring: u32, j: u32| ring * n + j % n;
+        for ring in 0..3 {
+            for j in 0..n {
+                let (a0, a1, b0, b1) = (
+                    at(ring, j),
+                    at(ring, j + 1),
+                    at(ring + 1, j),
+                    at(ring + 1, j + 1),
+                );
+                triangles.push([a0, b0, b1]);
+                triangles.push([a0, b1, a1]);
+            }
+        }
+        for j in 0..n {
+            triangles.push([bottom, at(0, j), at(0, j + 1)]);
+            triangles.push([floor, at(3, j + 1), at(3, j)]);
+        }
+        Ok(Shape::TriMesh {
+            vertices,
+            triangles,
+        })
+    }
+
+    /// A sealed box-shaped tank centred at the origin: a cavity of `inner_half_extents` inside
+    /// walls `wall` thick on every side (lid included), as a closed triangle mesh of the walls
+    /// (the outer surface facing out, the cavity's facing in).
+    pub fn hollow_box(inner_half_extents: Vec3, wall: f32) -> Result<Self, ShapeError> {
+        positive("wall", wall)?;
+        for (axis, v) in ["x", "y", "z"].iter().zip(inner_half_extents.to_array()) {
+            positive(&format!("inner half extent {axis}"), v)?;
+        }
+        let mut vertices = Vec::new();
+        let mut triangles = Vec::new();
+        for (h, outward) in [
+            (inner_half_extents + Vec3::splat(wall), true),
+            (inner_half_extents, false),
+        ] {
+            let base = vertices.len() as u32;
+            for k in 0..8 {
+                vertices.push(Vec3::new(
+                    if k & 1 == 0 { -h.x } else { h.x },
+                    if k & 2 == 0 { -h.y } else { h.y },
+                    if k & 4 == 0 { -h.z } else { h.z },
+                ));
+            }
+            // The six faces, wound counter-clockwise seen from outside the box.
+            let faces = [
+                [0, 4, 6, 2], // −x
+                [1, 3, 7, 5], // +x
+                [0, 1, 5, 4], // −y
+                [2, 6, 7, 3], // +y
+                [0, 2, 3, 1], // −z
+                [4, 5, 7, 6], // +z
+            ];
+            for [a, b, c, d] in faces {
+                let (a, b, c, d) = (base + a, base + b, base + c, base + d);
+                if outward {
+                    triangles.push([a, b, c]);
+                    triangles.push([a, c, d]);
+                } else {
+                    triangles.push([a, c, b]);
+                    triangles.push([a, d, c]);
+                }
+            }
+        }
+        Ok(Shape::TriMesh {
+            vertices,
+            triangles,
+        })
+    }
+
+    /// An open box, a boat's hull, centred at the origin: a cavity of `inner_half_extents`
+    /// open at the top (y = +inner y), inside walls and a bottom `wall` thick, as a closed
+    /// triangle mesh of the walls (outer faces out, cavity faces in, a rim along the top).
+    pub fn hull(inner_half_extents: Vec3, wall: f32) -> Result<Self, ShapeError> {
+        positive("wall", wall)?;
+        for (axis, v) in ["x", "y", "z"].iter().zip(inner_half_extents.to_array()) {
+            positive(&format!("inner half extent {axis}"), v)?;
+        }
+        let top = inner_half_extents.y;
+        let mut vertices = Vec::new();
+        for (h, bottom) in [
+            (inner_half_extents + Vec3::splat(wall), -top - wall),
+            (inner_half_extents, -top),
+        ] {
+            for k in 0..8 {
+                vertices.push(Vec3::new(
+                    if k & 1 == 0 { -h.x } else { h.x },
+                    if k & 2 == 0 { bottom } else { top },
+                    if k & 4 == 0 { -h.z } else { h.z },
+                ));
+            }
+        }
+        // The faces of each box but the top, counter-clockwise seen from outside the box;
+        // the cavity's (vertices 8..16) reversed; the rim's four strips face up.
+        let faces = [
+            [0, 4, 6, 2], // −x
+            [1, 3, 7, 5], // +x
+            [0, 1, 5, 4], // −y
+            [0, 2, 3, 1], // −z
+            [4, 5, 7, 6], // +z
+        ];
+        let mut quads: Vec<[u32; 4]> = faces.to_vec();
+        quads.extend(
+            faces
+                .iter()
+                .map(|&[a, b, c, d]| [a + 8, d + 8, c + 8, b + 8]),
+        );
+        quads.extend([
+            [2, 10, 11, 3],
+            [3, 11, 15, 7],
+            [7, 15, 14, 6],
+            [6, 14, 10, 2],
+        ]);
+        let triangles = quads
+            .iter()
+            .flat_map(|&[a, b, c, d]| [[a, b, c], [a, c, d]])
+            .collect();
+        Ok(Shape::TriMesh {
+            vertices,
+            triangles,
+        })
+    }
+
+    /// The shape's bounds in its local frame (lowest and highest corner).
+    pub fn local_bounds(&self) -> (Vec3, Vec3) {
+        let e = match *self {
+            Shape::Ball { radius } => Vec3::splat(radius),
+            Shape::Cuboid { half_extents } => half_extents,
+            Shape::Capsule {
+                half_height,
+                radius,
+            } => Vec3::new(radius, half_height + radius, radius),
+            Shape::Cylinder {
+                half_height,
+                radius,
+            } => Vec3::new(radius, half_height, radius),
+            Shape::TriMesh { ref vertices, .. } => {
+                return vertices.iter().fold(
+                    (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+                    |(lo, hi), v| (lo.min(*v), hi.max(*v)),
+                );
+            }
+        };
+        (-e, e)
+    }
+
+    /// Whether the local point `p` lies inside the shape's material. Exact for primitives; for
+    /// meshes by the parity of a ray's crossings (the mesh must be closed). A slow oracle for
+    /// tests and scene building, not for the step.
+    pub fn contains(&self, p: Vec3) -> bool {
+        match self {
+            Shape::TriMesh {
+                vertices,
+                triangles,
+            } => {
+                // Three rays in directions no mesh is likely aligned with; a ray through an
+                // edge counts it twice, so the majority decides.
+                let rays = [
+                    Vec3::new(0.3113, 0.8414, 0.4416),
+                    Vec3::new(-0.6923, 0.2218, 0.6867),
+                    Vec3::new(0.1722, -0.5129, 0.8410),
+                ];
+                let odd = rays
+                    .iter()
+                    .filter(|d| crossings(vertices, triangles, p, d.normalize()) % 2 == 1)
+                    .count();
+                odd >= 2
+            }
+            shape => shape.penetration(p).is_some(),
+        }
+    }
+
+    /// If the local point `p` lies inside the shape: the nearest point of the surface and the
+    /// outward normal there. `None` outside, and always for meshes (their samples serve, see
+    /// `BoundarySet::resolve`).
+    pub fn penetration(&self, p: Vec3) -> Option<(Vec3, Vec3)> {
+        match self {
+            Shape::Ball { radius } => {
+                let d = p.length();
+                (d < *radius).then(|| {
+                    let n = if d > 0.0 { p / d } else { Vec3::Y };
+                    (n * *radius, n)
+                })
+            }
+            Shape::Cuboid { half_extents: h } => {
+                let depth = *h - p.abs();
+                if depth.min_element() <= 0.0 {
+                    return None;
+                }
+                let axis = if depth.x <= depth.y && depth.x <= depth.z {
+                    0
+                } else if depth.y <= depth.z {
+                    1
+                } else {
+                    2
+                };
+                let sign = if p[axis] >= 0.0 { 1.0 } else { -1.0 };
+                let mut n = Vec3::ZERO;
+                n[axis] = sign;
+                let mut q = p;
+                q[axis] = sign * h[axis];
+                Some((q, n))
+            }
+            Shape::Capsule {
+                half_height,
+                radius,
+            } => {
+                let c = Vec3::new(0.0, p.y.clamp(-*half_height, *half_height), 0.0);
+                let d = (p - c).length();
+                (d < *radius).then(|| {
+                    let n = if d > 0.0 { (p - c) / d } else { Vec3::X };
+                    (c + n * *radius, n)
+                })
+            }
+            Shape::Cylinder {
+                half_height,
+                radius,
+            } => {
+                let rho = (p.x * p.x + p.z * p.z).sqrt();
+                let (radial, axial) = (*radius - rho, *half_height - p.y.abs());
+                if radial <= 0.0 || axial <= 0.0 {
+                    return None;
+                }
+                if radial < axial {
+                    let n = if rho > 0.0 {
+                        Vec3::new(p.x / rho, 0.0, p.z / rho)
+                    } else {
+                        Vec3::X
+                    };
+                    Some((Vec3::new(n.x * *radius, p.y, n.z * *radius), n))
+                } else {
+                    let sign = if p.y >= 0.0 { 1.0 } else { -1.0 };
+                    Some((Vec3::new(p.x, sign * *half_height, p.z), Vec3::Y * sign))
+                }
+            }
+            Shape::TriMesh { .. } => None,
+        }
+    }
+}
+
+/// How many triangles the ray from `p` along `dir` crosses (Möller & Trumbore 1997).
+fn crossings(vertices: &[Vec3], triangles: &[[u32; 3]], p: Vec3, dir: Vec3) -> usize {
+    let mut n = 0;
+    for t in triangles {
+        let [a, b, c] = t.map(|i| vertices[i as usize]);
+        let (e1, e2) = (b - a, c - a);
+        let q = dir.cross(e2);
+        let det = e1.dot(q);
+        if det.abs() < 1e-12 {
+            continue;
+        }
+        let inv = 1.0 / det;
+        let s = p - a;
+        let u = s.dot(q) * inv;
+        if !(0.0..=1.0).contains(&u) {
+            continue;
+        }
+        let r = s.cross(e1);
+        let v = dir.dot(r) * inv;
+        if v < 0.0 || u + v > 1.0 {
+            continue;
+        }
+        if e2.dot(r) * inv > 0.0 {
+            n += 1;
+        }
+    }
+    n
+}
