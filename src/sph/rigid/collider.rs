@@ -12,7 +12,8 @@ use glam::Vec3;
 use std::sync::Arc;
 
 /// One collider's boundary samples in its local frame, with their volumes for one fluid's
-/// kernel. Built once per collider and fluid; posed each step with [`BoundarySet::add`].
+/// kernel. Built once per collider and fluid; posed each step with
+/// [`BoundarySet::add`](super::BoundarySet::add).
 #[derive(Clone, Debug, PartialEq)]
 pub struct RigidBoundary {
     pub(super) shape: Arc<Shape>,

@@ -22,7 +22,8 @@
 //! `γ` (Akinci's is 1) scales a flat sampled wall to the continuum wall of the box
 //! container at the first fluid layer, half a spacing `s` out:
 //! `γ = Φ(s/2) / (Ψ(s/2) / Ψ(0))` with `Φ`, `Ψ` the half-space and plane integrals of poly6
-//! ([`Kernels::poly6_half_space`], [`Kernels::poly6_plane`]): a flat sampled wall has
+//! ([`Kernels::poly6_half_space`](crate::sph::Kernels::poly6_half_space),
+//! [`Kernels::poly6_plane`](crate::sph::Kernels::poly6_plane)): a flat sampled wall has
 //! `D(d) ≈ γ Ψ(d)/Ψ(0)`. With `γ = 1` the wall's share at the first layer is 3.6× the
 //! continuum's (h = 2s) and the fluid keeps a gap of about a spacing from every body, which
 //! inflates the displaced volume (a floating cube rides high).
