@@ -2,6 +2,7 @@
 //! a body on the floor, a fast ball, opt-outs.
 
 use crate::rigid::{cube_corners, submerged_fraction, water_level};
+use crate::tools::fluid;
 use bevy::prelude::*;
 use tidepool::headless;
 use tidepool::plugin::FluidClock;
@@ -31,16 +32,6 @@ fn body(app: &mut App, name: &str) -> (Transform, Vec3) {
         .find(|(b, _, _)| b.name == name)
         .expect("the body");
     (*t, v.linear)
-}
-
-fn fluid(app: &mut App) -> tidepool::sph::Fluid {
-    let world = app.world_mut();
-    world
-        .query::<&FluidState>()
-        .single(world)
-        .unwrap()
-        .0
-        .clone()
 }
 
 /// The submerged fraction of a 20 cm cube of `density` released a quarter submerged,

@@ -1,6 +1,7 @@
 //! Particle sensors (issue 12): a `FluidSensor` collider counts the particles inside it and
 //! lets the water through; a draining one removes exactly what it counts as drained.
 
+use crate::tools::fluid;
 use bevy::prelude::*;
 use tidepool::headless::{self, RunOptions};
 use tidepool::plugin::prelude::*;
@@ -34,16 +35,6 @@ fn sensor(app: &mut App) -> (Entity, Region, FluidSensor) {
     let (_, r, t) = at.to_scale_rotation_translation();
     let shape = tidepool::plugin::shape_of(collider).expect("a primitive");
     (e, Region::new(shape, t, r).expect("region"), s.clone())
-}
-
-fn fluid(app: &mut App) -> tidepool::sph::Fluid {
-    let world = app.world_mut();
-    world
-        .query::<&FluidState>()
-        .single(world)
-        .unwrap()
-        .0
-        .clone()
 }
 
 #[test]

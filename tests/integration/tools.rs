@@ -24,7 +24,8 @@ fn pool() -> App {
     app
 }
 
-fn fluid(app: &mut App) -> Fluid {
+/// The one fluid of a headless app (the plugin tests share it).
+pub fn fluid(app: &mut App) -> Fluid {
     let world = app.world_mut();
     world
         .query::<&FluidState>()
