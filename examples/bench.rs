@@ -1,11 +1,12 @@
 //! The core's benchmarks of `tidepool bench trade` and `tidepool bench models`, without
 //! building Bevy: `cargo run --release --no-default-features --example bench -- trade
-//! [--quick] [--out DIR] [--realtime]` or `... -- models [--particles N] [--steps K]`.
+//! [--quick] [--out DIR] [--realtime]`, `... -- models [--particles N] [--steps K]`,
+//! `... -- buoyancy [--size S] [--solver M] [--shape K]` or `... -- colliders [--particles N]`.
 
 #[path = "../src/cli/bench_args.rs"]
 mod bench_args;
 
-use bench_args::{ModelsArgs, TradeArgs};
+use bench_args::{BuoyancyArgs, CollidersArgs, ModelsArgs, TradeArgs};
 use clap::Parser;
 
 /// The core's benchmark sweeps (the same flags as `tidepool bench trade|models`).
@@ -16,12 +17,20 @@ enum Sweep {
     Trade(TradeArgs),
     /// What each model costs on a dam break.
     Models(ModelsArgs),
+    /// Pairs of floating bodies against Archimedes per solver, shape and size.
+    Buoyancy(BuoyancyArgs),
+    /// What each collider type adds to a fluid step.
+    Colliders(CollidersArgs),
 }
 
 fn main() -> std::process::ExitCode {
     let result = match Sweep::parse() {
         Sweep::Trade(t) => tidepool::bench::trade::report(&t.options()),
         Sweep::Models(m) => tidepool::bench::models::report(m.particles as usize, m.steps as usize),
+        Sweep::Buoyancy(b) => b.run(),
+        Sweep::Colliders(c) => {
+            tidepool::bench::colliders::report(c.particles as usize, c.steps as usize)
+        }
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

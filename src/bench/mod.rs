@@ -3,6 +3,8 @@
 //! the speed-versus-accuracy sweep of the pressure solvers ([`trade`]) and the price of each
 //! model ([`models`]).
 
+pub mod buoyancy;
+pub mod colliders;
 pub mod models;
 pub mod svg;
 pub mod trade;
@@ -40,6 +42,9 @@ pub enum BenchError {
     #[cfg(feature = "bevy")]
     #[error(transparent)]
     Spawn(#[from] crate::plugin::SpawnError),
+    /// A run went unstable (a body or the fluid diverged).
+    #[error("unstable: {0}")]
+    Unstable(String),
     /// An output file.
     #[error("cannot write {}: {source}", path.display())]
     Write {

@@ -1,7 +1,7 @@
 //! The command line's definition (clap derive): every subcommand, flag and `--help` text
 //! comes from here, and so do the shell completions (`tidepool completions bash`).
 
-use super::bench_args::{ModelsArgs, TradeArgs};
+use super::bench_args::{BuoyancyArgs, CollidersArgs, ModelsArgs, TradeArgs};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
 
@@ -175,6 +175,14 @@ pub enum BenchSweep {
     /// force field and an emitter: ns per particle-step and each model's price.
     #[command(help_template = HELP)]
     Models(ModelsArgs),
+    /// Pairs of floating bodies (0.25 and 0.75 ρ0) against Archimedes for every pressure
+    /// solver, shape (ball, cube, capsule, hull) and size in spacings: the convergence table.
+    #[command(help_template = HELP)]
+    Buoyancy(BuoyancyArgs),
+    /// A resting tank alone, then with one body of each collider type at its surface, and
+    /// held by a fixed mesh glass: what each collider adds to a fluid step.
+    #[command(help_template = HELP)]
+    Colliders(CollidersArgs),
 }
 
 /// The particle orders of `bench --core --ordering`.

@@ -42,3 +42,80 @@ pub struct ModelsArgs {
     #[arg(long, value_name = "K", default_value_t = 100, value_parser = clap::value_parser!(u32).range(1..))]
     pub steps: u32,
 }
+
+/// `tidepool bench buoyancy`.
+#[derive(Args, Debug, Clone)]
+pub struct BuoyancyArgs {
+    /// Body sizes in fluid spacings (ball radius, cube half edge, ...), repeatable.
+    #[arg(long = "size", value_name = "SPACINGS", default_values_t = [2.5_f32, 5.0, 10.0])]
+    pub sizes: Vec<f32>,
+    /// Only this pressure solver.
+    #[arg(long, value_enum)]
+    pub solver: Option<SolverArg>,
+    /// Only these shapes, repeatable (default: all four).
+    #[arg(long = "shape", value_enum)]
+    pub shapes: Vec<ShapeArg>,
+}
+
+/// The solvers of `bench buoyancy --solver`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum SolverArg {
+    /// Müller et al. 2003.
+    #[value(name = "Muller2003")]
+    Muller2003,
+    /// Becker & Teschner 2007.
+    #[value(name = "Tait")]
+    Tait,
+    /// Bender & Koschier 2015.
+    #[value(name = "Dfsph")]
+    Dfsph,
+    /// Macklin & Müller 2013.
+    #[value(name = "Pbf")]
+    Pbf,
+}
+
+/// The shapes of `bench buoyancy --shape`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum ShapeArg {
+    /// A ball.
+    Ball,
+    /// An upright cube.
+    Cube,
+    /// A capsule on its side.
+    Capsule,
+    /// An open box (a boat's hull).
+    Hull,
+}
+
+impl BuoyancyArgs {
+    /// Runs the study with these flags.
+    pub fn run(&self) -> Result<(), tidepool::bench::BenchError> {
+        use tidepool::bench::buoyancy::{BodyKind, report};
+        let kinds: Vec<BodyKind> = if self.shapes.is_empty() {
+            BodyKind::ALL.to_vec()
+        } else {
+            self.shapes
+                .iter()
+                .map(|s| match s {
+                    ShapeArg::Ball => BodyKind::Ball,
+                    ShapeArg::Cube => BodyKind::Cube,
+                    ShapeArg::Capsule => BodyKind::Capsule,
+                    ShapeArg::Hull => BodyKind::Hull,
+                })
+                .collect()
+        };
+        let solver = self.solver.map(|s| format!("{s:?}"));
+        report(&self.sizes, &kinds, solver.as_deref())
+    }
+}
+
+/// `tidepool bench colliders`.
+#[derive(Args, Debug, Clone)]
+pub struct CollidersArgs {
+    /// Particles of the resting tank.
+    #[arg(long, value_name = "N", default_value_t = 8000, value_parser = clap::value_parser!(u32).range(1..))]
+    pub particles: u32,
+    /// Timed steps (after 30 untimed ones).
+    #[arg(long, value_name = "K", default_value_t = 60, value_parser = clap::value_parser!(u32).range(1..))]
+    pub steps: u32,
+}

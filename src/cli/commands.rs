@@ -110,7 +110,8 @@ pub fn check(a: CheckArgs) -> anyhow::Result<ExitCode> {
     }
 }
 
-/// `tidepool bench`: the step benchmark, or its `trade` and `models` sweeps.
+/// `tidepool bench`: the step benchmark, or its `trade`, `models`, `buoyancy` and `colliders`
+/// sweeps.
 pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
     match &a.sweep {
         Some(BenchSweep::Trade(t)) => {
@@ -120,6 +121,15 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
         Some(BenchSweep::Models(m)) => {
             bench::models::report(m.particles as usize, m.steps as usize)
                 .context("bench models")?;
+            return Ok(ExitCode::SUCCESS);
+        }
+        Some(BenchSweep::Buoyancy(b)) => {
+            b.run().context("bench buoyancy")?;
+            return Ok(ExitCode::SUCCESS);
+        }
+        Some(BenchSweep::Colliders(c)) => {
+            bench::colliders::report(c.particles as usize, c.steps as usize)
+                .context("bench colliders")?;
             return Ok(ExitCode::SUCCESS);
         }
         None => {}

@@ -2,6 +2,7 @@
 //! Bevy plugin in headless apps, and the command line. Every test asserts a physical quantity
 //! or an exact contract (row counts, line numbers) with a message.
 
+mod buoyancy;
 #[cfg(feature = "cli")]
 mod cli;
 #[cfg(feature = "rapier")]

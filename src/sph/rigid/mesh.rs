@@ -74,10 +74,22 @@ impl MeshQuery {
     /// plane `from` is not behind (so that the far side of a thin wall is never chosen), and
     /// the pseudo-normal of its feature; `None` if no triangle qualifies.
     pub fn closest(&self, p: Vec3, from: Vec3) -> Option<(Vec3, Vec3)> {
+        self.closest_within(p, from, 1e-4)
+    }
+
+    /// [`MeshQuery::closest`], with `from` allowed to lie up to `slack` cells (h) behind a
+    /// face's plane. For a moving mesh: the safety net put a particle on the surface a step
+    /// ago and the mesh's pose has moved on since by a little more or less than its velocity
+    /// says (a damped, clamped or predicted body; rounding), so the particle's last position
+    /// seen from the new pose lies just behind the face it came through. A strict test then
+    /// skipped that face and chose the far side of the wall: a floating hull's particles went
+    /// into its cavity and the hull blew up (`tidepool bench buoyancy`). 1 % of h forgives it
+    /// and still tells apart the two faces of any wall thicker than that.
+    pub fn closest_within(&self, p: Vec3, from: Vec3, slack: f32) -> Option<(Vec3, Vec3)> {
         let list = self
             .cells
             .get(&(p / self.cell).floor().as_ivec3().to_array())?;
-        let tolerance = 1e-4 * self.cell;
+        let tolerance = slack * self.cell;
         let mut best: Option<(f32, Vec3, Vec3)> = None;
         for &t in list {
             let tri = self.triangles[t as usize];

@@ -368,6 +368,10 @@ impl BoundarySet {
                 continue;
             }
             let m = &body.motion;
+            // ... relative to the body, whose pose also moved on since (by its velocity): a
+            // wall that moved onto a particle at rest (a sinking hull) is seen from the side
+            // the particle came from, not from behind it.
+            let before = before + m.velocity_at(*x) * dt;
             let hit = penetration(&body.shape, body.mesh.as_deref(), m, *x, before);
             if let Some((surface, n)) = hit {
                 *x = surface;

@@ -1,0 +1,333 @@
+//! What a collider costs the fluid step (`tidepool bench colliders`): a resting tank of N
+//! particles stepped alone, then with one body of each collider type floating at its surface
+//! (a primitive, or a box as a triangle mesh, as a convex hull becomes), and the same water
+//! held by a fixed triangle-mesh glass instead of the box's walls (the pour scene's case):
+//! ns per particle-step of each, its excess over the tank alone, and how many of the particles
+//! are within h of the collider (the ones that pay for it).
+
+use super::BenchError;
+use crate::sph::rigid::{BodyMotion, RigidBoundary, Shape};
+use crate::sph::{BoxContainer, Fluid, FluidParams, Solver, StageTimings, scenario};
+use glam::{Quat, Vec3};
+use std::fmt::Write;
+
+/// One measured configuration.
+#[derive(Clone, Debug)]
+pub struct ColliderRow {
+    /// The pressure solver.
+    pub solver: &'static str,
+    /// What the fluid meets.
+    pub name: &'static str,
+    /// Particles.
+    pub particles: usize,
+    /// Boundary samples of the collider.
+    pub samples: usize,
+    /// Particles within h of a sample, at the end.
+    pub touching: usize,
+    /// Timed steps.
+    pub steps: usize,
+    /// Summed stage timings (the fastest of three runs).
+    pub timings: StageTimings,
+}
+
+impl ColliderRow {
+    /// Nanoseconds per particle-step of the whole step.
+    pub fn ns_per_particle_step(&self) -> f64 {
+        self.timings.total().as_secs_f64() * 1e9 / (self.particles * self.steps).max(1) as f64
+    }
+}
+
+/// A box as a closed triangle mesh (12 triangles, wound outward): what a convex hull or a
+/// mesh collider of that box is to the fluid.
+pub fn box_mesh(half: Vec3) -> Shape {
+    let vertices = (0..8)
+        .map(|k| {
+            Vec3::new(
+                if k & 1 == 0 { -half.x } else { half.x },
+                if k & 2 == 0 { -half.y } else { half.y },
+                if k & 4 == 0 { -half.z } else { half.z },
+            )
+        })
+        .collect();
+    let quads: [[u32; 4]; 6] = [
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+    ];
+    let triangles = quads
+        .iter()
+        .flat_map(|&[a, b, c, d]| [[a, b, c], [a, c, d]])
+        .collect();
+    Shape::TriMesh {
+        vertices,
+        triangles,
+    }
+}
+
+/// What the water meets in a configuration.
+enum Meets {
+    Nothing,
+    /// A floating body (its reaction computed: a dynamic body).
+    Body(Shape),
+    /// The water in a fixed glass (no reaction: a fixed collider).
+    Glass,
+}
+
+/// Runs every configuration on about `n` particles: `warmup` untimed steps, then `steps`
+/// timed ones, three times each, keeping the fastest.
+pub fn run(n: usize, warmup: usize, steps: usize) -> Result<Vec<ColliderRow>, BenchError> {
+    let dfsph = FluidParams {
+        method: crate::sph::PressureMethod::Dfsph(crate::sph::DfsphParams {
+            density_tolerance_pct: 0.3,
+            divergence_tolerance_pct: 0.3,
+            ..Default::default()
+        }),
+        cfl: Some(0.6),
+        dt: 0.01,
+        ..FluidParams::water()
+    };
+    let mut rows = Vec::new();
+    for (solver, params) in [
+        ("Muller2003 (dt 1 ms)", FluidParams::water()),
+        ("Dfsph (0.3 %, cfl 0.6: the play scenes')", dfsph),
+    ] {
+        rows.extend(run_solver(solver, &params, n, warmup, steps)?);
+    }
+    Ok(rows)
+}
+
+/// [`run`] for one solver's parameters.
+fn run_solver(
+    solver: &'static str,
+    params: &FluidParams,
+    n: usize,
+    warmup: usize,
+    steps: usize,
+) -> Result<Vec<ColliderRow>, BenchError> {
+    let tank = scenario::resting_tank(params.clone(), n, 1.0)?;
+    let w = tank.container.max.x - tank.container.min.x;
+    let r = 0.2 * w;
+    let configs: Vec<(&'static str, Meets)> = vec![
+        ("the tank alone (box walls)", Meets::Nothing),
+        ("+ a ball", Meets::Body(Shape::Ball { radius: r })),
+        (
+            "+ a box",
+            Meets::Body(Shape::Cuboid {
+                half_extents: Vec3::splat(r),
+            }),
+        ),
+        (
+            "+ a capsule",
+            Meets::Body(Shape::Capsule {
+                half_height: 0.5 * r,
+                radius: 0.6 * r,
+            }),
+        ),
+        (
+            "+ a cylinder",
+            Meets::Body(Shape::Cylinder {
+                half_height: r,
+                radius: r,
+            }),
+        ),
+        (
+            "+ the box as a triangle mesh (a convex hull)",
+            Meets::Body(box_mesh(Vec3::splat(r))),
+        ),
+        ("the water in a fixed mesh glass instead", Meets::Glass),
+    ];
+    let mut rows = Vec::new();
+    for (name, meets) in &configs {
+        let mut best: Option<ColliderRow> = None;
+        for _ in 0..3 {
+            let row = run_one(solver, name, meets, params, n, warmup, steps)?;
+            if best
+                .as_ref()
+                .is_none_or(|b| row.ns_per_particle_step() < b.ns_per_particle_step())
+            {
+                best = Some(row);
+            }
+        }
+        rows.extend(best);
+    }
+    Ok(rows)
+}
+
+fn run_one(
+    solver_name: &'static str,
+    name: &'static str,
+    meets: &Meets,
+    params: &FluidParams,
+    n: usize,
+    warmup: usize,
+    steps: usize,
+) -> Result<ColliderRow, BenchError> {
+    let s = params.spacing;
+    let (mut fluid, container, boundary, motion, react) = match meets {
+        Meets::Glass => {
+            // A cylinder of water as high as wide, in a glass of walls a spacing thick.
+            let r_in = (n as f32 * s * s * s / (2.0 * std::f32::consts::PI)).cbrt();
+            let wall = s;
+            let (radius, height) = (r_in + wall, 2.0 * r_in * 1.5 + wall);
+            let glass = Shape::glass(radius, height, wall, 48)?;
+            let base = -0.5 * height + wall;
+            let lattice = crate::sph::fluid::lattice(
+                Vec3::new(-r_in, base, -r_in),
+                Vec3::new(r_in, base + 2.0 * r_in, r_in),
+                s,
+            )?;
+            let inside: Vec<Vec3> = lattice
+                .into_iter()
+                .filter(|p| Vec3::new(p.x, 0.0, p.z).length() < r_in - 0.5 * s)
+                .collect();
+            let fluid = Fluid::new(params.clone(), inside, Vec3::ZERO)?;
+            let pad = Vec3::splat(2.0 * s);
+            let container = BoxContainer::new(
+                Vec3::new(-radius, -0.5 * height, -radius) - pad,
+                Vec3::new(radius, 0.5 * height, radius) + pad,
+                0.0,
+            )
+            .map_err(|e| crate::sph::FluidError::Region(e.0))?;
+            let boundary = RigidBoundary::new(glass, params)?;
+            (
+                fluid,
+                container,
+                Some(boundary),
+                BodyMotion::at_rest(Vec3::ZERO, Quat::IDENTITY),
+                false,
+            )
+        }
+        Meets::Nothing | Meets::Body(_) => {
+            let t = scenario::resting_tank(params.clone(), n, 1.0)?;
+            let top = t
+                .fluid
+                .particles
+                .position
+                .iter()
+                .map(|p| p.y)
+                .fold(0.0, f32::max);
+            let centre = 0.5 * (t.container.min + t.container.max);
+            let at = Vec3::new(centre.x, top, centre.z);
+            let (fluid, boundary) = match meets {
+                Meets::Body(shape) => {
+                    // The particles the body displaces make room for it.
+                    let kept: Vec<Vec3> = t
+                        .fluid
+                        .particles
+                        .position
+                        .iter()
+                        .copied()
+                        .filter(|p| !shape.contains(*p - at) && (*p - at).length() > 0.0)
+                        .collect();
+                    (
+                        Fluid::new(params.clone(), kept, Vec3::ZERO)?,
+                        Some(RigidBoundary::new(shape.clone(), params)?),
+                    )
+                }
+                _ => (t.fluid, None),
+            };
+            (
+                fluid,
+                t.container,
+                boundary,
+                BodyMotion::at_rest(at, Quat::IDENTITY),
+                true,
+            )
+        }
+    };
+    let mut solver = Solver::new();
+    for k in 0..warmup + steps {
+        if k == warmup {
+            solver.reset_timings();
+        }
+        if let Some(b) = &boundary {
+            let set = solver.bodies_mut();
+            set.clear();
+            if react {
+                set.add(b, motion);
+            } else {
+                set.add_driven(b, motion);
+            }
+        }
+        solver.step(&mut fluid, &container, &[])?;
+    }
+    let (samples, touching) = match &boundary {
+        Some(_) => {
+            let set = solver.bodies();
+            let mut grid = crate::sph::NeighbourGrid::new();
+            let h = params.smoothing_radius;
+            grid.build_cells(set.positions(), h, true);
+            let touching = fluid
+                .particles
+                .position
+                .iter()
+                .filter(|p| {
+                    let mut near = false;
+                    grid.for_each_within(**p, h, |_, _| near = true);
+                    near
+                })
+                .count();
+            (set.sample_count(), touching)
+        }
+        None => (0, 0),
+    };
+    Ok(ColliderRow {
+        solver: solver_name,
+        name,
+        particles: fluid.len(),
+        samples,
+        touching,
+        steps,
+        timings: solver.total,
+    })
+}
+
+/// The rows as a Markdown table: ns per particle-step of the step and of its stages, and the
+/// excess over the solver's first row (the tank alone) in per cent.
+pub fn markdown(rows: &[ColliderRow]) -> String {
+    let mut out = String::from(
+        "| solver | fluid meets | particles | samples | particles within h % | ns / particle-step | over the tank alone | neighbours | density | forces | pressure | integrate |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+    );
+    for r in rows {
+        // Each solver's first row is its tank alone.
+        let first = rows.iter().find(|b| b.solver == r.solver);
+        let base = first.map(ColliderRow::ns_per_particle_step);
+        let ns = r.ns_per_particle_step();
+        let per =
+            |d: std::time::Duration| d.as_secs_f64() * 1e9 / (r.particles * r.steps).max(1) as f64;
+        let t = &r.timings;
+        let over = match base {
+            Some(b) if b > 0.0 && !first.is_some_and(|f| std::ptr::eq(r, f)) => {
+                format!("{:+.0} %", (ns / b - 1.0) * 100.0)
+            }
+            _ => String::new(),
+        };
+        let _ = writeln!(
+            out,
+            "| {} | {} | {} | {} | {:.0} | {:.0} | {} | {:.0} | {:.0} | {:.0} | {:.0} | {:.0} |",
+            r.solver,
+            r.name,
+            r.particles,
+            r.samples,
+            100.0 * r.touching as f64 / r.particles.max(1) as f64,
+            ns,
+            over,
+            per(t.neighbours),
+            per(t.density),
+            per(t.forces),
+            per(t.pressure),
+            per(t.integrate),
+        );
+    }
+    out
+}
+
+/// `tidepool bench colliders`: [`run`] on `n` particles, 30 untimed steps, then `steps`.
+pub fn report(n: usize, steps: usize) -> Result<(), BenchError> {
+    let rows = run(n, 30, steps.max(1))?;
+    print!("{}", markdown(&rows));
+    Ok(())
+}

@@ -1,0 +1,95 @@
+//! Buoyancy that converges (issue 12): pairs of floating bodies, a quarter and three quarters
+//! of their displacement in mass, against Archimedes under every pressure solver, measured by
+//! the difference of their heights (no free-surface estimate: `tidepool::bench::buoyancy`).
+//! The full study (four shapes, 2.5, 5 and 10 spacings) is `tidepool bench buoyancy`,
+//! recorded in docs/benchmarks.md; these are its cases at game resolution.
+
+use tidepool::bench::buoyancy::{BodyKind, BuoyancyTimes, float_pair, solvers};
+
+/// Floats `cases` (shape, size in spacings, tolerance in per cent) with solver `name`.
+fn check(name: &str, cases: &[(BodyKind, f32, f32)]) {
+    let (_, params) = solvers()
+        .into_iter()
+        .find(|(n, _)| *n == name)
+        .expect("a solver of the study");
+    for &(kind, size, tolerance) in cases {
+        let row = float_pair(name, &params, kind, size, BuoyancyTimes::default())
+            .unwrap_or_else(|e| panic!("{name} {kind:?} at {size} spacings: {e}"));
+        eprintln!(
+            "{name} {kind:?} {size}: Δz {:.2} mm against Archimedes {:.2} mm ({:.1} %)",
+            row.measured * 1e3,
+            row.expected * 1e3,
+            row.error_pct()
+        );
+        assert!(
+            row.error_pct() <= tolerance,
+            "{name}: a {} of {size} spacings: height difference of the 0.25 and 0.75 ρ0 pair \
+             {:.2} mm, Archimedes {:.2} mm: {:.1} % off, at most {tolerance} %",
+            kind.name(),
+            row.measured * 1e3,
+            row.expected * 1e3,
+            row.error_pct()
+        );
+        assert!(
+            row.rms_velocity < 0.02,
+            "{name}: the {} pair still moves at {:.1} mm/s rms: not afloat at rest",
+            kind.name(),
+            row.rms_velocity * 1e3
+        );
+    }
+}
+
+// The issue's goal is ≤ 10 % at 2.5 spacings and ≤ 5 % from 5 up. Balls at 2.5 spacings
+// meet it under every solver (5-9 %); at 5 spacings balls are 5-8 % off and cubes, capsules and
+// hulls at 2.5 spacings 6-19 % (docs/benchmarks.md "Buoyancy"): those bounds hold today's
+// accuracy, with a little room, until the boundary model reaches the goal.
+
+#[test]
+fn balls_and_cubes_float_by_archimedes_under_muller2003() {
+    check(
+        "Muller2003",
+        &[
+            (BodyKind::Ball, 2.5, 10.0),
+            (BodyKind::Ball, 5.0, 9.0),
+            (BodyKind::Cube, 2.5, 16.0),
+        ],
+    );
+}
+
+#[test]
+fn balls_and_capsules_float_by_archimedes_under_tait() {
+    check(
+        "Tait",
+        &[
+            (BodyKind::Ball, 2.5, 10.0),
+            (BodyKind::Ball, 5.0, 9.0),
+            (BodyKind::Capsule, 2.5, 10.0),
+        ],
+    );
+}
+
+#[test]
+fn balls_and_hulls_float_by_archimedes_under_dfsph() {
+    check(
+        "Dfsph",
+        &[
+            (BodyKind::Ball, 2.5, 10.0),
+            (BodyKind::Ball, 5.0, 9.0),
+            (BodyKind::Hull, 5.0, 8.0),
+        ],
+    );
+}
+
+#[test]
+fn balls_and_hulls_float_by_archimedes_under_pbf() {
+    check(
+        "Pbf",
+        &[
+            (BodyKind::Ball, 2.5, 10.0),
+            (BodyKind::Ball, 5.0, 9.0),
+            // Until the safety net forgave a moving mesh a particle just behind its face,
+            // this hull's particles went into its cavity and it left the pool in 0.1 s.
+            (BodyKind::Hull, 5.0, 8.0),
+        ],
+    );
+}
