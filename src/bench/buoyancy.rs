@@ -254,7 +254,7 @@ pub fn float_pair(
     let size_z = 2.0 * gap + d;
     let depth_below = waterline(&heights, fractions[1]) - lo.y;
     // Water under the heavy body as deep as the body's size (4 spacings at least): a thinner
-    // layer between its bottom and the floor held a 10-spacing cube 5 % high.
+    // layer between its bottom and the floor put a 10-spacing cube 5 % off (docs).
     let depth = ((depth_below + gap.max(l)) / s).ceil() * s;
     let round = |v: f32| (v / s).ceil() * s;
     let (size_x, size_z) = (round(size_x), round(size_z));
