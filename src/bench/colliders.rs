@@ -72,8 +72,11 @@ enum Meets {
     Nothing,
     /// A floating body (its reaction computed: a dynamic body).
     Body(Shape),
-    /// The water in a fixed glass (no reaction: a fixed collider).
-    Glass,
+    /// The water in a fixed glass (no reaction: a fixed collider), through its density map
+    /// or (`sampled`, the map's reference) through its samples.
+    Glass {
+        sampled: bool,
+    },
 }
 
 /// Runs every configuration on about `n` particles: `warmup` untimed steps, then `steps`
@@ -137,7 +140,14 @@ fn run_solver(
             "+ the box as a triangle mesh (a convex hull)",
             Meets::Body(box_mesh(Vec3::splat(r))),
         ),
-        ("the water in a fixed mesh glass instead", Meets::Glass),
+        (
+            "the water in a fixed mesh glass instead (its samples: the reference)",
+            Meets::Glass { sampled: true },
+        ),
+        (
+            "the water in a fixed mesh glass instead (its density map)",
+            Meets::Glass { sampled: false },
+        ),
     ];
     let mut rows = Vec::new();
     for (name, meets) in &configs {
@@ -167,7 +177,7 @@ fn run_one(
 ) -> Result<ColliderRow, BenchError> {
     let s = params.spacing;
     let (mut fluid, container, boundary, motion, react) = match meets {
-        Meets::Glass => {
+        Meets::Glass { .. } => {
             // A cylinder of water as high as wide, in a glass of walls a spacing thick.
             let r_in = (n as f32 * s * s * s / (2.0 * std::f32::consts::PI)).cbrt();
             let wall = s;
@@ -239,6 +249,7 @@ fn run_one(
         }
     };
     let mut solver = Solver::new();
+    solver.bodies_mut().sampled_only = matches!(meets, Meets::Glass { sampled: true });
     for k in 0..warmup + steps {
         if k == warmup {
             solver.reset_timings();
@@ -255,11 +266,15 @@ fn run_one(
         solver.step(&mut fluid, &container, &[])?;
     }
     let (samples, touching) = match &boundary {
-        Some(_) => {
-            let set = solver.bodies();
+        Some(b) => {
+            let posed: Vec<Vec3> = b
+                .points()
+                .iter()
+                .map(|p| motion.translation + motion.rotation * *p)
+                .collect();
             let mut grid = crate::sph::NeighbourGrid::new();
             let h = params.smoothing_radius;
-            grid.build_cells(set.positions(), h, true);
+            grid.build_cells(&posed, h, true);
             let touching = fluid
                 .particles
                 .position
@@ -270,7 +285,7 @@ fn run_one(
                     near
                 })
                 .count();
-            (set.sample_count(), touching)
+            (posed.len(), touching)
         }
         None => (0, 0),
     };

@@ -16,8 +16,11 @@
 //!    and advances the body's predicted motion by them (and gravity), so within a tick a body
 //!    answers the fluid at the fluid's dt.
 //! 3. After the steps, [`FluidSystems::Apply`](super::FluidSystems::Apply) gives each dynamic
-//!    body the tick's impulse and angular impulse (`ExternalImpulse`), before rapier steps:
-//!    rapier then moves it with exactly the momentum the fluid lost.
+//!    body the tick's impulse and angular impulse as a force and torque over rapier's step
+//!    (its `ExternalForce`, the fluid's share added to what else is there), before rapier
+//!    steps: rapier then moves it with exactly the momentum the fluid lost, spread over the
+//!    step as the fluid gave it. (An impulse at the start of the step, against gravity over
+//!    the step, left a body at rest reporting −g dt/2 or so of velocity: −5 cm/s at 60 Hz.)
 //!
 //! With no collider in the world none of these systems runs.
 
@@ -27,8 +30,8 @@ use crate::sph::{BodyMotion, RigidBoundary, Shape};
 use bevy::prelude::*;
 use bevy_rapier3d::geometry::ColliderView;
 use bevy_rapier3d::prelude::{
-    Collider, CollisionGroups, ExternalImpulse, Group, ReadMassProperties, RigidBody, Sensor,
-    Velocity,
+    Collider, CollisionGroups, ExternalForce, ExternalImpulse, Group, ReadMassProperties,
+    RigidBody, Sensor, TimestepMode, Velocity,
 };
 
 /// The rapier collision group of the fluids: a collider whose `CollisionGroups` filter leaves
@@ -85,6 +88,11 @@ pub struct FluidBoundary {
     pub torque: Vec3,
     /// Simulated seconds of fluid steps in this tick.
     elapsed: f32,
+    /// The fluids' share of the body's `ExternalForce` (force, torque), as last applied, and
+    /// the value the component was left at: a component found at another value was written
+    /// by someone else since, and is taken as their share.
+    applied: (Vec3, Vec3),
+    left: Option<(Vec3, Vec3)>,
 }
 
 impl FluidBoundary {
@@ -186,6 +194,7 @@ type BodyQuery<'a> = (
     Option<&'a CollisionGroups>,
     Option<&'a mut FluidBoundary>,
     Option<&'a FluidShape>,
+    Option<&'a mut ExternalForce>,
 );
 
 /// The shape the fluid sees for a collider, in place of the collider's own: for colliders
@@ -202,11 +211,15 @@ pub(crate) fn read_bodies(
     mut colliders: Query<BodyQuery, MayBeBoundary>,
     fluids: Query<(Entity, &FluidState), Without<IgnoreBodies>>,
 ) {
-    for (entity, collider, body, transform, global, velocity, mass, groups, boundary, own) in
+    for (entity, collider, body, transform, global, velocity, mass, groups, boundary, own, ext) in
         &mut colliders
     {
         if groups.is_some_and(|g| !g.filters.contains(FLUID_GROUP)) {
-            if boundary.is_some() {
+            if let Some(mut b) = boundary {
+                // The fluids' share of its force goes with the boundary.
+                if let Some(mut ext) = ext {
+                    share_force(&mut b, &mut ext, (Vec3::ZERO, Vec3::ZERO));
+                }
                 commands.entity(entity).remove::<FluidBoundary>();
             }
             continue;
@@ -280,6 +293,8 @@ pub(crate) fn read_bodies(
                     force: Vec3::ZERO,
                     torque: Vec3::ZERO,
                     elapsed: 0.0,
+                    applied: (Vec3::ZERO, Vec3::ZERO),
+                    left: None,
                 };
                 ensure_samples(&mut b, &fluids, entity);
                 let mut e = commands.entity(entity);
@@ -288,7 +303,7 @@ pub(crate) fn read_bodies(
                     if velocity.is_none() {
                         e.insert(Velocity::zero());
                     }
-                    e.insert_if_new(ExternalImpulse::default());
+                    e.insert_if_new((ExternalForce::default(), ExternalImpulse::default()));
                 }
             }
         }
@@ -481,23 +496,72 @@ pub(crate) fn take_forces(
     }
 }
 
-/// [`super::FluidSystems::Apply`]: each dynamic body gets the tick's impulses from the fluids
-/// (rapier applies them in its next step); the mean force and torque are kept for users.
+/// [`super::FluidSystems::Apply`]: each dynamic body gets the tick's impulses from the fluids,
+/// as the force and torque that give them over rapier's step (its `ExternalForce`: rapier
+/// integrates it with gravity, so a floating body's velocity stays at rest between ticks),
+/// or as an `ExternalImpulse` where rapier's step is not one per tick (an interpolated
+/// timestep mode); the mean force and torque are kept for users.
 pub(crate) fn apply_impulses(
-    mut bodies: Query<(&mut FluidBoundary, Option<&mut ExternalImpulse>)>,
+    mut bodies: Query<(
+        &mut FluidBoundary,
+        Option<&mut ExternalForce>,
+        Option<&mut ExternalImpulse>,
+    )>,
+    mode: Option<Res<TimestepMode>>,
+    time: Res<Time>,
 ) {
-    for (mut b, impulse) in &mut bodies {
-        if b.elapsed <= 0.0 {
-            continue;
-        }
+    // The seconds of rapier's next step, when it makes one step of the schedule's tick.
+    let step = match mode.as_deref().copied().unwrap_or_default() {
+        TimestepMode::Fixed { dt, .. } => Some(dt),
+        TimestepMode::Variable {
+            max_dt, time_scale, ..
+        } => Some((time.delta_secs() * time_scale).min(max_dt)),
+        TimestepMode::Interpolated { .. } => None,
+    }
+    .filter(|dt| *dt > 0.0);
+    for (mut b, force, impulse) in &mut bodies {
+        let b = &mut *b;
         let (j, l, t) = (b.impulse, b.angular_impulse, b.elapsed);
-        b.force = j / t;
-        b.torque = l / t;
-        if b.kind == BodyKind::Dynamic
-            && let Some(mut ext) = impulse
-        {
-            ext.impulse += j;
-            ext.torque_impulse += l;
+        if t > 0.0 {
+            b.force = j / t;
+            b.torque = l / t;
+        }
+        let dynamic = b.kind == BodyKind::Dynamic && t > 0.0;
+        match (step, force, impulse) {
+            (Some(dt), Some(mut ext), _) => {
+                let share = if dynamic {
+                    (j / dt, l / dt)
+                } else {
+                    (Vec3::ZERO, Vec3::ZERO)
+                };
+                share_force(b, &mut ext, share);
+            }
+            (_, force, Some(mut ext)) if dynamic => {
+                if let Some(mut f) = force {
+                    share_force(b, &mut f, (Vec3::ZERO, Vec3::ZERO));
+                }
+                ext.impulse += j;
+                ext.torque_impulse += l;
+            }
+            _ => {}
         }
     }
+}
+
+/// Sets the fluids' share of a body's `ExternalForce` to `share` (force, torque), keeping
+/// what others put there.
+fn share_force(b: &mut FluidBoundary, ext: &mut Mut<ExternalForce>, share: (Vec3, Vec3)) {
+    let now = (ext.force, ext.torque);
+    let others = if b.left == Some(now) {
+        (now.0 - b.applied.0, now.1 - b.applied.1)
+    } else {
+        now
+    };
+    let want = (others.0 + share.0, others.1 + share.1);
+    if want != now {
+        ext.force = want.0;
+        ext.torque = want.1;
+    }
+    b.applied = share;
+    b.left = Some(want);
 }

@@ -116,6 +116,25 @@ impl Plugin for FluidScenePlugin {
                 .register_asset_loader(SceneLoader)
                 .add_systems(Update, spawn_loaded_scenes);
         }
+        #[cfg(feature = "rapier")]
+        app.add_systems(PreUpdate, scene_gravity);
+    }
+}
+
+/// Rapier's gravity is the scene's (`gravity`, which the fluids already have): set when a
+/// scene is spawned and when a rapier context appears, so that a body in a zero-gravity
+/// scene floats with its water instead of falling through it.
+#[cfg(feature = "rapier")]
+fn scene_gravity(
+    scene: Option<Res<ActiveScene>>,
+    mut configs: Query<&mut bevy_rapier3d::plugin::RapierConfiguration>,
+) {
+    let Some(scene) = scene else { return };
+    let g = v3(scene.0.gravity);
+    for mut c in &mut configs {
+        if (scene.is_changed() || c.is_added()) && c.gravity != g {
+            c.gravity = g;
+        }
     }
 }
 

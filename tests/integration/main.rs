@@ -8,6 +8,8 @@ mod cli;
 #[cfg(feature = "rapier")]
 mod coupling;
 mod docs;
+#[cfg(feature = "rapier")]
+mod exchange;
 mod physics;
 #[cfg(feature = "rapier")]
 mod plugin;

@@ -365,37 +365,137 @@ fn mesh_containers_contain_their_walls_and_not_their_cavity() {
 
 #[test]
 fn water_stays_in_a_sealed_mesh_tank_with_walls_half_a_spacing_thick() {
-    let params = FluidParams::water_with_spacing(0.01);
-    let container = BoxContainer::new(Vec3::ZERO, Vec3::splat(0.4), 0.0).unwrap();
-    let centre = Vec3::splat(0.2);
-    let tank = Shape::hollow_box(Vec3::splat(0.15), 0.005).unwrap();
-    let boundary = RigidBoundary::new(tank.clone(), &params).unwrap();
-    let mut fluid = Fluid::block(
-        params,
-        Vec3::splat(0.05),
-        Vec3::new(0.35, 0.15, 0.35),
+    // As a body (its samples) and as a fixed collider (its density map, and the safety net
+    // skipping the particles too far from its surface to have crossed it).
+    for driven in [false, true] {
+        let params = FluidParams::water_with_spacing(0.01);
+        let container = BoxContainer::new(Vec3::ZERO, Vec3::splat(0.4), 0.0).unwrap();
+        let centre = Vec3::splat(0.2);
+        let tank = Shape::hollow_box(Vec3::splat(0.15), 0.005).unwrap();
+        let boundary = RigidBoundary::new(tank.clone(), &params).unwrap();
+        let mut fluid = Fluid::block(
+            params,
+            Vec3::splat(0.05),
+            Vec3::new(0.35, 0.15, 0.35),
+            Vec3::ZERO,
+        )
+        .unwrap();
+        let n0 = fluid.len();
+        let mut solver = Solver::new();
+        for k in 0..400 {
+            let bodies = solver.bodies_mut();
+            bodies.clear();
+            let pose = BodyMotion::at_rest(centre, Quat::IDENTITY);
+            if driven {
+                bodies.add_driven(&boundary, pose);
+                assert_eq!(bodies.mapped_count(), 1, "the fixed tank is mapped");
+            } else {
+                bodies.add(&boundary, pose);
+            }
+            solver.step(&mut fluid, &container, &[]).unwrap();
+            let low = fluid
+                .particles
+                .position
+                .iter()
+                .fold(f32::INFINITY, |m, p| m.min(p.y));
+            assert!(
+                low >= 0.05 - 1e-4,
+                "fixed {driven}, step {k}: a particle fell through the tank's floor to y = {low:.4} (safety net acted {} times)",
+                solver.bodies().resolved
+            );
+        }
+        assert_eq!(fluid.len(), n0);
+    }
+}
+
+#[test]
+fn a_still_glass_gives_the_water_the_same_densities_through_its_map_as_through_its_samples() {
+    let params = FluidParams::water();
+    let s = params.spacing;
+    let (r_in, wall) = (0.07, s);
+    let glass = Shape::glass(r_in + wall, 0.24, wall, 48).unwrap();
+    let boundary = RigidBoundary::new(glass, &params).unwrap();
+    let base = -0.12 + wall;
+    let lattice: Vec<Vec3> = Fluid::block(
+        params.clone(),
+        Vec3::new(-r_in, base, -r_in),
+        Vec3::new(r_in, base + 0.12, r_in),
         Vec3::ZERO,
     )
-    .unwrap();
-    let n0 = fluid.len();
-    let mut solver = Solver::new();
-    for k in 0..400 {
-        let bodies = solver.bodies_mut();
-        bodies.clear();
-        bodies.add(&boundary, BodyMotion::at_rest(centre, Quat::IDENTITY));
-        solver.step(&mut fluid, &container, &[]).unwrap();
-        let low = fluid
-            .particles
-            .position
-            .iter()
-            .fold(f32::INFINITY, |m, p| m.min(p.y));
-        assert!(
-            low >= 0.05 - 1e-4,
-            "step {k}: a particle fell through the tank's floor to y = {low:.4} (safety net acted {} times)",
-            solver.bodies().resolved
-        );
-    }
-    assert_eq!(fluid.len(), n0);
+    .unwrap()
+    .particles
+    .position
+    .into_iter()
+    .filter(|p| Vec3::new(p.x, 0.0, p.z).length() < r_in - 0.5 * s)
+    .collect();
+    let container = BoxContainer::new(Vec3::splat(-0.15), Vec3::splat(0.15), 0.0).unwrap();
+    let run = |sampled: bool, steps: usize, off: f32| {
+        // Off the map's nodes (the lattice would sit on them).
+        let pose = BodyMotion::at_rest(Vec3::new(1.3e-3, 2.1e-3, 0.7e-3) + off, Quat::IDENTITY);
+        let mut fluid = Fluid::new(params.clone(), lattice.clone(), Vec3::ZERO).unwrap();
+        let mut solver = Solver::new();
+        solver.bodies_mut().sampled_only = sampled;
+        let mut first = Vec::new();
+        let (mut mean, mut com) = (0.0, Vec3::ZERO);
+        for k in 0..steps {
+            let bodies = solver.bodies_mut();
+            bodies.clear();
+            bodies.add_driven(&boundary, pose);
+            assert_eq!(
+                bodies.mapped_count(),
+                usize::from(!sampled),
+                "mapped bodies"
+            );
+            solver.step(&mut fluid, &container, &[]).unwrap();
+            if k == 0 {
+                // Densities by particle id (the cell sort reorders them).
+                let mut by_id: Vec<(u32, f32)> = fluid
+                    .particles
+                    .id
+                    .iter()
+                    .copied()
+                    .zip(fluid.particles.density.iter().copied())
+                    .collect();
+                by_id.sort_by_key(|(id, _)| *id);
+                first = by_id.into_iter().map(|(_, rho)| rho).collect();
+            }
+            if k + 100 >= steps {
+                let n = fluid.len() as f32;
+                mean += fluid.particles.density.iter().sum::<f32>() / n / 100.0;
+                com += fluid.particles.position.iter().copied().sum::<Vec3>() / n / 100.0;
+            }
+        }
+        (first, mean, com)
+    };
+    let rho0 = params.rest_density;
+    let (first_map, _, _) = run(false, 1, 0.0);
+    let (first_samples, _, _) = run(true, 1, 0.0);
+    let worst = first_map
+        .iter()
+        .zip(&first_samples)
+        .map(|(a, b)| (a - b).abs() / rho0)
+        .fold(0.0, f32::max);
+    assert!(
+        worst < 5e-4,
+        "first step: a particle's density differs by {:.3} % of ρ0 between map and samples",
+        100.0 * worst
+    );
+    let (_, mean_map, com_map) = run(false, 400, 0.0);
+    let (_, mean_samples, com_samples) = run(true, 400, 0.0);
+    eprintln!(
+        "glass: first-step density ≤ {:.3} % apart; mean ρ over 0.3-0.4 s {mean_map:.2} (map) vs {mean_samples:.2} (samples), centre of mass {:.2} mm apart",
+        100.0 * worst,
+        1e3 * (com_map - com_samples).length()
+    );
+    assert!(
+        (mean_map - mean_samples).abs() / rho0 < 5e-3,
+        "over 0.3-0.4 s: mean density {mean_map:.2} through the map, {mean_samples:.2} through the samples"
+    );
+    assert!(
+        (com_map - com_samples).length() < 3e-3,
+        "over 0.3-0.4 s: the water's centre of mass is {:.2} mm off between map and samples",
+        1e3 * (com_map - com_samples).length()
+    );
 }
 
 #[test]

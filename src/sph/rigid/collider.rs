@@ -3,13 +3,14 @@
 
 use super::SAMPLES_PER_SPACING;
 use super::body::BodyMotion;
+use super::map::BoundaryMap;
 use super::mesh::MeshQuery;
 use super::shape::{Shape, ShapeError};
 use crate::sph::grid::NeighbourGrid;
 use crate::sph::kernel::Kernels;
 use crate::sph::params::FluidParams;
 use glam::Vec3;
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 /// One collider's boundary samples in its local frame, with their volumes for one fluid's
 /// kernel. Built once per collider and fluid; posed each step with
@@ -28,6 +29,8 @@ pub struct RigidBoundary {
     smoothing_radius: f32,
     /// Bounds of the samples in the local frame.
     pub(super) local_bounds: (Vec3, Vec3),
+    /// The samples' terms tabulated for a still collider, made on first use ([`Self::map`]).
+    map: OnceLock<Option<Arc<BoundaryMap>>>,
 }
 
 impl RigidBoundary {
@@ -72,6 +75,7 @@ impl RigidBoundary {
             spacing,
             smoothing_radius: params.smoothing_radius,
             local_bounds,
+            map: OnceLock::new(),
         })
     }
 
@@ -81,6 +85,28 @@ impl RigidBoundary {
     pub fn fits(&self, params: &FluidParams) -> bool {
         self.spacing == params.spacing / SAMPLES_PER_SPACING
             && self.smoothing_radius == params.smoothing_radius
+    }
+
+    /// The samples' terms tabulated on a grid in the collider's frame, for the fluid's kernel
+    /// ([`BoundaryMap`]; what a still collider gives the fluid, at the cost of a lookup per
+    /// particle). Built on the first call (about a million kernel sums for a glass); `None`
+    /// if it would take more than [`super::map::MAX_NODES`] nodes.
+    pub fn map(&self) -> Option<&Arc<BoundaryMap>> {
+        self.map
+            .get_or_init(|| {
+                let kernels = Kernels::new(self.smoothing_radius);
+                let map = BoundaryMap::new(&self.points, &self.volumes, &kernels)?;
+                // A mesh's own distance bounds the safety net's work more tightly.
+                let map = match &self.mesh {
+                    Some(mesh) => {
+                        let h = kernels.h;
+                        map.with_surface(h, |p| mesh.distance(p).unwrap_or(h))
+                    }
+                    None => map.with_sample_spacing(self.spacing),
+                };
+                Some(Arc::new(map))
+            })
+            .as_ref()
     }
 
     /// The shape.

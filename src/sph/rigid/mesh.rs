@@ -51,10 +51,18 @@ impl MeshQuery {
                 a.max(b).max(c) + Vec3::splat(cell),
             );
             let (lo, hi) = (key(lo), key(hi));
+            // Only the cells with a point within `cell` of the triangle: a cell whose centre
+            // is farther than cell (1 + √3/2) has none. (The bounding box alone listed every
+            // triangle of a glass's bottom fan in each cell near its centre.)
+            let reach = cell * (1.0 + 0.5 * 3f32.sqrt());
             for z in lo[2]..=hi[2] {
                 for y in lo[1]..=hi[1] {
                     for x in lo[0]..=hi[0] {
-                        cells.entry([x, y, z]).or_default().push(t as u32);
+                        let centre = (Vec3::new(x as f32, y as f32, z as f32) + 0.5) * cell;
+                        let (q, _) = closest_on_triangle(centre, a, b, c);
+                        if (q - centre).length_squared() <= reach * reach {
+                            cells.entry([x, y, z]).or_default().push(t as u32);
+                        }
                     }
                 }
             }
@@ -114,6 +122,21 @@ impl MeshQuery {
             best = Some((d2, q, pseudo.normalize_or(n)));
         }
         best.map(|(_, q, n)| (q, n))
+    }
+
+    /// The distance from `p` to the nearest triangle within the cell size, `None` if there is
+    /// none (then it is farther than the cell size).
+    pub fn distance(&self, p: Vec3) -> Option<f32> {
+        let list = self
+            .cells
+            .get(&(p / self.cell).floor().as_ivec3().to_array())?;
+        list.iter()
+            .map(|&t| {
+                let [a, b, c] = self.triangles[t as usize].map(|i| self.vertices[i as usize]);
+                (p - closest_on_triangle(p, a, b, c).0).length_squared()
+            })
+            .reduce(f32::min)
+            .map(f32::sqrt)
     }
 }
 

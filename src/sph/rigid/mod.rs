@@ -31,13 +31,15 @@
 //! One file a concern: [`shape`] (collider shapes, their checks, inside tests and
 //! penetration), [`sampling`] (boundary samples on a shape's surface), [`mesh`] (the signed
 //! closest-point query of triangle meshes), [`collider`] (one collider's samples and volumes
-//! for one fluid), [`set`] (the bodies a fluid sees in a step, their terms and forces),
+//! for one fluid), [`map`] (a still collider's terms tabulated on a grid), [`set`] (the
+//! bodies a fluid sees in a step, their terms and forces),
 //! [`body`] (a body's motion, the force on it and the one integrator of free bodies) and
 //! [`contact`] (the contact clamps of a body's predicted motion at walls and fixed colliders).
 
 pub mod body;
 pub mod collider;
 pub mod contact;
+pub mod map;
 pub mod mesh;
 pub mod sampling;
 pub mod set;
@@ -45,6 +47,7 @@ pub mod shape;
 
 pub use body::{BodyForce, BodyMotion, FreeBody, MassProperties};
 pub use collider::RigidBoundary;
+pub use map::BoundaryMap;
 pub use mesh::MeshQuery;
 pub use set::BoundarySet;
 pub use shape::{Shape, ShapeError};

@@ -4,6 +4,7 @@
 
 use super::body::{BodyForce, BodyMotion};
 use super::collider::{RigidBoundary, penetration};
+use super::map::BoundaryMap;
 use super::mesh::MeshQuery;
 use super::shape::Shape;
 use crate::sph::boundary::{BoxContainer, WallTerms};
@@ -33,6 +34,8 @@ struct BodySlot {
     hi: Vec3,
     min: Vec3,
     max: Vec3,
+    /// A still driven body's tabulated terms, in place of its samples (`start == end`).
+    map: Option<Arc<BoundaryMap>>,
 }
 
 /// The rigid bodies a fluid sees in one step: their samples in world coordinates, with a grid
@@ -60,6 +63,9 @@ pub struct BoundarySet {
     hits: Vec<Hit>,
     /// Particles put back out of a body by the safety net, summed over steps.
     pub resolved: u64,
+    /// Every body through its samples, none through a [`BoundaryMap`] (the slow reference
+    /// of the maps; see [`BoundarySet::add_driven`]).
+    pub sampled_only: bool,
 }
 
 impl BoundarySet {
@@ -107,28 +113,46 @@ impl BoundarySet {
 
     /// Adds a body that moves the fluid but that nothing moves (a fixed or kinematic
     /// collider): the fluid's force on it is not computed (its entry in
-    /// [`BoundarySet::forces`] stays zero), which saves a pass over its samples.
+    /// [`BoundarySet::forces`] stays zero), which saves a pass over its samples. A still one
+    /// (no velocity: a fixed glass) gives the fluid its terms through its
+    /// [`RigidBoundary::map`], one lookup per particle instead of a gather over samples,
+    /// unless [`BoundarySet::sampled_only`] is set or the map would be too large.
     pub fn add_driven(&mut self, boundary: &RigidBoundary, motion: BodyMotion) -> usize {
         self.add_body(boundary, motion, false)
     }
 
+    /// Number of bodies given through their [`BoundaryMap`].
+    pub fn mapped_count(&self) -> usize {
+        self.bodies.iter().filter(|b| b.map.is_some()).count()
+    }
+
     fn add_body(&mut self, boundary: &RigidBoundary, motion: BodyMotion, react: bool) -> usize {
         let start = self.position.len();
-        let (mut min, mut max) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
-        for ((p, n), v) in boundary
-            .points
-            .iter()
-            .zip(&boundary.normals)
-            .zip(&boundary.volumes)
-        {
-            let x = motion.translation + motion.rotation * *p;
-            min = min.min(x);
-            max = max.max(x);
-            self.position.push(x);
-            self.velocity.push(motion.velocity_at(x));
-            self.normal.push(motion.rotation * *n);
-            self.volume.push(*v);
-        }
+        let still = motion.linear_velocity == Vec3::ZERO && motion.angular_velocity == Vec3::ZERO;
+        let map = (!react && still && !self.sampled_only)
+            .then(|| boundary.map().cloned())
+            .flatten();
+        let (lo, hi) = if map.is_some() {
+            // Its terms come from the map: no samples in the set.
+            boundary.bounds(&motion, 0.0)
+        } else {
+            let (mut min, mut max) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+            for ((p, n), v) in boundary
+                .points
+                .iter()
+                .zip(&boundary.normals)
+                .zip(&boundary.volumes)
+            {
+                let x = motion.translation + motion.rotation * *p;
+                min = min.min(x);
+                max = max.max(x);
+                self.position.push(x);
+                self.velocity.push(motion.velocity_at(x));
+                self.normal.push(motion.rotation * *n);
+                self.volume.push(*v);
+            }
+            (min, max)
+        };
         self.bodies.push(BodySlot {
             shape: boundary.shape.clone(),
             mesh: boundary.mesh.clone(),
@@ -136,10 +160,11 @@ impl BoundarySet {
             motion,
             start,
             end: self.position.len(),
-            lo: min,
-            hi: max,
-            min,
-            max,
+            lo,
+            hi,
+            min: lo,
+            max: hi,
+            map,
         });
         self.forces.push(BodyForce::default());
         self.grid_h = 0.0;
@@ -192,6 +217,22 @@ impl BoundarySet {
     #[inline]
     pub(crate) fn add_terms(&self, p: Vec3, kernels: &Kernels, terms: &mut WallTerms) {
         if !self.near(p) {
+            return;
+        }
+        for b in &self.bodies {
+            if let Some(map) = &b.map
+                && p.cmpge(b.min).all()
+                && p.cmple(b.max).all()
+            {
+                let m = &b.motion;
+                let t = map.terms(m.rotation.inverse() * (p - m.translation));
+                terms.density_fraction += t.density_fraction;
+                terms.density_gradient += m.rotation * t.density_gradient;
+                terms.density_laplacian += t.density_laplacian;
+                terms.viscous_weight += t.viscous_weight;
+            }
+        }
+        if self.position.is_empty() {
             return;
         }
         let pa = Vec3A::from(p);
@@ -368,6 +409,15 @@ impl BoundarySet {
                 continue;
             }
             let m = &body.motion;
+            // A still mapped body: a particle farther from its surface than it moved in this
+            // step cannot have crossed it (it was outside before: the net put it there), so
+            // it needs no mesh query (the glass's safety net cost 235 ns a particle-step).
+            if let Some(map) = &body.map {
+                let local = m.rotation.inverse() * (*x - m.translation);
+                if map.surface_distance_at_least(local) > (*x - before).length() {
+                    continue;
+                }
+            }
             // ... relative to the body, whose pose also moved on since (by its velocity): a
             // wall that moved onto a particle at rest (a sinking hull) is seen from the side
             // the particle came from, not from behind it.

@@ -1,0 +1,461 @@
+//! A still collider's share of the fluid's sums, tabulated once on a grid in its frame: the
+//! density map of Koschier & Bender 2017 ("Density maps for improved SPH boundary handling",
+//! SCA 2017, section 4), here of the sampled boundary's own sums, so that a mapped collider
+//! and a sampled one give the fluid the same terms. A particle near a fixed mesh glass then
+//! reads eight nodes instead of gathering a hundred samples out of nine hundred candidates
+//! (the glass cost the fluid step 164-299 %, docs/benchmarks.md).
+//!
+//! Per node: `D = Σ_b V_b W_poly6`, `∇D`, `∇²D` and `Σ_b V_b ∇²W_visc` (the terms of
+//! [`crate::sph::boundary::WallTerms`] that do not depend on the body's velocity, which is zero
+//! for a still body). `D` is interpolated to second order from the values and gradients of
+//! the eight corners (the mean of the trilinear interpolant and of the trilinear blend of the
+//! corners' first-order Taylor expansions: their quadratic errors are equal and opposite, so
+//! the mean is exact for any quadratic); the other terms trilinearly.
+
+use crate::sph::grid::NeighbourGrid;
+use crate::sph::kernel::Kernels;
+use glam::Vec3;
+use rayon::prelude::*;
+
+/// Map nodes per smoothing radius h (node spacing h/8, a quarter of the fluid spacing at
+/// h = 2 s): outside the body `D` within 0.02 % of ρ0 of the sampled sums, its gradient within
+/// 3 % of its largest value (h/5: 7 %; the error goes as the node spacing squared); the unit
+/// tests measure it.
+pub const NODES_PER_H: f32 = 8.0;
+
+/// The fewest nodes per h a map may have (node spacing h/5: `D` within 0.06 % of ρ0, its
+/// gradient within 7 %; h/4 gave 13 %).
+pub const MIN_NODES_PER_H: f32 = 5.0;
+
+/// The most nodes a map may have (24 bytes each: 48 MB): a larger still collider gets coarser
+/// nodes, and beyond [`MIN_NODES_PER_H`] keeps its samples.
+pub const MAX_NODES: usize = 2_000_000;
+
+/// One node: `D`, `∇D` (3), `∇²D`, `Σ V_b ∇²W_visc`, and the distance to the nearest sample or
+/// (see [`BoundaryMap::with_surface`]) to the surface, at most h.
+type Node = [f32; 7];
+
+/// The tabulated terms of one collider's samples for one kernel, in the collider's frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BoundaryMap {
+    origin: Vec3,
+    cell: f32,
+    inv_cell: f32,
+    dims: [usize; 3],
+    nodes: Vec<Node>,
+    /// How far a point of the surface may lie from the tabulated distance's feature: the
+    /// sample spacing when the nodes hold the nearest sample's distance, 0 for the surface's.
+    surface_gap: f32,
+}
+
+/// What a map gives at a point: the density share, its gradient and Laplacian, and the
+/// viscosity weight (in the collider's frame).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MapTerms {
+    /// `D`, as a fraction of ρ0.
+    pub density_fraction: f32,
+    /// `∇D` in 1/m.
+    pub density_gradient: Vec3,
+    /// `∇²D` in 1/m².
+    pub density_laplacian: f32,
+    /// `Σ_b V_b ∇²W_visc` in 1/m².
+    pub viscous_weight: f32,
+}
+
+/// The sampled sums at `p`: what [`BoundaryMap`] tabulates (and the reference it is tested
+/// against).
+pub fn sampled_terms(
+    grid: &NeighbourGrid,
+    points: &[Vec3],
+    volumes: &[f32],
+    kernels: &Kernels,
+    p: Vec3,
+) -> MapTerms {
+    let mut t = MapTerms::default();
+    grid.for_each_within(p, kernels.h, |b, r2| {
+        let v = volumes[b];
+        t.density_fraction += v * kernels.poly6_inside(r2);
+        t.density_gradient += (p - points[b]) * (v * kernels.poly6_grad_factor(r2));
+        t.density_laplacian += v * kernels.poly6_laplacian(r2);
+        t.viscous_weight += v * kernels.viscosity_laplacian(r2.sqrt());
+    });
+    t
+}
+
+impl BoundaryMap {
+    /// The map of the samples `points` (collider frame) with volumes `volumes` for
+    /// `kernels`, over their bounds widened by h, nodes h / [`NODES_PER_H`] apart (or coarser, to
+    /// fit in [`MAX_NODES`]); `None` if even h / [`MIN_NODES_PER_H`] takes more.
+    pub fn new(points: &[Vec3], volumes: &[f32], kernels: &Kernels) -> Option<Self> {
+        Self::with_resolution(points, volumes, kernels, NODES_PER_H)
+    }
+
+    /// [`BoundaryMap::new`] with nodes h / `per_h` apart (or coarser, to fit).
+    pub fn with_resolution(
+        points: &[Vec3],
+        volumes: &[f32],
+        kernels: &Kernels,
+        per_h: f32,
+    ) -> Option<Self> {
+        let h = kernels.h;
+        let (lo, hi) = points.iter().fold(
+            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+        );
+        if !(lo.is_finite() && hi.is_finite()) {
+            return None;
+        }
+        // Nodes h / NODES_PER_H apart; a collider too large for that many nodes gets coarser
+        // ones, down to h / MIN_NODES_PER_H (the error grows as the spacing squared).
+        let layout = |cell: f32| {
+            let origin = lo - Vec3::splat(h + cell);
+            let extent = hi + Vec3::splat(h + cell) - origin;
+            let n = (extent / cell).ceil().as_uvec3() + 1;
+            let dims = [n.x as usize, n.y as usize, n.z as usize];
+            let count = dims[0]
+                .checked_mul(dims[1])
+                .and_then(|c| c.checked_mul(dims[2]));
+            (origin, dims, count)
+        };
+        let mut cell = h / per_h;
+        let (mut origin, mut dims, mut count) = layout(cell);
+        while count.is_none_or(|c| c > MAX_NODES) {
+            let c = count.unwrap_or(usize::MAX) as f32;
+            cell *= (c / MAX_NODES as f32).cbrt().max(1.01);
+            if cell > h / MIN_NODES_PER_H {
+                return None;
+            }
+            (origin, dims, count) = layout(cell);
+        }
+        let count = count.filter(|c| *c <= MAX_NODES)?;
+        let mut grid = NeighbourGrid::new();
+        grid.build_cells(points, h, true);
+        let mut nodes = vec![[0.0; 7]; count];
+        nodes
+            .par_chunks_mut(dims[0])
+            .enumerate()
+            .for_each(|(row, out)| {
+                let (j, k) = (row % dims[1], row / dims[1]);
+                for (i, node) in out.iter_mut().enumerate() {
+                    let p = origin + Vec3::new(i as f32, j as f32, k as f32) * cell;
+                    let t = sampled_terms(&grid, points, volumes, kernels, p);
+                    let mut nearest = h * h;
+                    grid.for_each_within(p, h, |_, r2| nearest = nearest.min(r2));
+                    *node = [
+                        t.density_fraction,
+                        t.density_gradient.x,
+                        t.density_gradient.y,
+                        t.density_gradient.z,
+                        t.density_laplacian,
+                        t.viscous_weight,
+                        nearest.sqrt(),
+                    ];
+                }
+            });
+        Some(Self {
+            origin,
+            cell,
+            inv_cell: 1.0 / cell,
+            dims,
+            nodes,
+            surface_gap: 0.0,
+        })
+    }
+
+    /// The same map with the surface's own distance in the nodes, `distance(p)` (capped at h;
+    /// a triangle mesh's closest-point query), in place of the nearest sample's.
+    pub fn with_surface(mut self, h: f32, distance: impl Fn(Vec3) -> f32 + Sync) -> Self {
+        let [nx, ny, _] = self.dims;
+        let (origin, cell) = (self.origin, self.cell);
+        self.nodes
+            .par_chunks_mut(nx)
+            .enumerate()
+            .for_each(|(row, out)| {
+                let (j, k) = (row % ny, row / ny);
+                for (i, node) in out.iter_mut().enumerate() {
+                    let p = origin + Vec3::new(i as f32, j as f32, k as f32) * cell;
+                    node[6] = distance(p).min(h);
+                }
+            });
+        self.surface_gap = 0.0;
+        self
+    }
+
+    /// The same map, its nodes holding the nearest sample's distance, with samples
+    /// `spacing` apart on the surface (every point of the surface within that of a sample).
+    pub fn with_sample_spacing(mut self, spacing: f32) -> Self {
+        self.surface_gap = spacing;
+        self
+    }
+
+    /// A lower bound of the distance from `local` (collider frame) to the collider's surface
+    /// ([`BoundaryMap::sample_distance_at_least`] less the surface's gap from what the nodes
+    /// hold); infinite farther than h from every sample.
+    #[inline]
+    pub fn surface_distance_at_least(&self, local: Vec3) -> f32 {
+        self.sample_distance_at_least(local) - self.surface_gap
+    }
+
+    /// The node spacing in metres.
+    pub fn cell(&self) -> f32 {
+        self.cell
+    }
+
+    /// Number of nodes.
+    pub fn node_count(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// A lower bound of the distance from `local` (collider frame) to what the nodes hold the
+    /// distance of (the nearest sample, or the surface): that distance interpolated trilinearly, less the interpolation's largest error
+    /// (the distance changes by at most the node spacing times √3 across a cell); infinite
+    /// outside the map (farther than h from every sample).
+    #[inline]
+    pub fn sample_distance_at_least(&self, local: Vec3) -> f32 {
+        let f = (local - self.origin) * self.inv_cell;
+        let [nx, ny, nz] = self.dims;
+        if !(f.x >= 0.0 && f.y >= 0.0 && f.z >= 0.0) {
+            return f32::INFINITY;
+        }
+        let (i, j, k) = (f.x as usize, f.y as usize, f.z as usize);
+        if i + 1 >= nx || j + 1 >= ny || k + 1 >= nz {
+            return f32::INFINITY;
+        }
+        let t = f - Vec3::new(i as f32, j as f32, k as f32);
+        let at = |di: usize, dj: usize, dk: usize| {
+            self.nodes[(i + di) + nx * ((j + dj) + ny * (k + dk))][6]
+        };
+        let lerp = |a: f32, b: f32, w: f32| a + (b - a) * w;
+        let x00 = lerp(at(0, 0, 0), at(1, 0, 0), t.x);
+        let x10 = lerp(at(0, 1, 0), at(1, 1, 0), t.x);
+        let x01 = lerp(at(0, 0, 1), at(1, 0, 1), t.x);
+        let x11 = lerp(at(0, 1, 1), at(1, 1, 1), t.x);
+        lerp(lerp(x00, x10, t.y), lerp(x01, x11, t.y), t.z) - self.cell * 3f32.sqrt()
+    }
+
+    /// The terms at `local` (collider frame); zero outside the map (farther than h from
+    /// every sample).
+    #[inline]
+    pub fn terms(&self, local: Vec3) -> MapTerms {
+        let f = (local - self.origin) * self.inv_cell;
+        let [nx, ny, nz] = self.dims;
+        if !(f.x >= 0.0 && f.y >= 0.0 && f.z >= 0.0) {
+            return MapTerms::default();
+        }
+        let (i, j, k) = (f.x as usize, f.y as usize, f.z as usize);
+        if i + 1 >= nx || j + 1 >= ny || k + 1 >= nz {
+            return MapTerms::default();
+        }
+        let t = f - Vec3::new(i as f32, j as f32, k as f32);
+        let mut out = [0.0f32; 7];
+        let mut taylor = 0.0;
+        for c in 0..8 {
+            let (di, dj, dk) = (c & 1, (c >> 1) & 1, (c >> 2) & 1);
+            let w = (if di == 1 { t.x } else { 1.0 - t.x })
+                * (if dj == 1 { t.y } else { 1.0 - t.y })
+                * (if dk == 1 { t.z } else { 1.0 - t.z });
+            let node = &self.nodes[(i + di) + nx * ((j + dj) + ny * (k + dk))];
+            for (o, v) in out.iter_mut().zip(node) {
+                *o += w * v;
+            }
+            // The corner's first-order Taylor expansion of D at the point.
+            let d = (t - Vec3::new(di as f32, dj as f32, dk as f32)) * self.cell;
+            taylor += w * (node[0] + node[1] * d.x + node[2] * d.y + node[3] * d.z);
+        }
+        MapTerms {
+            density_fraction: 0.5 * (out[0] + taylor),
+            density_gradient: Vec3::new(out[1], out[2], out[3]),
+            density_laplacian: out[4],
+            viscous_weight: out[5],
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sph::FluidParams;
+    use crate::sph::rigid::{RigidBoundary, Shape};
+
+    /// The largest errors of `map` against the sampled sums at 4000 points outside `shape`
+    /// and within h of its samples: |ΔD| (of ρ0), and |Δ∇D|, |Δ∇²D|, Δ(viscosity weight) as
+    /// fractions of their largest values.
+    fn errors(map: &BoundaryMap, rb: &RigidBoundary, kernels: &Kernels) -> [f32; 4] {
+        let (points, volumes, h) = (rb.points(), rb.volumes(), kernels.h);
+        let mut grid = NeighbourGrid::new();
+        grid.build_cells(points, h, false);
+        let mut max = [0.0f32; 3];
+        let mut errs = [0.0f32; 4];
+        // A fixed pseudo-random sequence of points within h of the samples' bounds.
+        let (lo, hi) = rb.local_bounds;
+        let mut seed = 12345u32;
+        let mut rand = || {
+            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (seed >> 8) as f32 / (1u32 << 24) as f32
+        };
+        for _ in 0..4000 {
+            let u = Vec3::new(rand(), rand(), rand());
+            let p = lo - Vec3::splat(h) + u * (hi - lo + Vec3::splat(2.0 * h));
+            // Where particles are: outside the body.
+            if rb.shape().contains(p) {
+                continue;
+            }
+            let want = sampled_terms(&grid, points, volumes, kernels, p);
+            let got = map.terms(p);
+            max[0] = max[0].max(want.density_gradient.length());
+            max[1] = max[1].max(want.density_laplacian.abs());
+            max[2] = max[2].max(want.viscous_weight);
+            errs[0] = errs[0].max((got.density_fraction - want.density_fraction).abs());
+            errs[1] = errs[1].max((got.density_gradient - want.density_gradient).length());
+            errs[2] = errs[2].max((got.density_laplacian - want.density_laplacian).abs());
+            errs[3] = errs[3].max((got.viscous_weight - want.viscous_weight).abs());
+        }
+        [
+            errs[0],
+            errs[1] / max[0],
+            errs[2] / max[1],
+            errs[3] / max[2],
+        ]
+    }
+
+    /// A thin wall (a spacing thick, as a glass's) and a ball: at the default resolution
+    /// (h/8) D within 0.05 % of ρ0 of the sampled sums, the gradient within 4 % of its largest
+    /// value, the Laplacian within 8 % and the viscosity weight within 3 %; at the coarsest
+    /// (h/5) within 0.1 %, 9 %, 15 % and 5 %.
+    #[test]
+    fn a_map_gives_the_sampled_sums_of_its_collider_outside_it() {
+        let params = FluidParams::water();
+        let kernels = Kernels::new(params.smoothing_radius);
+        for shape in [
+            Shape::Cuboid {
+                half_extents: Vec3::new(0.15, 0.01, 0.12),
+            },
+            Shape::Ball { radius: 0.07 },
+        ] {
+            let rb = RigidBoundary::new(shape.clone(), &params).unwrap();
+            for (per_h, bounds) in [
+                (NODES_PER_H, [5e-4, 0.04, 0.08, 0.03]),
+                (MIN_NODES_PER_H, [1e-3, 0.09, 0.15, 0.05]),
+            ] {
+                let map = BoundaryMap::with_resolution(rb.points(), rb.volumes(), &kernels, per_h)
+                    .expect("a small map");
+                let got = errors(&map, &rb, &kernels);
+                eprintln!(
+                    "{shape:?}, h/{per_h}: {} nodes; |ΔD| ≤ {:.5}, |Δ∇D| ≤ {:.2} %, Δ∇²D ≤ {:.2} %, Δviscosity ≤ {:.2} %",
+                    map.node_count(),
+                    got[0],
+                    100.0 * got[1],
+                    100.0 * got[2],
+                    100.0 * got[3]
+                );
+                for (k, name) in ["D (of ρ0)", "∇D", "∇²D", "viscosity weight"]
+                    .iter()
+                    .enumerate()
+                {
+                    assert!(
+                        got[k] < bounds[k],
+                        "{shape:?}, h/{per_h}: {name} off by {:.5} (bound {})",
+                        got[k],
+                        bounds[k]
+                    );
+                }
+                // Farther than h from every sample: nothing.
+                let far = rb.local_bounds.1 + Vec3::splat(1.01 * kernels.h);
+                assert_eq!(map.terms(far), MapTerms::default());
+                let bound = map.sample_distance_at_least(far);
+                assert!(
+                    bound >= kernels.h - map.cell() * 3f32.sqrt() - 1e-6,
+                    "{shape:?}: {bound} at h from the samples"
+                );
+                assert_eq!(
+                    map.sample_distance_at_least(far + Vec3::splat(kernels.h)),
+                    f32::INFINITY
+                );
+                // The distance bound is a lower bound, and not a loose one.
+                let mut grid = NeighbourGrid::new();
+                grid.build_cells(rb.points(), kernels.h, false);
+                let mut slack = 0.0f32;
+                for k in 0..500 {
+                    let u = spread(k);
+                    let (lo, hi) = rb.local_bounds;
+                    let p = lo + u * (hi - lo);
+                    let mut nearest = f32::INFINITY;
+                    grid.for_each_within(p, kernels.h, |_, r2| nearest = nearest.min(r2.sqrt()));
+                    if nearest < 0.9 * kernels.h {
+                        let bound = map.sample_distance_at_least(p);
+                        assert!(
+                            bound <= nearest,
+                            "{shape:?}: distance bound {bound} above the nearest sample's {nearest}"
+                        );
+                        slack = slack.max(nearest - bound);
+                    }
+                }
+                assert!(
+                    slack < 2.0 * map.cell() * 3f32.sqrt(),
+                    "{shape:?}: the distance bound is {slack} loose"
+                );
+            }
+        }
+    }
+
+    /// The k-th point of a low-discrepancy sequence in the unit cube (golden-ratio and √2
+    /// steps).
+    fn spread(k: usize) -> Vec3 {
+        Vec3::new(
+            (k as f32 * 0.618_034).fract(),
+            (k as f32 * 0.414_214).fract(),
+            (k as f32 * 0.732_051).fract(),
+        )
+    }
+
+    /// A triangle mesh's map holds the surface's own distance: its bound lies under the
+    /// exact distance and within twice the interpolation's slack of it, at 2000 points within
+    /// h of a box mesh.
+    #[test]
+    fn a_mesh_map_bounds_the_distance_to_its_surface() {
+        let params = FluidParams::water();
+        let kernels = Kernels::new(params.smoothing_radius);
+        let h = kernels.h;
+        let shape = crate::bench::colliders::box_mesh(Vec3::new(0.08, 0.05, 0.06));
+        let rb = RigidBoundary::new(shape, &params).unwrap();
+        let map = rb.map().expect("a small map");
+        let exact = |p: Vec3| {
+            // Distance to the box's surface, inside or out.
+            let half = Vec3::new(0.08, 0.05, 0.06);
+            let q = p.abs() - half;
+            if q.max_element() > 0.0 {
+                q.max(Vec3::ZERO).length()
+            } else {
+                -q.max_element()
+            }
+        };
+        let (lo, hi) = rb.local_bounds;
+        let mut slack = 0.0f32;
+        for k in 0..2000 {
+            let u = spread(k);
+            let p = lo - Vec3::splat(h) + u * (hi - lo + Vec3::splat(2.0 * h));
+            let d = exact(p);
+            if d > 0.9 * h {
+                continue;
+            }
+            let bound = map.surface_distance_at_least(p);
+            assert!(
+                bound <= d + 1e-6,
+                "bound {bound} above the distance {d} at {p}"
+            );
+            slack = slack.max(d - bound);
+        }
+        assert!(
+            slack < 2.0 * map.cell() * 3f32.sqrt(),
+            "the bound is up to {slack} under the distance (node spacing {})",
+            map.cell()
+        );
+    }
+
+    #[test]
+    fn a_map_too_large_is_refused() {
+        let kernels = Kernels::new(0.04);
+        let points = [Vec3::ZERO, Vec3::new(10.0, 10.0, 10.0)];
+        assert!(BoundaryMap::new(&points, &[1e-6, 1e-6], &kernels).is_none());
+    }
+}
