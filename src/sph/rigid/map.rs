@@ -27,7 +27,8 @@ pub const NODES_PER_H: f32 = 8.0;
 /// gradient within 7 %; h/4 gave 13 %).
 pub const MIN_NODES_PER_H: f32 = 5.0;
 
-/// The most nodes a map may have (24 bytes each: 48 MB): a larger still collider gets coarser
+/// The most nodes a map may have (32 bytes each, the node and its distance's copy: 64 MB): a
+/// larger still collider gets coarser
 /// nodes, and beyond [`MIN_NODES_PER_H`] keeps its samples.
 pub const MAX_NODES: usize = 2_000_000;
 
@@ -43,6 +44,11 @@ pub struct BoundaryMap {
     inv_cell: f32,
     dims: [usize; 3],
     nodes: Vec<Node>,
+    /// The nodes' distances (their last value) in an array of their own: the safety net reads
+    /// only these, for every particle near the collider, and a node's 28 bytes made it fetch
+    /// seven times the memory (measured: the mesh glass's integrate stage, which the net is
+    /// most of, 211-229 → 136-138 ns a particle-step under Müller's method).
+    distance: Vec<f32>,
     /// How far a point of the surface may lie from the tabulated distance's feature: the
     /// sample spacing when the nodes hold the nearest sample's distance, 0 for the surface's.
     surface_gap: f32,
@@ -152,12 +158,14 @@ impl BoundaryMap {
                     ];
                 }
             });
+        let distance = nodes.iter().map(|n| n[6]).collect();
         Some(Self {
             origin,
             cell,
             inv_cell: 1.0 / cell,
             dims,
             nodes,
+            distance,
             surface_gap: 0.0,
         })
     }
@@ -177,6 +185,7 @@ impl BoundaryMap {
                     node[6] = distance(p).min(h);
                 }
             });
+        self.distance = self.nodes.iter().map(|n| n[6]).collect();
         self.surface_gap = 0.0;
         self
     }
@@ -223,7 +232,7 @@ impl BoundaryMap {
         }
         let t = f - Vec3::new(i as f32, j as f32, k as f32);
         let at = |di: usize, dj: usize, dk: usize| {
-            self.nodes[(i + di) + nx * ((j + dj) + ny * (k + dk))][6]
+            self.distance[(i + di) + nx * ((j + dj) + ny * (k + dk))]
         };
         let lerp = |a: f32, b: f32, w: f32| a + (b - a) * w;
         let x00 = lerp(at(0, 0, 0), at(1, 0, 0), t.x);

@@ -138,6 +138,18 @@ impl MeshQuery {
             .reduce(f32::min)
             .map(f32::sqrt)
     }
+
+    /// The distance from `p` to the nearest triangle by testing every one (the reference of
+    /// the bucketed [`MeshQuery::distance`], for tests).
+    pub fn distance_brute_force(&self, p: Vec3) -> f32 {
+        self.triangles
+            .iter()
+            .map(|tri| {
+                let [a, b, c] = tri.map(|i| self.vertices[i as usize]);
+                (p - closest_on_triangle(p, a, b, c).0).length()
+            })
+            .fold(f32::INFINITY, f32::min)
+    }
 }
 
 /// Where on a triangle the closest point lies.
@@ -185,4 +197,61 @@ fn closest_on_triangle(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> (Vec3, Feature) {
     let denom = 1.0 / (va + vb + vc);
     let (v, w) = (vb * denom, vc * denom);
     (a + ab * v + ac * w, Feature::Face)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The bucketed query finds what testing every triangle finds: the distance from 20 000
+    /// points in and around a mesh glass (a floor fan of 48 slivers, walls 2 cm thick)
+    /// within 1e-6 m wherever a triangle is within the cell size, and nothing nearer than
+    /// that elsewhere.
+    #[test]
+    fn the_bucketed_query_finds_the_nearest_triangle_as_a_search_of_all_does() {
+        let h = 0.04;
+        let shape = crate::sph::rigid::Shape::glass(0.12, 0.2, 0.02, 48).unwrap();
+        let crate::sph::rigid::Shape::TriMesh {
+            vertices,
+            triangles,
+        } = &shape
+        else {
+            panic!("the glass is a triangle mesh");
+        };
+        let query = MeshQuery::new(vertices, triangles, h);
+        let (lo, hi) = vertices
+            .iter()
+            .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), v| {
+                (lo.min(*v), hi.max(*v))
+            });
+        let (lo, hi) = (lo - Vec3::splat(1.5 * h), hi + Vec3::splat(1.5 * h));
+        let mut seed = 7u32;
+        let mut rand = || {
+            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (seed >> 8) as f32 / (1u32 << 24) as f32
+        };
+        let (mut within, mut beyond) = (0, 0);
+        for _ in 0..20_000 {
+            let p = lo + Vec3::new(rand(), rand(), rand()) * (hi - lo);
+            let (fast, slow) = (query.distance(p), query.distance_brute_force(p));
+            if slow <= h {
+                let fast = fast.unwrap_or(f32::INFINITY);
+                assert!(
+                    (fast - slow).abs() < 1e-6,
+                    "at {p}: {fast} bucketed, {slow} by all"
+                );
+                within += 1;
+            } else {
+                assert!(
+                    fast.is_none_or(|d| d >= slow - 1e-6),
+                    "at {p}: {fast:?} bucketed, {slow} by all"
+                );
+                beyond += 1;
+            }
+        }
+        assert!(
+            within > 5000 && beyond > 1000,
+            "{within} within h, {beyond} beyond"
+        );
+    }
 }
