@@ -147,12 +147,7 @@ fn waterline(sorted_heights: &[f32], f: f32) -> f32 {
 /// The solvers of the study, each at the setting of the solver ladder's real-time table (and
 /// Müller's paper setting).
 pub fn solvers() -> Vec<(&'static str, FluidParams)> {
-    let adaptive = |method, dt| FluidParams {
-        method,
-        cfl: Some(0.4),
-        dt,
-        ..FluidParams::water()
-    };
+    use super::trade::adaptive;
     vec![
         ("Muller2003", FluidParams::water()),
         (

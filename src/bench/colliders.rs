@@ -151,17 +151,11 @@ fn run_solver(
     ];
     let mut rows = Vec::new();
     for (name, meets) in &configs {
-        let mut best: Option<ColliderRow> = None;
-        for _ in 0..3 {
-            let row = run_one(solver, name, meets, params, n, warmup, steps)?;
-            if best
-                .as_ref()
-                .is_none_or(|b| row.ns_per_particle_step() < b.ns_per_particle_step())
-            {
-                best = Some(row);
-            }
-        }
-        rows.extend(best);
+        rows.extend(super::fastest_of(
+            3,
+            || run_one(solver, name, meets, params, n, warmup, steps),
+            ColliderRow::ns_per_particle_step,
+        )?);
     }
     Ok(rows)
 }

@@ -163,6 +163,24 @@ pub fn run(n: usize, config: BenchConfig) -> Result<BenchRow, BenchError> {
     })
 }
 
+/// The fastest of `runs` runs of `run` by `cost` (ns per particle-step): the differences
+/// between a benchmark's rows are often a few per cent of a step, below the run-to-run noise
+/// of one run on a shared machine.
+pub(crate) fn fastest_of<R>(
+    runs: usize,
+    mut run: impl FnMut() -> Result<R, BenchError>,
+    cost: impl Fn(&R) -> f64,
+) -> Result<Option<R>, BenchError> {
+    let mut best: Option<R> = None;
+    for _ in 0..runs {
+        let row = run()?;
+        if best.as_ref().is_none_or(|b| cost(&row) < cost(b)) {
+            best = Some(row);
+        }
+    }
+    Ok(best)
+}
+
 /// [`dam_break_scene`] as RON text, so that `--set` overrides apply to it as to a file.
 pub fn dam_break_scene_text(n: usize) -> String {
     let s = FluidParams::water().spacing;

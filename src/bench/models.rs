@@ -86,19 +86,11 @@ pub fn run(n: usize, warmup: usize, steps: usize) -> Result<Vec<ModelRow>, Bench
     ];
     let mut rows = Vec::new();
     for (name, models, extra) in configs {
-        // The fastest of three runs: the differences between rows are a few per cent of a
-        // step, below the run-to-run noise of one run on a shared machine.
-        let mut best: Option<ModelRow> = None;
-        for _ in 0..3 {
-            let row = run_one(name, models, extra, n, warmup, steps)?;
-            if best
-                .as_ref()
-                .is_none_or(|b| row.ns_per_particle_step() < b.ns_per_particle_step())
-            {
-                best = Some(row);
-            }
-        }
-        rows.extend(best);
+        rows.extend(super::fastest_of(
+            3,
+            || run_one(name, models, extra, n, warmup, steps),
+            ModelRow::ns_per_particle_step,
+        )?);
     }
     Ok(rows)
 }

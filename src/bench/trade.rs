@@ -620,18 +620,23 @@ pub fn cheapest_markdown(rows: &[TradeRow], limits: &[f64]) -> String {
     s
 }
 
+/// Water with `method`, adaptive steps at Courant number 0.4 up to `dt`: the benchmarks'
+/// setting for the adaptive solvers.
+pub(crate) fn adaptive(method: PressureMethod, dt: f32) -> FluidParams {
+    FluidParams {
+        method,
+        cfl: Some(0.4),
+        dt,
+        ..FluidParams::water()
+    }
+}
+
 /// The real-time setting of each solver: the cheapest of the sweep at ≤ 1 % mean compression
 /// on the resting tank that stays healthy over 3 s (docs/benchmarks.md), and DFSPH's default
 /// (whose dam-break front is right), as (name, parameters), after Müller's paper setting
 /// without the neighbour-list skin (the step as it was when the solver issue was filed).
 /// DFSPH at 0.5 % is left out: its tank blows up after 1.4 s (the energy watch says so).
 pub fn realtime_settings() -> Vec<(&'static str, FluidParams)> {
-    let adaptive = |method, dt| FluidParams {
-        method,
-        cfl: Some(0.4),
-        dt,
-        ..FluidParams::water()
-    };
     vec![
         (
             "Muller2003 (k = 400, dt 1 ms, lists rebuilt every step: the issue's baseline)",
