@@ -36,7 +36,7 @@ import serve  # noqa: E402
 class Browser:
     """Headless Chromium with the DevTools protocol on its fds 3 (in) and 4 (out)."""
 
-    def __init__(self, width, height, log):
+    def __init__(self, width, height, log, scale=None):
         exe = shutil.which("chromium") or shutil.which("chromium-browser")
         if not exe:
             raise SystemExit("web test: no chromium (apt-get install chromium)")
@@ -58,10 +58,15 @@ class Browser:
             f"--user-data-dir={self.profile}",
             "--remote-debugging-pipe",
         ]
-        # The protocol's pipes must be the child's fds 3 and 4.
+        if scale is not None:
+            # A real device pixel ratio (the DevTools protocol's emulated one leaves the
+            # canvas at CSS pixels, see main).
+            args.append(f"--force-device-scale-factor={scale}")
+        # The protocol's pipes must be the child's fds 3 and 4 (bash: a second browser's
+        # pipes are past fd 9, which dash cannot redirect from).
         script = f'exec "$0" "$@" 3<&{to_chrome_r} 4>&{from_chrome_w}'
         self.proc = subprocess.Popen(
-            ["sh", "-c", script, exe, *args],
+            ["bash", "-c", script, exe, *args],
             pass_fds=(to_chrome_r, from_chrome_w),
             stdin=subprocess.DEVNULL,
             stdout=log,
@@ -128,19 +133,20 @@ class Browser:
 class Page:
     """One tab: console messages collected, JavaScript evaluated, keys pressed, screenshots."""
 
-    def __init__(self, browser, width, height, downloads):
+    def __init__(self, browser, width, height, downloads, emulate=True):
         self.b = browser
         target = browser.call("Target.createTarget", url="about:blank")["targetId"]
         self.s = browser.call("Target.attachToTarget", targetId=target, flatten=True)["sessionId"]
         for domain in ("Page", "Runtime", "Log"):
             self.call(f"{domain}.enable")
-        self.call(
-            "Emulation.setDeviceMetricsOverride",
-            width=width,
-            height=height,
-            deviceScaleFactor=1,
-            mobile=False,
-        )
+        if emulate:
+            self.call(
+                "Emulation.setDeviceMetricsOverride",
+                width=width,
+                height=height,
+                deviceScaleFactor=1,
+                mobile=False,
+            )
         browser.call(
             "Browser.setDownloadBehavior",
             behavior="allow",
@@ -287,10 +293,11 @@ class Checks:
         self.failed += not ok
 
 
-def open_scene(browser, base, query, width, height, downloads, timeout):
+def open_scene(browser, base, query, width, height, downloads, timeout, emulate=True):
     """A tab on `base + query`, waited on until the sandbox has drawn; (page, seconds to the
-    first frames)."""
-    page = Page(browser, width, height, downloads)
+    first frames). `emulate`: the tab's size set through the DevTools protocol (else the
+    window's)."""
+    page = Page(browser, width, height, downloads, emulate)
     start = time.time()
     page.call("Page.navigate", url=base + query)
     try:
@@ -319,6 +326,40 @@ def paused_time(page):
 def errors(console):
     bad = [(k, t) for k, t in console if k in ("error", "exception", "assert")]
     return bad + [(k, t) for k, t in console if "panicked" in t and (k, t) not in bad]
+
+
+CANVAS_SIZE = (
+    "(() => { const c = document.getElementById('tidepool');"
+    " return [innerWidth, innerHeight, devicePixelRatio, c.width, c.height]; })()"
+)
+
+
+def device_pixel_ratio_check(base, shots, downloads, timeout, c):
+    """The dam break in a browser started at device pixel ratio 2 (`--force-device-scale-factor`,
+    as a HiDPI screen): its canvas has twice the page's CSS pixels each way (within the
+    rounding of the window's chrome). Returns the console messages."""
+    log = open(os.path.join(shots, "chromium_dpr2.log"), "wb")
+    browser = Browser(900, 560, log, scale=2)
+    try:
+        page, _ = open_scene(browser, base, "?scene=dam_break", 900, 560, downloads, timeout, emulate=False)
+
+        def sharp():
+            w, h, dpr, cw, ch = page.eval(CANVAS_SIZE)
+            return dpr == 2 and abs(cw - w * dpr) <= 2 and abs(ch - h * dpr) <= 2
+
+        try:
+            page.wait("the canvas at device pixels", sharp, 20)
+        except RuntimeError:
+            pass
+        w, h, dpr, cw, ch = page.eval(CANVAS_SIZE)
+        c.check(
+            sharp(),
+            f"at device pixel ratio {dpr} the {w}x{h} page's canvas has {cw}x{ch} pixels (twice each way)",
+        )
+        page.pump()
+        return page.console
+    finally:
+        browser.close()
 
 
 def main():
@@ -420,10 +461,10 @@ def main():
         )
         page.wait("a second of the dam break", lambda: page.stats()["time"] > 1.0, 120)
         open(os.path.join(shots, "web_dam_break.png"), "wb").write(page.screenshot())
-        # The canvas follows the page's size. (Its pixels at a device pixel ratio of 2 are
-        # printed, not checked: under Chromium's emulated ratio the sandbox draws at CSS
-        # pixels, issue 14's note.)
-        size = "(() => { const c = document.getElementById('tidepool'); return [innerWidth, innerHeight, devicePixelRatio, c.width, c.height]; })()"
+        # The canvas follows the page's size. (Its pixels at the protocol's emulated device
+        # pixel ratio of 2 are printed, not checked: the sandbox draws at CSS pixels there,
+        # issue 14's note; a real ratio of 2 is checked below, in a browser started with it.)
+        size = CANVAS_SIZE
         page.call("Emulation.setDeviceMetricsOverride", width=900, height=560, deviceScaleFactor=1, mobile=False)
 
         def follows():
@@ -439,10 +480,12 @@ def main():
         page.call("Emulation.setDeviceMetricsOverride", width=900, height=560, deviceScaleFactor=2, mobile=False)
         time.sleep(3)
         w, h, dpr, cw, ch = page.eval(size)
-        print(f"     at pixel ratio {dpr} the {w}x{h} page's canvas has {cw}x{ch} pixels")
+        print(f"     at the emulated pixel ratio {dpr} the {w}x{h} page's canvas has {cw}x{ch} pixels")
         page.pump()
         console += page.console
         page.call("Page.close")
+        # A screen of device pixel ratio 2: the canvas draws in device pixels.
+        console += device_pixel_ratio_check(base, shots, downloads, a.timeout, c)
         if a.bench:
             # The dam break's 0.3 x 0.36 x 0.24 m column at ~1k, 2k, 4k and 10k particles.
             for spacing in ("0.03", "0.0235", "0.0186", "0.0137"):
