@@ -7,12 +7,15 @@ protocol (through a pipe: no extra packages, no network), then checks what a per
 - Space pauses (the picture holds still), B throws a rigid body that visibly changes the
   picture, Space resumes;
 - E (export) downloads the OBJ, PLY and CSV with their headers;
-- `?scene=NAME` opens that play scene, and its canvas follows a resize;
+- `?scene=NAME` opens that play scene, its canvas follows a resize, and at a device pixel
+  ratio of 2 it draws in device pixels;
 - the console has no panic and no error.
 
-Usage: python3 web/test.py [--dist web/dist] [--shots DIR] [--bench]
+Usage: python3 web/test.py [--dist web/dist] [--shots DIR] [--bench] [--webgpu]
   --bench also times the dam break at about 1k, 2k, 4k and 10k particles (mean step time,
   simulated seconds per second of SPH stages).
+  --webgpu gives Chromium WebGPU (Dawn on SwiftShader's Vulkan) and checks that
+  the page chose the WebGPU build (web/build.sh without --webgl2-only) and draws through it.
 Exit status 0 when every check passed; each check prints one line.
 """
 
@@ -36,7 +39,7 @@ import serve  # noqa: E402
 class Browser:
     """Headless Chromium with the DevTools protocol on its fds 3 (in) and 4 (out)."""
 
-    def __init__(self, width, height, log, scale=None):
+    def __init__(self, width, height, log, scale=None, webgpu=False):
         exe = shutil.which("chromium") or shutil.which("chromium-browser")
         if not exe:
             raise SystemExit("web test: no chromium (apt-get install chromium)")
@@ -58,6 +61,12 @@ class Browser:
             f"--user-data-dir={self.profile}",
             "--remote-debugging-pipe",
         ]
+        if webgpu:
+            # Headless Chromium has no WebGPU adapter unless told to offer its software one,
+            # and presents a WebGPU canvas only through Vulkan (SwiftShader's): without these
+            # two the GPU process finds no shared-image backing for the swap chain and the
+            # device is lost at the first frame (measured, Chromium 156).
+            args += ["--enable-unsafe-webgpu", "--enable-features=Vulkan", "--use-vulkan=swiftshader"]
         if scale is not None:
             # A real device pixel ratio (the DevTools protocol's emulated one leaves the
             # canvas at CSS pixels, see main).
@@ -334,12 +343,12 @@ CANVAS_SIZE = (
 )
 
 
-def device_pixel_ratio_check(base, shots, downloads, timeout, c):
+def device_pixel_ratio_check(base, shots, downloads, timeout, c, webgpu):
     """The dam break in a browser started at device pixel ratio 2 (`--force-device-scale-factor`,
     as a HiDPI screen): its canvas has twice the page's CSS pixels each way (within the
     rounding of the window's chrome). Returns the console messages."""
     log = open(os.path.join(shots, "chromium_dpr2.log"), "wb")
-    browser = Browser(900, 560, log, scale=2)
+    browser = Browser(900, 560, log, scale=2, webgpu=webgpu)
     try:
         page, _ = open_scene(browser, base, "?scene=dam_break", 900, 560, downloads, timeout, emulate=False)
 
@@ -369,6 +378,7 @@ def main():
     ap.add_argument("--shots", default=None, help="folder for the screenshots (default: a temporary one)")
     ap.add_argument("--bench", action="store_true")
     ap.add_argument("--timeout", type=float, default=240, help="seconds to wait for the first frames")
+    ap.add_argument("--webgpu", action="store_true", help="give Chromium WebGPU and expect the page to use it")
     a = ap.parse_args()
     if not os.path.exists(os.path.join(a.dist, "index.html")):
         raise SystemExit(f"web test: no build in {a.dist} (run web/build.sh --webgl2-only)")
@@ -380,7 +390,7 @@ def main():
     base = f"http://127.0.0.1:{httpd.server_address[1]}/"
     width, height = 1280, 800
     log = open(os.path.join(shots, "chromium.log"), "wb")
-    browser = Browser(width, height, log)
+    browser = Browser(width, height, log, webgpu=a.webgpu)
     c = Checks()
     console = []
     page = None
@@ -389,6 +399,12 @@ def main():
         page, loaded = open_scene(browser, base, "", width, height, downloads, a.timeout)
         s = page.stats()
         print(f"     first frames {loaded:.1f} s after navigating; renderer {s.get('renderer')}")
+        if a.webgpu:
+            chosen = page.eval("window.tidepoolRenderer")
+            c.check(
+                chosen == "webgpu" and str(s.get("renderer", "")).startswith("WebGPU"),
+                f"the page took the WebGPU build ({chosen}) and draws through {s.get('renderer')}",
+            )
         c.check(s["particles"] > 500, f"the pool has water: {s['particles']} particles")
         # H hides the key overlay, which covers the middle of the page at first.
         page.key("h", "KeyH", 72)
@@ -485,7 +501,7 @@ def main():
         console += page.console
         page.call("Page.close")
         # A screen of device pixel ratio 2: the canvas draws in device pixels.
-        console += device_pixel_ratio_check(base, shots, downloads, a.timeout, c)
+        console += device_pixel_ratio_check(base, shots, downloads, a.timeout, c, a.webgpu)
         if a.bench:
             # The dam break's 0.3 x 0.36 x 0.24 m column at ~1k, 2k, 4k and 10k particles.
             for spacing in ("0.03", "0.0235", "0.0186", "0.0137"):
