@@ -343,6 +343,22 @@ CANVAS_SIZE = (
 )
 
 
+def canvas_becomes(page, what, page_ok, timeout=20):
+    """Waits up to `timeout` s until the page's size passes `page_ok(width, height, ratio)`
+    and the canvas has its size times the device pixel ratio (within 2 pixels); (whether it
+    did, [width, height, ratio, canvas width, canvas height])."""
+
+    def ok():
+        w, h, dpr, cw, ch = page.eval(CANVAS_SIZE)
+        return page_ok(w, h, dpr) and abs(cw - w * dpr) <= 2 and abs(ch - h * dpr) <= 2
+
+    try:
+        page.wait(what, ok, timeout)
+    except RuntimeError:
+        pass
+    return ok(), page.eval(CANVAS_SIZE)
+
+
 def device_pixel_ratio_check(base, shots, downloads, timeout, c, webgpu):
     """The dam break in a browser started at device pixel ratio 2 (`--force-device-scale-factor`,
     as a HiDPI screen): its canvas has twice the page's CSS pixels each way (within the
@@ -352,19 +368,8 @@ def device_pixel_ratio_check(base, shots, downloads, timeout, c, webgpu):
     try:
         page, _ = open_scene(browser, base, "?scene=dam_break", 900, 560, downloads, timeout, emulate=False)
 
-        def sharp():
-            w, h, dpr, cw, ch = page.eval(CANVAS_SIZE)
-            return dpr == 2 and abs(cw - w * dpr) <= 2 and abs(ch - h * dpr) <= 2
-
-        try:
-            page.wait("the canvas at device pixels", sharp, 20)
-        except RuntimeError:
-            pass
-        w, h, dpr, cw, ch = page.eval(CANVAS_SIZE)
-        c.check(
-            sharp(),
-            f"at device pixel ratio {dpr} the {w}x{h} page's canvas has {cw}x{ch} pixels (twice each way)",
-        )
+        ok, (w, h, dpr, cw, ch) = canvas_becomes(page, "the canvas at device pixels", lambda w, h, dpr: dpr == 2)
+        c.check(ok, f"at device pixel ratio {dpr} the {w}x{h} page's canvas has {cw}x{ch} pixels (twice each way)")
         page.pump()
         return page.console
     finally:
@@ -480,22 +485,12 @@ def main():
         # The canvas follows the page's size. (Its pixels at the protocol's emulated device
         # pixel ratio of 2 are printed, not checked: the sandbox draws at CSS pixels there,
         # issue 14's note; a real ratio of 2 is checked below, in a browser started with it.)
-        size = CANVAS_SIZE
         page.call("Emulation.setDeviceMetricsOverride", width=900, height=560, deviceScaleFactor=1, mobile=False)
-
-        def follows():
-            w, h, dpr, cw, ch = page.eval(size)
-            return w == 900 and abs(cw - w * dpr) <= 2 and abs(ch - h * dpr) <= 2
-
-        try:
-            page.wait("the canvas to follow the resize", follows, 20)
-        except RuntimeError:
-            pass
-        w, h, dpr, cw, ch = page.eval(size)
-        c.check(follows(), f"the canvas follows a resize to {w}x{h}: {cw}x{ch} pixels")
+        ok, (w, h, dpr, cw, ch) = canvas_becomes(page, "the canvas to follow the resize", lambda w, h, dpr: w == 900)
+        c.check(ok, f"the canvas follows a resize to {w}x{h}: {cw}x{ch} pixels")
         page.call("Emulation.setDeviceMetricsOverride", width=900, height=560, deviceScaleFactor=2, mobile=False)
         time.sleep(3)
-        w, h, dpr, cw, ch = page.eval(size)
+        w, h, dpr, cw, ch = page.eval(CANVAS_SIZE)
         print(f"     at the emulated pixel ratio {dpr} the {w}x{h} page's canvas has {cw}x{ch} pixels")
         page.pump()
         console += page.console

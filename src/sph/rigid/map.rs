@@ -27,14 +27,13 @@ pub const NODES_PER_H: f32 = 8.0;
 /// gradient within 7 %; h/4 gave 13 %).
 pub const MIN_NODES_PER_H: f32 = 5.0;
 
-/// The most nodes a map may have (32 bytes each, the node and its distance's copy: 64 MB): a
-/// larger still collider gets coarser
-/// nodes, and beyond [`MIN_NODES_PER_H`] keeps its samples.
+/// The most nodes a map may have (28 bytes each, the node and its distance: 56 MB): a larger
+/// still collider gets coarser nodes, and beyond [`MIN_NODES_PER_H`] keeps its samples.
 pub const MAX_NODES: usize = 2_000_000;
 
-/// One node: `D`, `∇D` (3), `∇²D`, `Σ V_b ∇²W_visc`, and the distance to the nearest sample or
-/// (see [`BoundaryMap::with_surface`]) to the surface, at most h.
-type Node = [f32; 7];
+/// One node: `D`, `∇D` (3), `∇²D`, `Σ V_b ∇²W_visc` (its distance is in
+/// [`BoundaryMap`]'s own array).
+type Node = [f32; 6];
 
 /// The tabulated terms of one collider's samples for one kernel, in the collider's frame.
 #[derive(Clone, Debug, PartialEq)]
@@ -44,10 +43,11 @@ pub struct BoundaryMap {
     inv_cell: f32,
     dims: [usize; 3],
     nodes: Vec<Node>,
-    /// The nodes' distances (their last value) in an array of their own: the safety net reads
-    /// only these, for every particle near the collider, and a node's 28 bytes made it fetch
-    /// seven times the memory (measured: the mesh glass's integrate stage, which the net is
-    /// most of, 211-229 → 136-138 ns a particle-step under Müller's method).
+    /// Each node's distance to the nearest sample or (see [`BoundaryMap::with_surface`]) to the
+    /// surface, at most h, in an array of its own: the safety net reads only these, for every
+    /// particle near the collider, and as a node's seventh float it fetched seven times the
+    /// memory (measured: the mesh glass's integrate stage, which the net is most of, 211-229 →
+    /// 136-138 ns a particle-step under Müller's method).
     distance: Vec<f32>,
     /// How far a point of the surface may lie from the tabulated distance's feature: the
     /// sample spacing when the nodes hold the nearest sample's distance, 0 for the surface's.
@@ -136,13 +136,15 @@ impl BoundaryMap {
         let count = count.filter(|c| *c <= MAX_NODES)?;
         let mut grid = NeighbourGrid::new();
         grid.build_cells(points, h, true);
-        let mut nodes = vec![[0.0; 7]; count];
+        let mut nodes = vec![[0.0; 6]; count];
+        let mut distance = vec![0.0; count];
         nodes
             .par_chunks_mut(dims[0])
+            .zip(distance.par_chunks_mut(dims[0]))
             .enumerate()
-            .for_each(|(row, out)| {
+            .for_each(|(row, (out, dist))| {
                 let (j, k) = (row % dims[1], row / dims[1]);
-                for (i, node) in out.iter_mut().enumerate() {
+                for (i, (node, d)) in out.iter_mut().zip(dist).enumerate() {
                     let p = origin + Vec3::new(i as f32, j as f32, k as f32) * cell;
                     let t = sampled_terms(&grid, points, volumes, kernels, p);
                     let mut nearest = h * h;
@@ -154,11 +156,10 @@ impl BoundaryMap {
                         t.density_gradient.z,
                         t.density_laplacian,
                         t.viscous_weight,
-                        nearest.sqrt(),
                     ];
+                    *d = nearest.sqrt();
                 }
             });
-        let distance = nodes.iter().map(|n| n[6]).collect();
         Some(Self {
             origin,
             cell,
@@ -170,22 +171,21 @@ impl BoundaryMap {
         })
     }
 
-    /// The same map with the surface's own distance in the nodes, `distance(p)` (capped at h;
+    /// The same map with the surface's own distance at the nodes, `distance(p)` (capped at h;
     /// a triangle mesh's closest-point query), in place of the nearest sample's.
     pub fn with_surface(mut self, h: f32, distance: impl Fn(Vec3) -> f32 + Sync) -> Self {
         let [nx, ny, _] = self.dims;
         let (origin, cell) = (self.origin, self.cell);
-        self.nodes
+        self.distance
             .par_chunks_mut(nx)
             .enumerate()
             .for_each(|(row, out)| {
                 let (j, k) = (row % ny, row / ny);
-                for (i, node) in out.iter_mut().enumerate() {
+                for (i, d) in out.iter_mut().enumerate() {
                     let p = origin + Vec3::new(i as f32, j as f32, k as f32) * cell;
-                    node[6] = distance(p).min(h);
+                    *d = distance(p).min(h);
                 }
             });
-        self.distance = self.nodes.iter().map(|n| n[6]).collect();
         self.surface_gap = 0.0;
         self
     }
@@ -256,7 +256,7 @@ impl BoundaryMap {
             return MapTerms::default();
         }
         let t = f - Vec3::new(i as f32, j as f32, k as f32);
-        let mut out = [0.0f32; 7];
+        let mut out = [0.0f32; 6];
         let mut taylor = 0.0;
         for c in 0..8 {
             let (di, dj, dk) = (c & 1, (c >> 1) & 1, (c >> 2) & 1);
