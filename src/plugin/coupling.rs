@@ -476,7 +476,7 @@ pub(crate) fn take_forces(
             BodyKind::Dynamic => props.integrate(m, BodyForce { force, torque }, g, dt),
             BodyKind::Driven => m.advance(dt),
         }
-        if m.linear_velocity == Vec3::ZERO && m.angular_velocity == Vec3::ZERO {
+        if m.is_still() {
             continue;
         }
         // The prediction knows no contacts; rapier will stop a dynamic body at the container's

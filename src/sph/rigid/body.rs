@@ -32,6 +32,12 @@ impl BodyMotion {
         }
     }
 
+    /// Whether the body neither moves nor turns.
+    #[inline]
+    pub fn is_still(&self) -> bool {
+        self.linear_velocity == Vec3::ZERO && self.angular_velocity == Vec3::ZERO
+    }
+
     /// Velocity of the body's material at the world point `p`: v + ω × (p − c).
     #[inline]
     pub fn velocity_at(&self, p: Vec3) -> Vec3 {
@@ -163,7 +169,7 @@ impl BodyMotion {
     /// Moves the pose on by `dt` with the current velocities: the centre of mass by `v dt`,
     /// the orientation (and the frame's origin) turned by `ω dt` about the centre of mass.
     pub fn advance(&mut self, dt: f32) {
-        if self.linear_velocity == Vec3::ZERO && self.angular_velocity == Vec3::ZERO {
+        if self.is_still() {
             return;
         }
         let spin = Quat::from_scaled_axis(self.angular_velocity * dt);

@@ -174,9 +174,8 @@ pub(super) fn penetration(
         (Shape::TriMesh { .. }, Some(mesh)) => {
             let from = inv * (from - motion.translation);
             // A moving mesh forgives `from` a little behind a face (see `closest_within`).
-            let still =
-                motion.linear_velocity == Vec3::ZERO && motion.angular_velocity == Vec3::ZERO;
-            mesh.closest_within(local, from, if still { 1e-4 } else { 0.01 })
+            let slack = if motion.is_still() { 1e-4 } else { 0.01 };
+            mesh.closest_within(local, from, slack)
                 .filter(|(q, n)| (local - *q).dot(*n) < 0.0)
         }
         (Shape::TriMesh { .. }, None) => None,

@@ -128,8 +128,7 @@ impl BoundarySet {
 
     fn add_body(&mut self, boundary: &RigidBoundary, motion: BodyMotion, react: bool) -> usize {
         let start = self.position.len();
-        let still = motion.linear_velocity == Vec3::ZERO && motion.angular_velocity == Vec3::ZERO;
-        let map = (!react && still && !self.sampled_only)
+        let map = (!react && motion.is_still() && !self.sampled_only)
             .then(|| boundary.map().cloned())
             .flatten();
         let (lo, hi) = if map.is_some() {
