@@ -367,6 +367,16 @@ fn solver_panel(
             }
             ui.add(egui::Slider::new(&mut p.viscosity, 0.0..=20.0).text("μ Pa·s"));
             ui.add(egui::Slider::new(&mut p.surface_tension, 0.0..=5.0).text("σ N/m"));
+            ui.horizontal(|ui| {
+                use crate::sph::TensionModel;
+                ui.label("tension");
+                for (label, m) in [
+                    ("Müller 2003 (colour field)", TensionModel::Muller2003),
+                    ("Akinci 2013 (pairs)", TensionModel::Akinci2013),
+                ] {
+                    ui.selectable_value(&mut p.tension_model, m, label);
+                }
+            });
             ui.add(egui::Slider::new(&mut p.surface_threshold, 0.1..=50.0).text("l 1/m"));
             let s = p.spacing;
             ui.add(egui::Slider::new(&mut p.smoothing_radius, 1.2 * s..=4.0 * s).text("h m"));

@@ -6,7 +6,8 @@
 use super::BenchError;
 use crate::sph::rigid::{BodyMotion, RigidBoundary, Shape};
 use crate::sph::{
-    Emitter, FieldKind, FluidParams, ForceField, Models, Solver, StageTimings, scenario,
+    Emitter, FieldKind, FluidParams, ForceField, Models, Solver, StageTimings, TensionModel,
+    scenario,
 };
 use glam::{Quat, Vec3};
 use std::fmt::Write;
@@ -40,6 +41,8 @@ enum Extra {
     Body,
     Field,
     Emitter,
+    /// Surface tension as Akinci et al. 2013's pair forces instead of eq. 19.
+    AkinciTension,
 }
 
 /// Runs the configurations on a dam break of about `n` particles: `warmup` untimed steps,
@@ -52,7 +55,7 @@ pub fn run(n: usize, warmup: usize, steps: usize) -> Result<Vec<ModelRow>, Bench
         track_surface: false,
         gravity: true,
     };
-    let configs: [(&'static str, Models, Extra); 7] = [
+    let configs: [(&'static str, Models, Extra); 8] = [
         ("pressure and gravity only", off, Extra::None),
         (
             "+ viscosity",
@@ -75,6 +78,11 @@ pub fn run(n: usize, warmup: usize, steps: usize) -> Result<Vec<ModelRow>, Bench
             "+ surface tension (all models: the default)",
             Models::default(),
             Extra::None,
+        ),
+        (
+            "default, tension as Akinci 2013's pair forces (not eq. 19)",
+            Models::default(),
+            Extra::AkinciTension,
         ),
         (
             "default + a rigid ball (coupling)",
@@ -103,8 +111,14 @@ fn run_one(
     warmup: usize,
     steps: usize,
 ) -> Result<ModelRow, BenchError> {
+    let tension_model = if extra == Extra::AkinciTension {
+        TensionModel::Akinci2013
+    } else {
+        TensionModel::Muller2003
+    };
     let params = FluidParams {
         models,
+        tension_model,
         ..FluidParams::water()
     };
     let mut s = scenario::dam_break(params.clone(), n)?;

@@ -16,7 +16,7 @@ use crate::sph::emitter::Emitter;
 use crate::sph::fluid::MAX_PARTICLES;
 use crate::sph::{
     BoxContainer, CellOrdering, DfsphParams, FieldKind, Fluid, FluidParams, ForceField, Models,
-    PbfParams, PressureMethod, TaitParams,
+    PbfParams, PressureMethod, TaitParams, TensionModel,
 };
 use glam::Vec3;
 use locate::{Segment, format_path, parse_path};
@@ -270,6 +270,10 @@ pub fn fluid_params(scene: &Scene, i: usize) -> FluidParams {
         gas_constant: f.gas_constant.unwrap_or(s.gas_constant),
         viscosity: f.viscosity.unwrap_or(s.viscosity),
         surface_tension: f.surface_tension.unwrap_or(s.surface_tension),
+        tension_model: match s.surface_tension_model {
+            TensionModelSpec::Muller2003 => TensionModel::Muller2003,
+            TensionModelSpec::Akinci2013 => TensionModel::Akinci2013,
+        },
         surface_threshold: s.surface_threshold,
         clamp_negative_pressure: s.clamp_negative_pressure,
         gravity: v3(scene.gravity),

@@ -130,6 +130,16 @@ pub enum MethodSpec {
     Pbf,
 }
 
+/// The surface-tension force (see `sph::tension`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Deserialize)]
+pub enum TensionModelSpec {
+    /// Müller et al. 2003, eq. 19: the colour field's curvature on each surface particle.
+    #[default]
+    Muller2003,
+    /// Akinci, Akinci & Teschner 2013: cohesion and curvature between pairs; keeps momentum.
+    Akinci2013,
+}
+
 /// Knobs of `method: Tait`.
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -237,6 +247,8 @@ pub struct SolverSpec {
     pub viscosity: f32,
     /// Surface tension σ in N/m. Default 0.0728.
     pub surface_tension: f32,
+    /// The force σ drives: `Muller2003` (eq. 19, the default) or `Akinci2013` (pair forces).
+    pub surface_tension_model: TensionModelSpec,
     /// Surface threshold l in 1/m. Default 7.065.
     pub surface_threshold: f32,
     /// Clamp negative pressure to zero. Default true.
@@ -268,6 +280,7 @@ impl Default for SolverSpec {
             gas_constant: w.gas_constant,
             viscosity: w.viscosity,
             surface_tension: w.surface_tension,
+            surface_tension_model: TensionModelSpec::default(),
             surface_threshold: w.surface_threshold,
             clamp_negative_pressure: w.clamp_negative_pressure,
             models: ModelsSpec::default(),

@@ -16,11 +16,12 @@ use super::params::FluidParams;
 use super::particles::ParticleSet;
 use super::pressure::eos;
 use super::rigid::BoundarySet;
+use super::tension::{TensionModel, akinci_coefficient};
 use glam::{Vec3, Vec3A, Vec4};
 use rayon::prelude::*;
 
 /// Minimum work per rayon task.
-const MIN_LEN: usize = 256;
+pub(crate) const MIN_LEN: usize = 256;
 
 /// Writes `f(i)` into `out[i]`, on rayon's pool or on this thread.
 pub(crate) fn fill<T: Send>(parallel: bool, out: &mut [T], f: impl Fn(usize) -> T + Sync + Send) {
@@ -301,15 +302,22 @@ pub fn force_pass(
     let m = params.models;
     // Implicit methods solve for the pressure after this pass (`pressure::dfsph`).
     let pressure = m.pressure && !params.method.is_implicit();
-    let pass = match (pressure, m.viscosity, m.needs_colour_field()) {
-        (true, true, true) => force_pass_with::<true, true, true>,
-        (true, true, false) => force_pass_with::<true, true, false>,
-        (true, false, true) => force_pass_with::<true, false, true>,
-        (true, false, false) => force_pass_with::<true, false, false>,
-        (false, true, true) => force_pass_with::<false, true, true>,
-        (false, true, false) => force_pass_with::<false, true, false>,
-        (false, false, true) => force_pass_with::<false, false, true>,
-        (false, false, false) => return,
+    // Akinci et al.'s cohesion (`super::tension`) rides along in this pass's pair loop; their
+    // curvature term, which needs every particle's normal first, runs after it.
+    let cohesion = m.surface_tension && params.tension_model == TensionModel::Akinci2013;
+    let pass = match (pressure, m.viscosity, m.needs_colour_field(), cohesion) {
+        (true, true, true, true) => force_pass_with::<true, true, true, true>,
+        (true, true, true, false) => force_pass_with::<true, true, true, false>,
+        (true, true, false, _) => force_pass_with::<true, true, false, false>,
+        (true, false, true, true) => force_pass_with::<true, false, true, true>,
+        (true, false, true, false) => force_pass_with::<true, false, true, false>,
+        (true, false, false, _) => force_pass_with::<true, false, false, false>,
+        (false, true, true, true) => force_pass_with::<false, true, true, true>,
+        (false, true, true, false) => force_pass_with::<false, true, true, false>,
+        (false, true, false, _) => force_pass_with::<false, true, false, false>,
+        (false, false, true, true) => force_pass_with::<false, false, true, true>,
+        (false, false, true, false) => force_pass_with::<false, false, true, false>,
+        (false, false, false, _) => return,
     };
     pass(particles, &input);
 }
@@ -325,7 +333,12 @@ struct ForceInput<'a> {
     velocity_w: &'a [Vec4],
 }
 
-fn force_pass_with<const PRESSURE: bool, const VISCOSITY: bool, const COLOUR: bool>(
+fn force_pass_with<
+    const PRESSURE: bool,
+    const VISCOSITY: bool,
+    const COLOUR: bool,
+    const COHESION: bool,
+>(
     particles: &mut ParticleSet,
     input: &ForceInput,
 ) {
@@ -349,7 +362,11 @@ fn force_pass_with<const PRESSURE: bool, const VISCOSITY: bool, const COLOUR: bo
     let mu = params.viscosity;
     let rho0 = params.rest_density;
     let sigma = params.surface_tension;
-    let apply_tension = params.models.surface_tension;
+    // Akinci et al.'s pair forces replace eq. 19 (`super::tension`); the colour field stays.
+    let apply_tension =
+        params.models.surface_tension && params.tension_model == TensionModel::Muller2003;
+    let cohesion_factor = akinci_coefficient(sigma, rho0, kernels.h) * mass;
+    let two_rho0 = 2.0 * rho0;
     let threshold2 = params.surface_threshold * params.surface_threshold;
     // Below this distance two particles count as coincident (see below).
     let coincident2 = (1e-6 * kernels.h) * (1e-6 * kernels.h);
@@ -364,14 +381,24 @@ fn force_pass_with<const PRESSURE: bool, const VISCOSITY: bool, const COLOUR: bo
         let mut sum_viscosity = Vec3A::ZERO;
         let mut n = Vec3A::ZERO;
         let mut lap = 0.0_f32;
+        let mut sum_cohesion = Vec3A::ZERO;
+        let w_i = velocity_w[i].w;
         for &j in grid.neighbours(i) {
             let j = j as usize;
             let (xj, vj) = (position_pw[j], velocity_w[j]);
             let r = xi - Vec3A::from_vec4(xj);
             let r2 = r.length_squared();
             let w_j = vj.w;
-            if PRESSURE || VISCOSITY {
+            if PRESSURE || VISCOSITY || COHESION {
                 let d = r2.sqrt();
+                if COHESION && r2 > coincident2 && d < kernels.h {
+                    // Akinci et al. 2013, eq. 1 with K_ij = 2ρ0/(ρ_i + ρ_j) = 2ρ0 w_i w_j /
+                    // (w_i + w_j) from the packed w = 1/ρ: Σ_j K_ij C(|r|) r/|r| here (one
+                    // division), times −γ m after the loop (`super::tension`, whose
+                    // reference pass this matches).
+                    let c = kernels.cohesion_inside(d);
+                    sum_cohesion += r * (two_rho0 * w_i * w_j * c / ((w_i + w_j) * d));
+                }
                 if PRESSURE {
                     // Eq. 10 with the spiky gradient (eq. 21), as acceleration:
                     // a_i = −m/(2ρ_i) Σ_j (p_i + p_j)/ρ_j ∇W_spiky(x_i − x_j),
@@ -420,6 +447,9 @@ fn force_pass_with<const PRESSURE: bool, const VISCOSITY: bool, const COLOUR: bo
             // Rigid-body samples as fluid particles of volume V_b moving with their body
             // (eq. 14 with m_j/ρ_j = V_b): μ/ρ_i Σ_b V_b (v_b − v_i) ∇²W_visc. Zero elsewhere.
             a += (wall.viscous_velocity - Vec3::from(vi) * wall.viscous_weight) * (mu * inv_rho_i);
+        }
+        if COHESION {
+            a -= Vec3::from(sum_cohesion) * cohesion_factor;
         }
         let mut out = ForceOut::default();
         if COLOUR {

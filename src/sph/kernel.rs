@@ -34,6 +34,8 @@ pub struct Kernels {
     visc: f32,
     /// 45 / (π h⁶), Laplacian factor of the viscosity kernel.
     visc_lap: f32,
+    /// 32 / (π h⁹), Akinci et al. 2013's cohesion spline (eq. 2).
+    cohesion: f32,
 }
 
 impl Kernels {
@@ -52,6 +54,7 @@ impl Kernels {
             spiky_grad: -45.0 / (PI * h6),
             visc: 15.0 / (2.0 * PI * h3),
             visc_lap: 45.0 / (PI * h6),
+            cohesion: 32.0 / (PI * h9),
         }
     }
 
@@ -151,6 +154,31 @@ impl Kernels {
             return 0.0;
         }
         self.visc_lap * (self.h - r)
+    }
+}
+
+impl Kernels {
+    /// The cohesion spline of Akinci, Akinci & Teschner 2013 (eq. 2), taking `|r|`:
+    /// `C(r) = 32/(π h⁹) · (h − r)³ r³` for `h/2 < r ≤ h`, `· (2 (h − r)³ r³ − h⁶/64)` for
+    /// `0 < r ≤ h/2`, 0 beyond `h` (and at `r = 0`, where the force has no direction).
+    /// Positive (attracting, in their force) from 0.27 h out, negative (repelling) closer in.
+    #[inline(always)]
+    pub fn cohesion(&self, r: f32) -> f32 {
+        if r >= self.h || r <= 0.0 {
+            return 0.0;
+        }
+        self.cohesion_inside(r)
+    }
+
+    /// [`Kernels::cohesion`] for `0 < r < h`, without the support test and branch-free (the
+    /// inner piece is chosen by a select), for pair loops.
+    #[inline(always)]
+    pub fn cohesion_inside(&self, r: f32) -> f32 {
+        let d = self.h - r;
+        let c = d * d * d * r * r * r;
+        let h3 = self.h2 * self.h;
+        let inner = 2.0 * c - h3 * h3 / 64.0;
+        self.cohesion * if 2.0 * r > self.h { c } else { inner }
     }
 }
 

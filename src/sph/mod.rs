@@ -33,6 +33,7 @@ pub mod region;
 pub mod rigid;
 pub mod scenario;
 pub mod step;
+pub mod tension;
 pub mod timestep;
 
 pub use boundary::BoxContainer;
@@ -55,4 +56,5 @@ pub use rigid::{
 pub use step::{
     Solver, StageTimings, StepError, for_each_with_others, step_coupled, validate_inputs,
 };
+pub use tension::TensionModel;
 pub use timestep::{DtChoice, max_dt};

@@ -5,6 +5,7 @@
 //! a [`ParamError`] naming the field, never a panic.
 
 use super::pressure::PressureMethod;
+use super::tension::TensionModel;
 use glam::Vec3;
 use std::fmt;
 
@@ -29,7 +30,8 @@ pub struct Models {
     pub pressure: bool,
     /// Viscosity force, eq. 14.
     pub viscosity: bool,
-    /// Colour-field surface tension, eqs. 15-19 (also marks surface particles).
+    /// Surface tension, [`FluidParams::tension_model`]'s (its colour field also marks surface
+    /// particles).
     pub surface_tension: bool,
     /// Mark surface particles (|n| > l, section 4) even when surface tension is off.
     pub track_surface: bool,
@@ -85,6 +87,9 @@ pub struct FluidParams {
     pub viscosity: f32,
     /// Surface tension coefficient σ of eq. 19 in N/m. Default 0.0728: water against air.
     pub surface_tension: f32,
+    /// Which force σ drives: Müller et al.'s eq. 19 (the default) or Akinci et al. 2013's
+    /// momentum-conserving pair forces ([`super::tension`]).
+    pub tension_model: TensionModel,
     /// Surface threshold l on |n| = |∇c_S| in 1/m (section 4). Default 7.065 (Kelager 2006,
     /// √(ρ0 / 20)); an interior particle has |n| ≈ 0, one on a flat surface ≈ 1/h.
     pub surface_threshold: f32,
@@ -136,6 +141,7 @@ impl FluidParams {
             gas_constant: 400.0,
             viscosity: 2.0,
             surface_tension: 0.0728,
+            tension_model: TensionModel::Muller2003,
             surface_threshold: 7.065,
             clamp_negative_pressure: true,
             gravity: Vec3::new(0.0, -9.81, 0.0),

@@ -12,6 +12,7 @@ use super::grid::NeighbourGrid;
 use super::particles::PermuteScratch;
 use super::pressure::{DfsphState, PbfState, PressureMethod, SolveStats};
 use super::rigid::BoundarySet;
+use super::tension::{TensionModel, akinci_curvature_pass};
 use glam::Vec3;
 use rayon::prelude::*;
 use std::fmt;
@@ -119,6 +120,12 @@ impl Solver {
     /// The rigid bodies for the next step: clear and add them before its density stage.
     pub fn bodies_mut(&mut self) -> &mut BoundarySet {
         &mut self.bodies
+    }
+
+    /// The packed per-particle data the last density pass left for the force passes.
+    #[cfg(test)]
+    pub(crate) fn passes(&self) -> &PassScratch {
+        &self.passes
     }
 
     /// Zeroes the summed timings.
@@ -243,6 +250,16 @@ impl Solver {
                 &params,
                 &self.passes,
             );
+            if models.surface_tension && params.tension_model == TensionModel::Akinci2013 {
+                akinci_curvature_pass(
+                    &mut fluid.particles,
+                    &self.grid,
+                    &kernels,
+                    mass,
+                    &params,
+                    &self.passes,
+                );
+            }
             let others: Vec<FluidNeighbour> =
                 others.iter().filter(|o| o.has_density).copied().collect();
             coupling_force_pass(

@@ -61,9 +61,10 @@ fn fluid_momentum(app: &mut App) -> Vec3 {
 /// samples' pressure and viscosity (and the safety net), and rapier takes the opposite from
 /// the fluid's impulses: the total must stay what the ball brought, within 1 % of it (it
 /// stays within 0.05 %), while no particle touches the box's walls (they would take momentum
-/// too). Without surface tension: eq. 19 of Müller et al. is no pair force, and the splashed
-/// water's own tension drifts 3-4 % of the ball's momentum with any solver (the bodies'
-/// share of the colour field accounts for a fifth of that; docs/benchmarks.md).
+/// too). Each solver runs without surface tension and with Akinci et al. 2013's pair forces
+/// (σ = 0.5 N/m, seven times water's, so that the tension matters at 2 cm). Müller et al.'s
+/// eq. 19 is no pair force: with it the splashed water's own tension drifts 3-4 % of the
+/// ball's momentum with any solver (docs/benchmarks.md), so it is not run here.
 #[test]
 fn a_splash_conserves_the_momentum_of_fluid_and_body_for_every_solver() {
     let text = "Scene(container: (min: (0, 0, 0), max: (0.8, 0.8, 0.8)), gravity: (0, 0, 0),
@@ -71,51 +72,65 @@ fn a_splash_conserves_the_momentum_of_fluid_and_body_for_every_solver() {
         bodies: [(name: \"ball\", shape: Ball(radius: 0.04), density: 800,
                   position: (0.4, 0.41, 0.2), linear_velocity: (0, 0, 1.5))])";
     let mut failures = Vec::new();
-    for (name, overrides) in SOLVERS {
-        let mut o: Vec<&str> = overrides.to_vec();
-        o.push("solver.models.surface_tension=false");
-        let mut app = app(text, &o);
-        // The first ticks give rapier the ball's mass; the ball is still 5 cm from the water.
-        app.update();
-        app.update();
-        let (_, _, v0, m) = bodies(&mut app)[0].clone();
-        let p0 = m * v0 + fluid_momentum(&mut app);
-        let brought = (m * v0).length();
-        let mut worst = 0.0_f32;
-        let mut gave = 0.0_f32;
-        for k in 0..(0.3 / TICK).round() as usize {
+    let tensions: [(&str, &[&str]); 2] = [
+        ("no tension", &["solver.models.surface_tension=false"]),
+        (
+            "Akinci2013",
+            &[
+                "solver.surface_tension_model=Akinci2013",
+                "solver.surface_tension=0.5",
+            ],
+        ),
+    ];
+    for (solver, overrides) in SOLVERS {
+        for (tension, extra) in tensions {
+            let name = format!("{solver}, {tension}");
+            let mut o: Vec<&str> = overrides.to_vec();
+            o.extend_from_slice(extra);
+            let mut app = app(text, &o);
+            // The first ticks give rapier the ball's mass; the ball is still 5 cm from the water.
             app.update();
-            let (_, _, v, _) = bodies(&mut app)[0].clone();
-            let pf = fluid_momentum(&mut app);
-            let p = m * v + pf;
-            worst = worst.max((p - p0).length() / brought);
-            gave = gave.max(pf.z / brought);
-            let f = fluid(&mut app);
-            let h = f.kernels().h;
-            let near_wall = f
-                .particles
-                .position
-                .iter()
-                .any(|x| x.min_element() < h || x.max_element() > 0.8 - h);
+            app.update();
+            let (_, _, v0, m) = bodies(&mut app)[0].clone();
+            let p0 = m * v0 + fluid_momentum(&mut app);
+            let brought = (m * v0).length();
+            let mut worst = 0.0_f32;
+            let mut gave = 0.0_f32;
+            for k in 0..(0.3 / TICK).round() as usize {
+                app.update();
+                let (_, _, v, _) = bodies(&mut app)[0].clone();
+                let pf = fluid_momentum(&mut app);
+                let p = m * v + pf;
+                worst = worst.max((p - p0).length() / brought);
+                gave = gave.max(pf.z / brought);
+                let f = fluid(&mut app);
+                let h = f.kernels().h;
+                let near_wall = f
+                    .particles
+                    .position
+                    .iter()
+                    .any(|x| x.min_element() < h || x.max_element() > 0.8 - h);
+                assert!(
+                    !near_wall,
+                    "{name}, tick {k}: a particle came within h of the box, which the test \
+                     cannot tell from a momentum leak"
+                );
+            }
+            // The splash happened: the water took a good part of the ball's momentum.
             assert!(
-                !near_wall,
-                "{name}, tick {k}: a particle came within h of the box, which the test cannot \
-                 tell from a momentum leak"
+                gave > 0.3,
+                "{name}: the water took only {:.0} % of the ball's momentum: no splash",
+                100.0 * gave
             );
-        }
-        // The splash happened: the water took a good part of the ball's momentum.
-        assert!(
-            gave > 0.3,
-            "{name}: the water took only {:.0} % of the ball's momentum: no splash",
-            100.0 * gave
-        );
-        println!(
-            "{name}: worst momentum imbalance {:.3} % of the ball's {brought:.4} kg m/s, water took {:.0} %",
-            100.0 * worst,
-            100.0 * gave
-        );
-        if worst > 0.01 {
-            failures.push(format!("{name}: {:.2} %", 100.0 * worst));
+            println!(
+                "{name}: worst momentum imbalance {:.3} % of the ball's {brought:.4} kg m/s, \
+                 water took {:.0} %",
+                100.0 * worst,
+                100.0 * gave
+            );
+            if worst > 0.01 {
+                failures.push(format!("{name}: {:.2} %", 100.0 * worst));
+            }
         }
     }
     assert!(

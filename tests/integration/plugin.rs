@@ -609,54 +609,76 @@ fn every_play_scene_runs_a_simulated_second_healthy() {
     }
 }
 
-/// The droplet scene (issue 11): in zero gravity, surface tension (the colour field's
-/// curvature, Müller et al. 2003, eqs. 15-19) pulls a cube of water into a ball: the farthest
-/// particle from the centre comes in from the cube's corner (√3 × half its edge) to within
-/// 15 % of the radius of a ball of the same volume, and stays there while it wobbles. The
-/// colour-field force is not pairwise symmetric, so the drop drifts a little; less than 2 cm
-/// in 2 s.
+/// The droplet scene (issue 11): in zero gravity, surface tension pulls a cube of water into
+/// a ball: the farthest particle from the centre comes in from the cube's corner (√3 × half
+/// its edge) to within 15 % of the radius of a ball of the same volume, and stays there while
+/// it wobbles, with either tension model at the scene's σ = 2 N/m. Akinci et al. 2013's pair
+/// forces (the scene's) keep the drop's momentum: it stays where it was to a millimetre and
+/// its mean velocity under 0.1 mm/s. Müller et al.'s eq. 19 (the colour field's curvature,
+/// eqs. 15-19) is not pairwise symmetric, so the drop drifts: less than 2 cm in 2 s.
 #[test]
 fn the_zero_gravity_droplet_pulls_itself_round() {
-    let s = scene::load_file(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/droplet.ron"),
-        &[],
-    )
-    .unwrap();
-    let spacing = s.solver.spacing;
-    let mut app = headless::app(&s, TICK).unwrap();
-    app.update();
-    let shape = |app: &mut App| {
-        let all = state(app);
-        let n = all.len() as f32;
-        let c = all.iter().map(|e| e.2).sum::<Vec3>() / n;
-        let r_max = all.iter().map(|e| (e.2 - c).length()).fold(0.0, f32::max);
-        (c, r_max, all.len())
-    };
-    let (c0, r0, n) = shape(&mut app);
-    // Particle centres of a ball of n particles' volume reach half a spacing inside it.
-    let ball = (3.0 * n as f32 / (4.0 * std::f32::consts::PI)).cbrt() * spacing - 0.5 * spacing;
-    assert!(
-        r0 > 1.3 * ball,
-        "the cube's corner {r0} m, the ball's {ball} m"
-    );
-    let mut worst: f32 = 0.0;
-    for tick in 1..=120 {
+    for (model, drift) in [("Akinci2013", 0.001), ("Muller2003", 0.02)] {
+        let s = scene::load_file(
+            &Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/droplet.ron"),
+            &[format!("solver.surface_tension_model={model}")],
+        )
+        .unwrap();
+        let spacing = s.solver.spacing;
+        let mut app = headless::app(&s, TICK).unwrap();
         app.update();
-        if tick >= 30 {
-            worst = worst.max(shape(&mut app).1);
+        let shape = |app: &mut App| {
+            let all = state(app);
+            let n = all.len() as f32;
+            let c = all.iter().map(|e| e.2).sum::<Vec3>() / n;
+            let v = all.iter().map(|e| e.3).sum::<Vec3>() / n;
+            let r_max = all.iter().map(|e| (e.2 - c).length()).fold(0.0, f32::max);
+            (c, r_max, all.len(), v)
+        };
+        let (c0, r0, n, _) = shape(&mut app);
+        // Particle centres of a ball of n particles' volume reach half a spacing inside it.
+        let ball = (3.0 * n as f32 / (4.0 * std::f32::consts::PI)).cbrt() * spacing - 0.5 * spacing;
+        assert!(
+            r0 > 1.3 * ball,
+            "the cube's corner {r0} m, the ball's {ball} m"
+        );
+        let mut worst: f32 = 0.0;
+        let mut fastest: f32 = 0.0;
+        for tick in 1..=120 {
+            app.update();
+            let (_, r, _, v) = shape(&mut app);
+            fastest = fastest.max(v.length());
+            if tick >= 30 {
+                worst = worst.max(r);
+            }
+        }
+        let (c, _, _, _) = shape(&mut app);
+        println!(
+            "{model}: farthest particle {:.3} × the ball's radius from 0.5 s on, drift {:.2} mm, \
+             mean velocity up to {:.3} mm/s",
+            worst / ball,
+            1000.0 * (c - c0).length(),
+            1000.0 * fastest
+        );
+        assert!(
+            worst < 1.15 * ball,
+            "{model}: from 0.5 s to 2 s the farthest particle is {worst:.4} m from the centre, \
+             more than 15 % beyond a ball's {ball:.4} m (the cube's corner was at {r0:.4} m)"
+        );
+        assert!(
+            (c - c0).length() < drift,
+            "{model}: the drop drifted {:.4} m in 2 s (at most {drift} m)",
+            (c - c0).length()
+        );
+        if model == "Akinci2013" {
+            assert!(
+                fastest < 1e-4,
+                "{model}: the drop's mean velocity reached {:.3} mm/s: its tension is not \
+                 pairwise",
+                1000.0 * fastest
+            );
         }
     }
-    let (c, _, _) = shape(&mut app);
-    assert!(
-        worst < 1.15 * ball,
-        "from 0.5 s to 2 s the farthest particle is {worst:.4} m from the centre, more than \
-         15 % beyond a ball's {ball:.4} m (the cube's corner was at {r0:.4} m)"
-    );
-    assert!(
-        (c - c0).length() < 0.02,
-        "the drop drifted {:.4} m in 2 s",
-        (c - c0).length()
-    );
 }
 
 #[test]
