@@ -408,8 +408,15 @@ fn water_stays_in_a_sealed_mesh_tank_with_walls_half_a_spacing_thick() {
     }
 }
 
+/// A fixed glass through its density map gives the water what its samples give it: the first
+/// step's densities particle by particle within 0.05 % of ρ0, and over the settling that
+/// follows (0.2-1 s, four poses) the mean density within 1 % and the centre of mass within
+/// 3 mm.
 #[test]
 fn a_still_glass_gives_the_water_the_same_densities_through_its_map_as_through_its_samples() {
+    // Steps (of 1 ms) the later means are taken over: 0.2-1 s, the settling's sloshing
+    // averaged out.
+    const WINDOW: usize = 800;
     let params = FluidParams::water();
     let s = params.spacing;
     let (r_in, wall) = (0.07, s);
@@ -459,10 +466,12 @@ fn a_still_glass_gives_the_water_the_same_densities_through_its_map_as_through_i
                 by_id.sort_by_key(|(id, _)| *id);
                 first = by_id.into_iter().map(|(_, rho)| rho).collect();
             }
-            if k + 100 >= steps {
+            // The means over the run's last `window` steps.
+            let window = steps.min(WINDOW) as f32;
+            if k + WINDOW >= steps {
                 let n = fluid.len() as f32;
-                mean += fluid.particles.density.iter().sum::<f32>() / n / 100.0;
-                com += fluid.particles.position.iter().copied().sum::<Vec3>() / n / 100.0;
+                mean += fluid.particles.density.iter().sum::<f32>() / n / window;
+                com += fluid.particles.position.iter().copied().sum::<Vec3>() / n / window;
             }
         }
         (first, mean, com)
@@ -480,20 +489,39 @@ fn a_still_glass_gives_the_water_the_same_densities_through_its_map_as_through_i
         "first step: a particle's density differs by {:.3} % of ρ0 between map and samples",
         100.0 * worst
     );
-    let (_, mean_map, com_map) = run(false, 400, 0.0);
-    let (_, mean_samples, com_samples) = run(true, 400, 0.0);
+    // After the first step the two paths part like any two runs of a settling flow: a pose
+    // 1 µm off moved one run's mean density over 0.3-0.4 s by up to 2 % of ρ0 (measured:
+    // 900-921 kg/m³ for either path; over 0.9-1 s, 883-915). So the later comparison is of
+    // means over 0.2-1 s (the sloshing averaged out: single runs 897-908) and over four poses
+    // a few µm apart, each path's own ensemble (measured: 903.0 and 905.0, 0.7 mm apart).
+    let offsets = [0.0, 1e-6, 2e-6, 1e-5];
+    let ensemble = |sampled: bool| {
+        let (mut mean, mut com, mut lo, mut hi) = (0.0, Vec3::ZERO, f32::MAX, f32::MIN);
+        for off in offsets {
+            let (_, m, c) = run(sampled, 1000, off);
+            (lo, hi) = (lo.min(m), hi.max(m));
+            mean += m / offsets.len() as f32;
+            com += c / offsets.len() as f32;
+        }
+        (mean, com, lo, hi)
+    };
+    let (mean_map, com_map, lo_map, hi_map) = ensemble(false);
+    let (mean_samples, com_samples, lo_samples, hi_samples) = ensemble(true);
     eprintln!(
-        "glass: first-step density ≤ {:.3} % apart; mean ρ over 0.3-0.4 s {mean_map:.2} (map) vs {mean_samples:.2} (samples), centre of mass {:.2} mm apart",
+        "glass: first-step density ≤ {:.3} % apart; mean ρ over 0.2-1 s {mean_map:.2} (map, \
+         single runs {lo_map:.1}-{hi_map:.1}) vs {mean_samples:.2} (samples, \
+         {lo_samples:.1}-{hi_samples:.1}), centre of mass {:.2} mm apart",
         100.0 * worst,
         1e3 * (com_map - com_samples).length()
     );
     assert!(
-        (mean_map - mean_samples).abs() / rho0 < 5e-3,
-        "over 0.3-0.4 s: mean density {mean_map:.2} through the map, {mean_samples:.2} through the samples"
+        (mean_map - mean_samples).abs() / rho0 < 1e-2,
+        "over 0.2-1 s, four poses: mean density {mean_map:.2} through the map, \
+         {mean_samples:.2} through the samples"
     );
     assert!(
         (com_map - com_samples).length() < 3e-3,
-        "over 0.3-0.4 s: the water's centre of mass is {:.2} mm off between map and samples",
+        "over 0.2-1 s, four poses: the water's centre of mass is {:.2} mm off between map and samples",
         1e3 * (com_map - com_samples).length()
     );
 }

@@ -341,6 +341,15 @@ fn extremes_with_cfl(name: &str, base: FluidParams) {
             true,
             0.3,
         ),
+        (
+            "surface tension × 100 as Akinci 2013's pair forces",
+            |p| {
+                p.surface_tension *= 100.0;
+                p.tension_model = tidepool::sph::TensionModel::Akinci2013;
+            },
+            true,
+            0.3,
+        ),
         ("gravity 0", |p| p.gravity = Vec3::ZERO, true, 0.3),
         ("gravity × 50", |p| p.gravity *= 50.0, false, 0.1),
         (

@@ -27,9 +27,13 @@ pub const NODES_PER_H: f32 = 8.0;
 /// gradient within 7 %; h/4 gave 13 %).
 pub const MIN_NODES_PER_H: f32 = 5.0;
 
-/// The most nodes a map may have (28 bytes each, the node and its distance: 56 MB): a larger
+/// The most nodes a map may have (25 bytes each, the node and its distance: 50 MB): a larger
 /// still collider gets coarser nodes, and beyond [`MIN_NODES_PER_H`] keeps its samples.
 pub const MAX_NODES: usize = 2_000_000;
+
+/// The distance byte of a node with no sample within h (its terms are all zero) and, for a
+/// mesh's map, no surface within h either.
+const FAR: u8 = 255;
 
 /// One node: `D`, `∇D` (3), `∇²D`, `Σ V_b ∇²W_visc` (its distance is in
 /// [`BoundaryMap`]'s own array).
@@ -44,11 +48,15 @@ pub struct BoundaryMap {
     dims: [usize; 3],
     nodes: Vec<Node>,
     /// Each node's distance to the nearest sample or (see [`BoundaryMap::with_surface`]) to the
-    /// surface, at most h, in an array of its own: the safety net reads only these, for every
-    /// particle near the collider, and as a node's seventh float it fetched seven times the
-    /// memory (measured: the mesh glass's integrate stage, which the net is most of, 211-229 →
-    /// 136-138 ns a particle-step under Müller's method).
-    distance: Vec<f32>,
+    /// surface, in an array of its own and one byte a node ([`FAR`], or a lower bound in
+    /// steps of h/254, see [`BoundaryMap::decode`]): the safety net reads only these, for
+    /// every particle near the collider, and the density stage reads them first to skip the
+    /// nodes where nothing is near. As a node's seventh float it fetched seven times the
+    /// memory (measured: the mesh glass's integrate stage, which the net is most of, 211-229
+    /// → 136-138 ns a particle-step under Müller's method), as a float of its own four times.
+    distance: Vec<u8>,
+    /// h / 254: the step of the quantised distances.
+    distance_step: f32,
     /// How far a point of the surface may lie from the tabulated distance's feature: the
     /// sample spacing when the nodes hold the nearest sample's distance, 0 for the surface's.
     surface_gap: f32,
@@ -137,7 +145,8 @@ impl BoundaryMap {
         let mut grid = NeighbourGrid::new();
         grid.build_cells(points, h, true);
         let mut nodes = vec![[0.0; 6]; count];
-        let mut distance = vec![0.0; count];
+        let mut distance = vec![0u8; count];
+        let distance_step = h / 254.0;
         nodes
             .par_chunks_mut(dims[0])
             .zip(distance.par_chunks_mut(dims[0]))
@@ -157,7 +166,7 @@ impl BoundaryMap {
                         t.density_laplacian,
                         t.viscous_weight,
                     ];
-                    *d = nearest.sqrt();
+                    *d = quantise(nearest.sqrt(), h, distance_step);
                 }
             });
         Some(Self {
@@ -167,6 +176,7 @@ impl BoundaryMap {
             dims,
             nodes,
             distance,
+            distance_step,
             surface_gap: 0.0,
         })
     }
@@ -175,7 +185,7 @@ impl BoundaryMap {
     /// a triangle mesh's closest-point query), in place of the nearest sample's.
     pub fn with_surface(mut self, h: f32, distance: impl Fn(Vec3) -> f32 + Sync) -> Self {
         let [nx, ny, _] = self.dims;
-        let (origin, cell) = (self.origin, self.cell);
+        let (origin, cell, step) = (self.origin, self.cell, self.distance_step);
         self.distance
             .par_chunks_mut(nx)
             .enumerate()
@@ -183,7 +193,9 @@ impl BoundaryMap {
                 let (j, k) = (row % ny, row / ny);
                 for (i, d) in out.iter_mut().enumerate() {
                     let p = origin + Vec3::new(i as f32, j as f32, k as f32) * cell;
-                    *d = distance(p).min(h);
+                    let q = quantise(distance(p), h, step);
+                    // FAR only where both the samples (the terms) and the surface are far.
+                    *d = if *d == FAR { q } else { q.min(FAR - 1) };
                 }
             });
         self.surface_gap = 0.0;
@@ -203,6 +215,13 @@ impl BoundaryMap {
     #[inline]
     pub fn surface_distance_at_least(&self, local: Vec3) -> f32 {
         self.sample_distance_at_least(local) - self.surface_gap
+    }
+
+    /// A stored distance byte as metres: a lower bound of the node's distance.
+    #[inline(always)]
+    fn decode(&self, q: u8) -> f32 {
+        // FAR: at least h = 254 steps.
+        q.min(FAR - 1) as f32 * self.distance_step
     }
 
     /// The node spacing in metres.
@@ -232,7 +251,7 @@ impl BoundaryMap {
         }
         let t = f - Vec3::new(i as f32, j as f32, k as f32);
         let at = |di: usize, dj: usize, dk: usize| {
-            self.distance[(i + di) + nx * ((j + dj) + ny * (k + dk))]
+            self.decode(self.distance[(i + di) + nx * ((j + dj) + ny * (k + dk))])
         };
         let lerp = |a: f32, b: f32, w: f32| a + (b - a) * w;
         let x00 = lerp(at(0, 0, 0), at(1, 0, 0), t.x);
@@ -253,6 +272,22 @@ impl BoundaryMap {
         }
         let (i, j, k) = (f.x as usize, f.y as usize, f.z as usize);
         if i + 1 >= nx || j + 1 >= ny || k + 1 >= nz {
+            return MapTerms::default();
+        }
+        // Nothing within h of any corner: every corner's terms are zero, and so is the
+        // interpolation (one byte a corner read instead of 24).
+        let far = |di: usize, dj: usize, dk: usize| {
+            self.distance[(i + di) + nx * ((j + dj) + ny * (k + dk))] == FAR
+        };
+        if far(0, 0, 0)
+            && far(1, 0, 0)
+            && far(0, 1, 0)
+            && far(1, 1, 0)
+            && far(0, 0, 1)
+            && far(1, 0, 1)
+            && far(0, 1, 1)
+            && far(1, 1, 1)
+        {
             return MapTerms::default();
         }
         let t = f - Vec3::new(i as f32, j as f32, k as f32);
@@ -277,6 +312,17 @@ impl BoundaryMap {
             density_laplacian: out[4],
             viscous_weight: out[5],
         }
+    }
+}
+
+/// A distance `d` as a byte: [`FAR`] from h on, else `d` rounded down to a step (at most
+/// 254 steps = h, so the byte decodes to a lower bound of `d`).
+fn quantise(d: f32, h: f32, step: f32) -> u8 {
+    if d >= h {
+        FAR
+    } else {
+        // Shaved by a millionth, so that the division's rounding never rounds up past d.
+        ((d / step * (1.0 - 1e-6)).floor().max(0.0) as u32).min(FAR as u32 - 1) as u8
     }
 }
 

@@ -14,7 +14,12 @@ pub struct MeshQuery {
     face_normal: Vec<Vec3>,
     edge_normal: HashMap<(u32, u32), Vec3>,
     vertex_normal: Vec<Vec3>,
+    /// Each triangle's bounding sphere (centroid, radius): with its plane, a lower bound of
+    /// its distance that lets a query skip the exact test.
+    bound: Vec<(Vec3, f32)>,
     cell: f32,
+    /// Per cell, the triangles within reach, nearest to the cell's centre first (so that the
+    /// best found early prunes the rest).
     cells: HashMap<[i32; 3], Vec<u32>>,
 }
 
@@ -25,12 +30,19 @@ impl MeshQuery {
         let mut face_normal = Vec::with_capacity(triangles.len());
         let mut edge_normal: HashMap<(u32, u32), Vec3> = HashMap::new();
         let mut vertex_normal = vec![Vec3::ZERO; vertices.len()];
-        let mut cells: HashMap<[i32; 3], Vec<u32>> = HashMap::new();
+        let mut reached: HashMap<[i32; 3], Vec<(f32, u32)>> = HashMap::new();
+        let mut bound = Vec::with_capacity(triangles.len());
         let key = |p: Vec3| (p / cell).floor().as_ivec3().to_array();
         for (t, tri) in triangles.iter().enumerate() {
             let [a, b, c] = tri.map(|i| vertices[i as usize]);
             let n = (b - a).cross(c - a).normalize_or_zero();
             face_normal.push(n);
+            let centroid = (a + b + c) / 3.0;
+            let radius = [a, b, c]
+                .iter()
+                .map(|v| (*v - centroid).length())
+                .fold(0.0, f32::max);
+            bound.push((centroid, radius));
             for k in 0..3 {
                 let (i, j, l) = (tri[k], tri[(k + 1) % 3], tri[(k + 2) % 3]);
                 *edge_normal.entry((i.min(j), i.max(j))).or_default() += n;
@@ -60,19 +72,28 @@ impl MeshQuery {
                     for x in lo[0]..=hi[0] {
                         let centre = (Vec3::new(x as f32, y as f32, z as f32) + 0.5) * cell;
                         let (q, _) = closest_on_triangle(centre, a, b, c);
-                        if (q - centre).length_squared() <= reach * reach {
-                            cells.entry([x, y, z]).or_default().push(t as u32);
+                        let d2 = (q - centre).length_squared();
+                        if d2 <= reach * reach {
+                            reached.entry([x, y, z]).or_default().push((d2, t as u32));
                         }
                     }
                 }
             }
         }
+        let cells = reached
+            .into_iter()
+            .map(|(k, mut list)| {
+                list.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+                (k, list.into_iter().map(|(_, t)| t).collect())
+            })
+            .collect();
         Self {
             vertices: vertices.to_vec(),
             triangles: triangles.to_vec(),
             face_normal,
             edge_normal,
             vertex_normal,
+            bound,
             cell,
             cells,
         }
@@ -106,6 +127,9 @@ impl MeshQuery {
             if n == Vec3::ZERO || (from - a).dot(n) < -tolerance {
                 continue;
             }
+            if best.is_some_and(|(b2, _, _)| b2 <= self.lower_bound2(t, p, a, n)) {
+                continue;
+            }
             let (q, feature) = closest_on_triangle(p, a, b, c);
             let d2 = (p - q).length_squared();
             if best.is_some_and(|(b2, _, _)| b2 <= d2) {
@@ -124,19 +148,38 @@ impl MeshQuery {
         best.map(|(_, q, n)| (q, n))
     }
 
+    /// A lower bound of the squared distance from `p` to triangle `t` (vertex `a`, normal
+    /// `n`): the larger of its plane's distance and its bounding sphere's.
+    #[inline]
+    fn lower_bound2(&self, t: u32, p: Vec3, a: Vec3, n: Vec3) -> f32 {
+        let (centre, radius) = self.bound[t as usize];
+        let plane = (p - a).dot(n).abs();
+        let sphere = ((p - centre).length() - radius).max(0.0);
+        let d = plane.max(sphere);
+        d * d
+    }
+
     /// The distance from `p` to the nearest triangle within the cell size, `None` if there is
     /// none (then it is farther than the cell size).
     pub fn distance(&self, p: Vec3) -> Option<f32> {
         let list = self
             .cells
             .get(&(p / self.cell).floor().as_ivec3().to_array())?;
-        list.iter()
-            .map(|&t| {
-                let [a, b, c] = self.triangles[t as usize].map(|i| self.vertices[i as usize]);
-                (p - closest_on_triangle(p, a, b, c).0).length_squared()
-            })
-            .reduce(f32::min)
-            .map(f32::sqrt)
+        let mut best: Option<f32> = None;
+        for &t in list {
+            let tri = self.triangles[t as usize];
+            let a = self.vertices[tri[0] as usize];
+            let n = self.face_normal[t as usize];
+            if best.is_some_and(|b2| b2 <= self.lower_bound2(t, p, a, n)) {
+                continue;
+            }
+            let [b, c] = [tri[1], tri[2]].map(|i| self.vertices[i as usize]);
+            let d2 = (p - closest_on_triangle(p, a, b, c).0).length_squared();
+            if best.is_none_or(|b2| d2 < b2) {
+                best = Some(d2);
+            }
+        }
+        best.map(f32::sqrt)
     }
 
     /// The distance from `p` to the nearest triangle by testing every one (the reference of
