@@ -135,15 +135,43 @@ impl MeshQuery {
             if best.is_some_and(|(b2, _, _)| b2 <= d2) {
                 continue;
             }
-            let pseudo = match feature {
-                Feature::Face => n,
-                Feature::Edge(k) => {
-                    let (i, j) = (tri[k], tri[(k + 1) % 3]);
-                    self.edge_normal[&(i.min(j), i.max(j))]
-                }
-                Feature::Vertex(k) => self.vertex_normal[tri[k] as usize],
-            };
-            best = Some((d2, q, pseudo.normalize_or(n)));
+            best = Some((d2, q, self.pseudo_normal(t, feature)));
+        }
+        best.map(|(_, q, n)| (q, n))
+    }
+
+    /// The angle-weighted pseudo-normal of triangle `t`'s closest `feature`, unit length.
+    fn pseudo_normal(&self, t: u32, feature: Feature) -> Vec3 {
+        let tri = self.triangles[t as usize];
+        let n = self.face_normal[t as usize];
+        let pseudo = match feature {
+            Feature::Face => n,
+            Feature::Edge(k) => {
+                let (i, j) = (tri[k], tri[(k + 1) % 3]);
+                self.edge_normal[&(i.min(j), i.max(j))]
+            }
+            Feature::Vertex(k) => self.vertex_normal[tri[k] as usize],
+        };
+        pseudo.normalize_or(n)
+    }
+
+    /// [`MeshQuery::closest_within`] by testing every triangle within the cell size in index
+    /// order, without the cells' order or the pruning (its reference, for tests).
+    #[cfg(test)]
+    fn closest_within_brute_force(&self, p: Vec3, from: Vec3, slack: f32) -> Option<(Vec3, Vec3)> {
+        let tolerance = slack * self.cell;
+        let mut best: Option<(f32, Vec3, Vec3)> = None;
+        for (t, tri) in self.triangles.iter().enumerate() {
+            let [a, b, c] = tri.map(|i| self.vertices[i as usize]);
+            let n = self.face_normal[t];
+            if n == Vec3::ZERO || (from - a).dot(n) < -tolerance {
+                continue;
+            }
+            let (q, feature) = closest_on_triangle(p, a, b, c);
+            let d2 = (p - q).length_squared();
+            if d2 <= self.cell * self.cell && best.is_none_or(|(b2, _, _)| d2 < b2) {
+                best = Some((d2, q, self.pseudo_normal(t as u32, feature)));
+            }
         }
         best.map(|(_, q, n)| (q, n))
     }
@@ -296,5 +324,56 @@ mod tests {
             within > 5000 && beyond > 1000,
             "{within} within h, {beyond} beyond"
         );
+    }
+
+    /// The safety net's query (cells nearest first, triangles pruned by plane and bounding
+    /// sphere) finds what testing every triangle finds, at 20 000 points around a glass, each
+    /// judged from a point a little off it (as a particle's last position is): a point as
+    /// near within 1e-6 m wherever the reference finds one within the cell size, and the
+    /// same point and pseudo-normal but where two features tie (adjacent facets of the
+    /// 48-sided wall, equally near to rounding: at most 0.1 % of the points).
+    #[test]
+    fn the_pruned_closest_point_query_agrees_with_a_search_of_all() {
+        let h = 0.04;
+        let shape = crate::sph::rigid::Shape::glass(0.12, 0.2, 0.02, 48).unwrap();
+        let crate::sph::rigid::Shape::TriMesh {
+            vertices,
+            triangles,
+        } = &shape
+        else {
+            panic!("the glass is a triangle mesh");
+        };
+        let query = MeshQuery::new(vertices, triangles, h);
+        let (lo, hi) = (Vec3::new(-0.16, -0.04, -0.16), Vec3::new(0.16, 0.24, 0.16));
+        let mut seed = 11u32;
+        let mut rand = || {
+            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (seed >> 8) as f32 / (1u32 << 24) as f32
+        };
+        let (mut found, mut apart) = (0, 0);
+        for _ in 0..20_000 {
+            let p = lo + Vec3::new(rand(), rand(), rand()) * (hi - lo);
+            let from = p + (Vec3::new(rand(), rand(), rand()) - 0.5) * 0.004;
+            let fast = query.closest_within(p, from, 0.01);
+            let Some((q, n)) = query.closest_within_brute_force(p, from, 0.01) else {
+                continue;
+            };
+            let (qf, nf) = fast.unwrap_or_else(|| panic!("at {p}: none found, the reference {q}"));
+            let (df, d) = ((qf - p).length(), (q - p).length());
+            assert!(
+                (df - d).abs() < 1e-6,
+                "at {p} from {from}: {qf} ({df} m) pruned, {q} ({d} m) by all"
+            );
+            found += 1;
+            if (qf - q).length() > 1e-6 || (nf - n).length() > 1e-4 {
+                apart += 1;
+            }
+        }
+        assert!(found > 5000, "{found} points with a triangle within h");
+        assert!(
+            apart * 1000 <= found,
+            "{apart} of {found} points or normals differ (more than ties can explain)"
+        );
+        println!("{apart} of {found} points or normals at a tie");
     }
 }
