@@ -274,13 +274,12 @@ fn closest_on_triangle(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> (Vec3, Feature) {
 mod tests {
     use super::*;
 
-    /// The bucketed query finds what testing every triangle finds: the distance from 20 000
-    /// points in and around a mesh glass (a floor fan of 48 slivers, walls 2 cm thick)
-    /// within 1e-6 m wherever a triangle is within the cell size, and nothing nearer than
-    /// that elsewhere.
-    #[test]
-    fn the_bucketed_query_finds_the_nearest_triangle_as_a_search_of_all_does() {
-        let h = 0.04;
+    /// The cell size (h) of the test queries.
+    const H: f32 = 0.04;
+
+    /// A mesh glass (a floor fan of 48 slivers, walls 2 cm thick), its query with cell `h`,
+    /// and its bounds grown by 1.5 h.
+    fn glass_query(h: f32) -> (MeshQuery, Vec3, Vec3) {
         let shape = crate::sph::rigid::Shape::glass(0.12, 0.2, 0.02, 48).unwrap();
         let crate::sph::rigid::Shape::TriMesh {
             vertices,
@@ -289,18 +288,32 @@ mod tests {
         else {
             panic!("the glass is a triangle mesh");
         };
-        let query = MeshQuery::new(vertices, triangles, h);
         let (lo, hi) = vertices
             .iter()
             .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), v| {
                 (lo.min(*v), hi.max(*v))
             });
-        let (lo, hi) = (lo - Vec3::splat(1.5 * h), hi + Vec3::splat(1.5 * h));
-        let mut seed = 7u32;
-        let mut rand = || {
+        let grow = Vec3::splat(1.5 * h);
+        (MeshQuery::new(vertices, triangles, h), lo - grow, hi + grow)
+    }
+
+    /// A fixed pseudo-random sequence in [0, 1) (a linear congruential generator).
+    fn uniform(mut seed: u32) -> impl FnMut() -> f32 {
+        move || {
             seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
             (seed >> 8) as f32 / (1u32 << 24) as f32
-        };
+        }
+    }
+
+    /// The bucketed query finds what testing every triangle finds: the distance from 20 000
+    /// points in and around a mesh glass (a floor fan of 48 slivers, walls 2 cm thick)
+    /// within 1e-6 m wherever a triangle is within the cell size, and nothing nearer than
+    /// that elsewhere.
+    #[test]
+    fn the_bucketed_query_finds_the_nearest_triangle_as_a_search_of_all_does() {
+        let (query, lo, hi) = glass_query(H);
+        let h = H;
+        let mut rand = uniform(7);
         let (mut within, mut beyond) = (0, 0);
         for _ in 0..20_000 {
             let p = lo + Vec3::new(rand(), rand(), rand()) * (hi - lo);
@@ -334,22 +347,8 @@ mod tests {
     /// 48-sided wall, equally near to rounding: at most 0.1 % of the points).
     #[test]
     fn the_pruned_closest_point_query_agrees_with_a_search_of_all() {
-        let h = 0.04;
-        let shape = crate::sph::rigid::Shape::glass(0.12, 0.2, 0.02, 48).unwrap();
-        let crate::sph::rigid::Shape::TriMesh {
-            vertices,
-            triangles,
-        } = &shape
-        else {
-            panic!("the glass is a triangle mesh");
-        };
-        let query = MeshQuery::new(vertices, triangles, h);
-        let (lo, hi) = (Vec3::new(-0.16, -0.04, -0.16), Vec3::new(0.16, 0.24, 0.16));
-        let mut seed = 11u32;
-        let mut rand = || {
-            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
-            (seed >> 8) as f32 / (1u32 << 24) as f32
-        };
+        let (query, lo, hi) = glass_query(H);
+        let mut rand = uniform(11);
         let (mut found, mut apart) = (0, 0);
         for _ in 0..20_000 {
             let p = lo + Vec3::new(rand(), rand(), rand()) * (hi - lo);
