@@ -16,7 +16,7 @@ use super::params::FluidParams;
 use super::particles::ParticleSet;
 use super::pressure::eos;
 use super::rigid::BoundarySet;
-use super::tension::{TensionModel, akinci_coefficient};
+use super::tension::{AkinciTerms, TensionModel, akinci_coefficient, akinci_tension_pass};
 use glam::{Vec3, Vec3A, Vec4};
 use rayon::prelude::*;
 
@@ -33,6 +33,20 @@ pub(crate) fn fill<T: Send>(parallel: bool, out: &mut [T], f: impl Fn(usize) -> 
     } else {
         for (i, o) in out.iter_mut().enumerate() {
             *o = f(i);
+        }
+    }
+}
+
+/// Adds `f(i)` to `out[i]`, on rayon's pool or on this thread.
+pub(crate) fn add_each(parallel: bool, out: &mut [Vec3], f: impl Fn(usize) -> Vec3 + Sync + Send) {
+    if parallel {
+        out.par_iter_mut()
+            .enumerate()
+            .with_min_len(MIN_LEN)
+            .for_each(|(i, o)| *o += f(i));
+    } else {
+        for (i, o) in out.iter_mut().enumerate() {
+            *o += f(i);
         }
     }
 }
@@ -246,17 +260,7 @@ pub fn coupling_force_pass(
         }
         Vec3::from(a)
     };
-    if params.parallel {
-        acceleration
-            .par_iter_mut()
-            .enumerate()
-            .with_min_len(MIN_LEN)
-            .for_each(|(i, a)| *a += per_particle(i));
-    } else {
-        for (i, a) in acceleration.iter_mut().enumerate() {
-            *a += per_particle(i);
-        }
-    }
+    add_each(params.parallel, acceleration, per_particle);
 }
 
 /// Per-particle values the density pass leaves for the force pass: the wall terms and the
@@ -279,7 +283,9 @@ struct ForceOut {
 }
 
 /// Pressure, viscosity and surface-tension accelerations (and the colour-field normal and
-/// surface flag) for every particle, with the models chosen in `params.models`; `scratch`
+/// surface flag) for every particle, with the models chosen in `params.models` (surface
+/// tension as eq. 19, or Akinci et al.'s cohesion in the pair loop and their curvature term
+/// after it, per `params.tension_model`); `scratch`
 /// comes from [`density_pass`] on the same positions. Gravity and
 /// external fields are added by the integrator.
 pub fn force_pass(
@@ -320,6 +326,18 @@ pub fn force_pass(
         (false, false, false, _) => return,
     };
     pass(particles, &input);
+    if cohesion {
+        // Akinci's curvature term, now that every particle's normal is known.
+        akinci_tension_pass(
+            particles,
+            grid,
+            kernels,
+            mass,
+            params,
+            scratch,
+            AkinciTerms::Curvature,
+        );
+    }
 }
 
 /// The read-only inputs of the force pass.

@@ -12,7 +12,6 @@ use super::grid::NeighbourGrid;
 use super::particles::PermuteScratch;
 use super::pressure::{DfsphState, PbfState, PressureMethod, SolveStats};
 use super::rigid::BoundarySet;
-use super::tension::{TensionModel, akinci_curvature_pass};
 use glam::Vec3;
 use rayon::prelude::*;
 use std::fmt;
@@ -250,16 +249,6 @@ impl Solver {
                 &params,
                 &self.passes,
             );
-            if models.surface_tension && params.tension_model == TensionModel::Akinci2013 {
-                akinci_curvature_pass(
-                    &mut fluid.particles,
-                    &self.grid,
-                    &kernels,
-                    mass,
-                    &params,
-                    &self.passes,
-                );
-            }
             let others: Vec<FluidNeighbour> =
                 others.iter().filter(|o| o.has_density).copied().collect();
             coupling_force_pass(

@@ -29,13 +29,12 @@
 //! SPlisHSPlasH. Adhesion to walls and bodies (their eq. 6) is left out: bodies exchange no
 //! tension with the fluid, which keeps fluid and bodies' momentum balance exact.
 
-use super::forces::{MIN_LEN, PassScratch};
+use super::forces::{PassScratch, add_each};
 use super::grid::NeighbourGrid;
 use super::kernel::Kernels;
 use super::params::FluidParams;
 use super::particles::ParticleSet;
 use glam::{Vec3, Vec3A};
-use rayon::prelude::*;
 
 /// Which surface-tension force acts when `models.surface_tension` is on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -70,12 +69,20 @@ pub fn akinci_coefficient(sigma: f32, rest_density: f32, h: f32) -> f32 {
     (sigma / (4.0 * rho0 * rho0 * h * h * COHESION_R4_MOMENT)) as f32
 }
 
-/// Adds Akinci et al.'s cohesion and curvature accelerations to every particle's, in a pass
-/// of their own: the reference. Needs this step's colour-field gradients in
-/// `particles.normal` (the force pass writes them) and the packed positions and densities of
-/// [`super::forces::density_pass`] in `scratch`. The solver takes the fast path instead: the
-/// cohesion summed in [`super::forces::force_pass`]'s pair loop (which has the distances
-/// already), then [`akinci_curvature_pass`]; a test holds the two to each other.
+/// Which of Akinci et al.'s terms [`akinci_tension_pass`] adds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AkinciTerms {
+    /// Cohesion and curvature in this pass: the reference.
+    Both,
+    /// The curvature term alone (eq. 4): the solver's fast path, whose cohesion
+    /// [`super::forces::force_pass`] sums in its pair loop (which has the distances already);
+    /// a test holds the fast path to the reference.
+    Curvature,
+}
+
+/// Adds Akinci et al.'s `terms` to every particle's acceleration. Needs this step's
+/// colour-field gradients in `particles.normal` (the force pass writes them) and the packed
+/// positions and densities of [`super::forces::density_pass`] in `scratch`.
 pub fn akinci_tension_pass(
     particles: &mut ParticleSet,
     grid: &NeighbourGrid,
@@ -83,23 +90,13 @@ pub fn akinci_tension_pass(
     mass: f32,
     params: &FluidParams,
     scratch: &PassScratch,
+    terms: AkinciTerms,
 ) {
     let input = (grid, kernels, mass, params, scratch);
-    pass_with::<true, true>(particles, input);
-}
-
-/// Adds the curvature term alone (eq. 4), for the solver's fast path: the force pass has
-/// added the cohesion.
-pub fn akinci_curvature_pass(
-    particles: &mut ParticleSet,
-    grid: &NeighbourGrid,
-    kernels: &Kernels,
-    mass: f32,
-    params: &FluidParams,
-    scratch: &PassScratch,
-) {
-    let input = (grid, kernels, mass, params, scratch);
-    pass_with::<false, true>(particles, input);
+    match terms {
+        AkinciTerms::Both => pass_with::<true, true>(particles, input),
+        AkinciTerms::Curvature => pass_with::<false, true>(particles, input),
+    }
 }
 
 /// The pass with either term on (the tests look at each alone).
@@ -156,17 +153,7 @@ fn pass_with<const COHESION: bool, const CURVATURE: bool>(
         }
         Vec3::from(a)
     };
-    if params.parallel {
-        acceleration
-            .par_iter_mut()
-            .enumerate()
-            .with_min_len(MIN_LEN)
-            .for_each(|(i, a)| *a += per_particle(i));
-    } else {
-        for (i, a) in acceleration.iter_mut().enumerate() {
-            *a += per_particle(i);
-        }
-    }
+    add_each(params.parallel, acceleration, per_particle);
 }
 
 #[cfg(test)]
@@ -286,7 +273,8 @@ mod tests {
             tension_model: TensionModel::Akinci2013,
             ..off.clone()
         };
-        akinci_tension_pass(p, solver.grid(), &kernels, mass, &on, solver.passes());
+        let both = AkinciTerms::Both;
+        akinci_tension_pass(p, solver.grid(), &kernels, mass, &on, solver.passes(), both);
         let scale = fast.iter().map(|a| a.length()).fold(0.0, f32::max);
         for (i, (f, r)) in fast.iter().zip(&p.acceleration).enumerate() {
             assert!(
