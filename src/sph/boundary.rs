@@ -144,6 +144,10 @@ pub struct WallTerms {
     /// box walls, which do not move): the bodies' part of the density rate, `ρ0 (v·∇D − this)`,
     /// which the implicit pressure solvers predict.
     pub boundary_flux: f32,
+    /// The part of `density_gradient` that free bodies' samples give (those the fluid moves,
+    /// [`crate::sph::rigid::BoundarySet::add`]), in 1/m: its pressure force is
+    /// [`crate::sph::rigid::BODY_PRESSURE_FACTOR`] of −(p_i ρ0/ρ_i²)∇D instead of the walls' ½.
+    pub free_body_gradient: Vec3,
 }
 
 /// Nodes per axis of the wall table over distances 0..h.

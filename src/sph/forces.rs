@@ -15,7 +15,7 @@ use super::kernel::Kernels;
 use super::params::FluidParams;
 use super::particles::ParticleSet;
 use super::pressure::eos;
-use super::rigid::BoundarySet;
+use super::rigid::{BODY_PRESSURE_FACTOR, BoundarySet};
 use super::tension::{AkinciTerms, TensionModel, akinci_coefficient, akinci_tension_pass};
 use glam::{Vec3, Vec3A, Vec4};
 use rayon::prelude::*;
@@ -457,8 +457,11 @@ fn force_pass_with<
             // force that conserves it is −(p_i ρ0 / ρ_i²) ∇D, halved as eq. 10 halves the
             // pressure gradient (Σ_j m (p_i + p_j)/(2ρ_j) ∇W ≈ ½ ∇p in the bulk). The mirrored
             // form (p_i/ρ_i) ∫∇W_spiky is 2.4× stronger and pumps energy: a resting tank never
-            // settles with it (see boundary.rs). Zero away from the walls.
-            a -= wall.density_gradient * (0.5 * p_i * rho0 * inv_rho_i * inv_rho_i);
+            // settles with it (see boundary.rs). Free bodies' share is pushed harder,
+            // BODY_PRESSURE_FACTOR instead of ½ (see there). Zero away from the walls.
+            a -= (wall.density_gradient * 0.5
+                + wall.free_body_gradient * (BODY_PRESSURE_FACTOR - 0.5))
+                * (p_i * rho0 * inv_rho_i * inv_rho_i);
         }
         if VISCOSITY {
             a += a_viscosity * (mu * mass);

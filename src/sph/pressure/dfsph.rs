@@ -9,8 +9,11 @@
 //!
 //! - density rate (continuity): `Dρ_i/Dt = Σ_j m (v_i − v_j)·∇W_ij + v_i·B_i − F_i`, with
 //!   `B_i = ρ0 ∇D_i + Σ_o m_o ∇W_io` and `F_i = ρ0 Σ_b V_b v_b·∇W_ib + Σ_o m_o v_o·∇W_io`;
-//! - pressure acceleration: `a_i = −Σ_j m (κ_i + κ_j) ∇W_ij − κ_i B_i`, with `κ = p/ρ²` (so
-//!   the physical pressure is `p_i = κ_i ρ_i²`);
+//! - pressure acceleration: `a_i = −Σ_j m (κ_i + κ_j) ∇W_ij − κ_i P_i`, with `κ = p/ρ²` (so
+//!   the physical pressure is `p_i = κ_i ρ_i²`) and `P_i = B_i + (2c − 1) ρ0 ∇D_i^free`, the
+//!   free bodies' share pushed harder ([`crate::sph::rigid::BODY_PRESSURE_FACTOR`] `c`; the
+//!   walls' `κ_i B_i` is eq. 10's `(p_i + 0)/2`); `S_i` below keeps `B_i` (Jacobi's factor is
+//!   an estimate either way);
 //! - Jacobi factor (eq. 9): keeping only `κ_i`, a change of `κ_i` changes `Dρ_i/Dt` by
 //!   `−dt κ_i S_i` with `S_i = |Σ_j m ∇W_ij + B_i|² + Σ_j |m ∇W_ij|²`; `α_i = 1 / S_i`.
 //!
@@ -19,7 +22,7 @@
 //! `κ_i = max(Dρ_i/Dt, 0) α_i / dt` (skipped for particles with fewer than 20 neighbours,
 //! the free surface, as in Bender & Koschier). Only compression is corrected: a free surface
 //! has no tension. The constant-density solve is warm-started from the last step's κ (which
-//! follows the cell sort), scaled by the `warm_start` knob. Rigid bodies receive the reaction of the `κ_i B_i` part
+//! follows the cell sort), scaled by the `warm_start` knob. Rigid bodies receive the reaction of their part of `κ_i P_i`
 //! through [`crate::sph::BoundarySet`]'s pressure gather.
 
 use crate::sph::boundary::WallTerms;
@@ -27,6 +30,7 @@ use crate::sph::forces::{FluidNeighbour, fill, fill_segments, fill2, pair_offset
 use crate::sph::grid::NeighbourGrid;
 use crate::sph::kernel::Kernels;
 use crate::sph::particles::ParticleSet;
+use crate::sph::rigid::BODY_PRESSURE_FACTOR;
 use glam::{Vec3, Vec3A};
 
 /// `∇_i W_spiky(x_i − x_j)` for `r = x_i − x_j` (eq. 21's gradient): the fluid pairs'
@@ -69,6 +73,9 @@ pub struct DfsphState {
     alpha: Vec<f32>,
     /// B_i: the boundaries' and other fluids' mass gradient, in kg/m⁴.
     boundary_gradient: Vec<Vec3A>,
+    /// `P_i`, what κ_i pushes the particle away from the boundaries with: `B_i` with the free
+    /// bodies' share scaled (see [`DfsphState::prepare`]).
+    push_gradient: Vec<Vec3A>,
     /// F_i: their mass flux, in kg/(m³ s).
     boundary_flux: Vec<f32>,
     /// κ of the current iteration, in m⁵/(kg s²).
@@ -140,6 +147,7 @@ impl DfsphState {
             v.resize(n, 0.0);
         }
         self.boundary_gradient.resize(n, Vec3A::ZERO);
+        self.push_gradient.resize(n, Vec3A::ZERO);
         self.velocity.resize(n, Vec3A::ZERO);
         self.next_velocity.resize(n, Vec3A::ZERO);
     }
@@ -194,8 +202,12 @@ impl DfsphState {
             }
             (b, f)
         });
+        // The push of the boundaries, κ_i P_i: B_i with the free bodies' share × 2c − 1 (κ_i
+        // alone stands for eq. 10's (p_i + 0)/2 of the walls; see BODY_PRESSURE_FACTOR).
+        let extra = rho0 * (2.0 * BODY_PRESSURE_FACTOR - 1.0);
         for (i, (b, f)) in bf.into_iter().enumerate() {
             self.boundary_gradient[i] = b;
+            self.push_gradient[i] = b + Vec3A::from(walls[i].free_body_gradient) * extra;
             self.boundary_flux[i] = f;
         }
         // The pairs' gradients, once per step.
@@ -249,10 +261,10 @@ impl DfsphState {
         (acc[0] + acc[1]).element_sum() + vi.dot(self.boundary_gradient[i]) - self.boundary_flux[i]
     }
 
-    /// `v_i −= dt (Σ_j m (κ_i + κ_j) ∇W_ij + κ_i B_i)` for the current κ (Jacobi: every
+    /// `v_i −= dt (Σ_j m (κ_i + κ_j) ∇W_ij + κ_i P_i)` for the current κ (Jacobi: every
     /// particle reads the κ of this iteration), and the solve's total `+= κ`.
     fn apply(&mut self, input: &DfsphInput, dt: f32, density: bool) {
-        let (kappa, bgrad, v) = (&self.kappa, &self.boundary_gradient, &self.velocity);
+        let (kappa, bgrad, v) = (&self.kappa, &self.push_gradient, &self.velocity);
         let (pg, start) = (&self.pair_gradient, &self.pair_start);
         fill(input.parallel, &mut self.next_velocity, |i| {
             let ki = kappa[i];

@@ -13,8 +13,10 @@
 //!   `Σ_k |∇_k C_i|² = S_i/ρ0²` with DFSPH's `S_i` ([`super::dfsph`]). Only compression is
 //!   corrected (`C_i ≥ 0`): a free surface has no tension, and the tensile term below keeps
 //!   particles from clumping;
-//! - `Δx_i = (Σ_j (λ_i + λ_j + s_corr,ij) m ∇W_ij + λ_i B_i) / ρ0` (eq. 12, 14), with the
-//!   artificial pressure `s_corr = −k (W(x*_i − x*_j)/W(Δq))ⁿ` (eq. 13; n = 4).
+//! - `Δx_i = (Σ_j (λ_i + λ_j + s_corr,ij) m ∇W_ij + λ_i P_i) / ρ0` (eq. 12, 14), with the
+//!   artificial pressure `s_corr = −k (W(x*_i − x*_j)/W(Δq))ⁿ` (eq. 13; n = 4) and DFSPH's
+//!   `P_i`: `B_i` with the free bodies' share pushed harder
+//!   ([`crate::sph::rigid::BODY_PRESSURE_FACTOR`]).
 //!
 //! Units: the paper writes ε and k for unit mass; here both are dimensionless, relative to
 //! `S_rest`, the `S` of a particle inside the lattice at rest: the relaxation adds
@@ -30,6 +32,7 @@ use crate::sph::boundary::WallTerms;
 use crate::sph::forces::{FluidNeighbour, fill, fill_segments, pair_offsets};
 use crate::sph::grid::NeighbourGrid;
 use crate::sph::kernel::Kernels;
+use crate::sph::rigid::BODY_PRESSURE_FACTOR;
 use glam::Vec4;
 use glam::{Vec3, Vec3A};
 
@@ -82,6 +85,8 @@ pub struct PbfState {
     boundary_density: Vec<f32>,
     /// Its gradient B_i, kg/m⁴.
     boundary_gradient: Vec<Vec3A>,
+    /// The same with the free bodies' share scaled: what λ_i moves the particle by.
+    push_gradient: Vec<Vec3A>,
     /// Scratch: (compression in kg/m³, λ in m²) per particle.
     scratch: Vec<(f32, f32)>,
     /// Per neighbour pair of the current iteration: `m ∇W_ij` (kg/m⁴) and `W_poly6`
@@ -131,6 +136,7 @@ impl PbfState {
             v.resize(n, 0.0);
         }
         self.boundary_gradient.resize(n, Vec3A::ZERO);
+        self.push_gradient.resize(n, Vec3A::ZERO);
         self.scratch.resize(n, (0.0, 0.0));
         if n == 0 {
             return;
@@ -161,6 +167,10 @@ impl PbfState {
         for (i, (d, g)) in share.into_iter().enumerate() {
             self.boundary_density[i] = d;
             self.boundary_gradient[i] = g;
+            // What λ_i moves the particle away from the boundaries by: the free bodies' share
+            // × 2c − 1, as DFSPH's (see BODY_PRESSURE_FACTOR).
+            self.push_gradient[i] = g + Vec3A::from(walls[i].free_body_gradient)
+                * (rho0 * (2.0 * BODY_PRESSURE_FACTOR - 1.0));
         }
         self.predicted.clear();
         self.predicted.extend(
@@ -236,7 +246,7 @@ impl PbfState {
                 }
             }
             // Δx_i (eqs. 12-14), Jacobi: every particle reads this iteration's λ.
-            let (xp, lambda, bg) = (&self.predicted, &self.lambda, &self.boundary_gradient);
+            let (xp, lambda, bg) = (&self.predicted, &self.lambda, &self.push_gradient);
             let (pairs, start) = (&self.pair, &self.pair_start);
             fill(parallel, &mut self.next, |i| {
                 let li = lambda[i];

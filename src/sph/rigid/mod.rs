@@ -13,8 +13,10 @@
 //! body (Akinci eq. 4: a dense patch of samples weighs as much as a sparse one). A fluid
 //! particle `i` then gets, as from the box walls (see [`super::boundary`]):
 //! - density `ρ0 D_i` with `D_i = Σ_b V_b W_poly6(x_i − x_b)` (Akinci eqs. 5-6),
-//! - the pressure force that conserves that energy, `−½ m (p_i ρ0 / ρ_i²) ∇D_i` (the ½ as in
-//!   eq. 10 of Müller et al.),
+//! - the pressure force of that share, `−c m (p_i ρ0 / ρ_i²) ∇D_i`: `c = ½` for fixed and
+//!   driven colliders, as for the box walls (eq. 10 of Müller et al. with the wall's pressure
+//!   0: (p_i + 0)/2), and `c =` [`BODY_PRESSURE_FACTOR`] `= ¾` for free bodies (a sample's
+//!   pressure half the particle's, (p_i + p_i/2)/2; see there why),
 //! - viscosity `μ m/ρ_i Σ_b V_b (v_b − v_i) ∇²W_visc` (eq. 14 with the sample as a fluid
 //!   particle of volume `V_b` moving with the body: no-slip friction and drag),
 //! - the walls' part of the colour field (a particle touching a body is not a surface one).
@@ -51,6 +53,18 @@ pub use map::BoundaryMap;
 pub use mesh::MeshQuery;
 pub use set::BoundarySet;
 pub use shape::{Shape, ShapeError};
+
+/// The factor `c` of a free body's boundary pressure force `−c m (p_i ρ0/ρ_i²) ∇D_i` on a
+/// particle (and its opposite on the samples), against the walls' ½: in eq. 10's pair average
+/// `(p_i + p_b)/2` a sample's pressure is taken as half the particle's. Measured, not derived
+/// (docs/benchmarks.md, "Buoyancy"): with the walls' ½ the particles that cross into a body
+/// each step carry a quarter to a half of a floating body's weight through the safety net,
+/// whose share does not grow with the draft as ρ0 g A does, and the 0.25/0.75 ρ0 pairs of
+/// the buoyancy study float 11-19 % off Archimedes at 2.5 spacings; at ¾ they are within
+/// 0.1-7.4 % under every solver. 1.0 (the mirrored pressure) overshoots (−13 % for cubes),
+/// and the same factor on the box walls keeps a resting tank restless (rms velocities of a
+/// floating pair 10-100 mm/s), so fixed colliders keep ½.
+pub const BODY_PRESSURE_FACTOR: f32 = 0.75;
 
 /// The most boundary samples one body may have: more is refused (a finer spacing than the
 /// body's size warrants would exhaust memory).

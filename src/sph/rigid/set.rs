@@ -2,6 +2,7 @@
 //! grid to find them, their share of each particle's wall terms, the forces on them, and the
 //! safety net that pushes a particle found inside a body back out.
 
+use super::BODY_PRESSURE_FACTOR;
 use super::body::{BodyForce, BodyMotion};
 use super::collider::{RigidBoundary, penetration};
 use super::map::BoundaryMap;
@@ -50,6 +51,8 @@ pub struct BoundarySet {
     velocity: Vec<Vec3>,
     normal: Vec<Vec3>,
     volume: Vec<f32>,
+    /// Per sample: 1 for a free body's (one the fluid moves), 0 for a driven one's.
+    free: Vec<f32>,
     grid: NeighbourGrid,
     /// Radius the grid was built for; 0 when it must be rebuilt.
     grid_h: f32,
@@ -81,6 +84,7 @@ impl BoundarySet {
         self.velocity.clear();
         self.normal.clear();
         self.volume.clear();
+        self.free.clear();
         self.forces.clear();
         self.grid_h = 0.0;
     }
@@ -149,6 +153,7 @@ impl BoundarySet {
                 self.velocity.push(motion.velocity_at(x));
                 self.normal.push(motion.rotation * *n);
                 self.volume.push(*v);
+                self.free.push(if react { 1.0 } else { 0.0 });
             }
             (min, max)
         };
@@ -235,15 +240,17 @@ impl BoundarySet {
             return;
         }
         let pa = Vec3A::from(p);
-        let (mut d, mut grad, mut lap) = (0.0, Vec3A::ZERO, 0.0);
+        let (mut d, mut grad, mut free_grad, mut lap) = (0.0, Vec3A::ZERO, Vec3A::ZERO, 0.0);
         let (mut vis_v, mut vis_w, mut flux) = (Vec3A::ZERO, 0.0, 0.0);
         let (position, velocity, volume) = (&self.position, &self.velocity, &self.volume);
+        let free = &self.free;
         self.grid.for_each_within(p, kernels.h, |b, r2| {
             let v_b = volume[b];
             let r = pa - Vec3A::from(position[b]);
             d += v_b * kernels.poly6_inside(r2);
             let g = r * (v_b * kernels.poly6_grad_factor(r2));
             grad += g;
+            free_grad += g * free[b];
             flux += Vec3A::from(velocity[b]).dot(g);
             lap += v_b * kernels.poly6_laplacian(r2);
             let w = v_b * kernels.viscosity_laplacian(r2.sqrt());
@@ -252,6 +259,7 @@ impl BoundarySet {
         });
         terms.density_fraction += d;
         terms.density_gradient += Vec3::from(grad);
+        terms.free_body_gradient += Vec3::from(free_grad);
         terms.density_laplacian += lap;
         terms.viscous_velocity += Vec3::from(vis_v);
         terms.viscous_weight += vis_w;
@@ -295,9 +303,14 @@ impl BoundarySet {
                 let r = Vec3A::from_vec4(xi) - xb;
                 let inv_rho = vi.w;
                 if pressure_on {
-                    // Opposite of −½ m (p_i ρ0/ρ_i²) V_b ∇W_poly6(x_i − x_b) on the particle.
+                    // Opposite of −c m (p_i ρ0/ρ_i²) V_b ∇W_poly6(x_i − x_b) on the particle, c
+                    // the free bodies' BODY_PRESSURE_FACTOR (only they react).
                     let p_over_rho2 = xi.w * inv_rho;
-                    f += r * (0.5 * rho0 * p_over_rho2 * kernels.poly6_grad_factor(r2));
+                    f += r
+                        * (BODY_PRESSURE_FACTOR
+                            * rho0
+                            * p_over_rho2
+                            * kernels.poly6_grad_factor(r2));
                 }
                 if viscosity_on {
                     // Opposite of μ m/ρ_i V_b (v_b − v_i) ∇²W_visc on the particle.
