@@ -129,6 +129,14 @@ impl DfsphState {
     /// Resizes to `n` particles (new ones start with no warm start) and reorders the
     /// persistent state by `order` (new index k holds old particle `order[k]`), if given.
     pub fn follow(&mut self, n: usize, order: Option<&[u32]>) {
+        if n < self.kappa_density.len() {
+            // Particles were removed (a drain, or another fluid stepped by this solver): the
+            // indices no longer name the particles whose κ they hold, and a κ from elsewhere
+            // in the water kicks a particle as hard as a real one (measured: a pool refilled
+            // around two 40 cm bodies boiled at 0.2-0.8 m/s rms with the stale warm start).
+            // Appended particles (an emitter) keep the others' indices.
+            self.kappa_density.clear();
+        }
         self.kappa_density.resize(n, 0.0);
         if let Some(order) = order {
             debug_assert_eq!(order.len(), n);
@@ -424,5 +432,35 @@ impl DfsphState {
         for (v, w) in velocity.iter_mut().zip(&self.velocity) {
             *v = (*w).into();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_warm_start_follows_the_sort_and_is_forgotten_when_particles_go() {
+        let mut s = DfsphState::default();
+        s.follow(4, None);
+        s.kappa_density = vec![1.0, 2.0, 3.0, 4.0];
+        s.follow(4, Some(&[3, 2, 1, 0]));
+        assert_eq!(
+            s.kappa_density,
+            [4.0, 3.0, 2.0, 1.0],
+            "κ must move with its particle through the cell sort"
+        );
+        s.follow(6, None);
+        assert_eq!(
+            s.kappa_density,
+            [4.0, 3.0, 2.0, 1.0, 0.0, 0.0],
+            "appended particles start cold, the others keep theirs"
+        );
+        s.follow(5, None);
+        assert!(
+            s.kappa_density.iter().all(|&k| k == 0.0),
+            "a removed particle shifts the indices: every warm start must go, got {:?}",
+            s.kappa_density
+        );
     }
 }

@@ -61,7 +61,7 @@ pub use shape::{Shape, ShapeError};
 /// each step carry a quarter to a half of a floating body's weight through the safety net,
 /// whose share does not grow with the draft as ρ0 g A does, and the 0.25/0.75 ρ0 pairs of
 /// the buoyancy study float 11-19 % off Archimedes at 2.5 spacings; at ¾ they are within
-/// 0.1-7.4 % under every solver. 1.0 (the mirrored pressure) overshoots (−13 % for cubes),
+/// 0.4-7.4 % under every solver. 1.0 (the mirrored pressure) overshoots (−13 % for cubes),
 /// and the same factor on the box walls keeps a resting tank restless (rms velocities of a
 /// floating pair 10-100 mm/s), so fixed colliders keep ½.
 pub const BODY_PRESSURE_FACTOR: f32 = 0.75;
