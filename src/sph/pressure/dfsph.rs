@@ -30,7 +30,7 @@ use crate::sph::forces::{FluidNeighbour, fill, fill_segments, fill2, pair_offset
 use crate::sph::grid::NeighbourGrid;
 use crate::sph::kernel::Kernels;
 use crate::sph::particles::ParticleSet;
-use crate::sph::rigid::BODY_PRESSURE_FACTOR;
+use crate::sph::rigid::free_body_push;
 use glam::{Vec3, Vec3A};
 
 /// `∇_i W_spiky(x_i − x_j)` for `r = x_i − x_j` (eq. 21's gradient): the fluid pairs'
@@ -210,12 +210,9 @@ impl DfsphState {
             }
             (b, f)
         });
-        // The push of the boundaries, κ_i P_i: B_i with the free bodies' share × 2c − 1 (κ_i
-        // alone stands for eq. 10's (p_i + 0)/2 of the walls; see BODY_PRESSURE_FACTOR).
-        let extra = rho0 * (2.0 * BODY_PRESSURE_FACTOR - 1.0);
         for (i, (b, f)) in bf.into_iter().enumerate() {
             self.boundary_gradient[i] = b;
-            self.push_gradient[i] = b + Vec3A::from(walls[i].free_body_gradient) * extra;
+            self.push_gradient[i] = b + free_body_push(&walls[i], rho0);
             self.boundary_flux[i] = f;
         }
         // The pairs' gradients, once per step.

@@ -32,7 +32,7 @@ use crate::sph::boundary::WallTerms;
 use crate::sph::forces::{FluidNeighbour, fill, fill_segments, pair_offsets};
 use crate::sph::grid::NeighbourGrid;
 use crate::sph::kernel::Kernels;
-use crate::sph::rigid::BODY_PRESSURE_FACTOR;
+use crate::sph::rigid::free_body_push;
 use glam::Vec4;
 use glam::{Vec3, Vec3A};
 
@@ -167,10 +167,7 @@ impl PbfState {
         for (i, (d, g)) in share.into_iter().enumerate() {
             self.boundary_density[i] = d;
             self.boundary_gradient[i] = g;
-            // What λ_i moves the particle away from the boundaries by: the free bodies' share
-            // × 2c − 1, as DFSPH's (see BODY_PRESSURE_FACTOR).
-            self.push_gradient[i] = g + Vec3A::from(walls[i].free_body_gradient)
-                * (rho0 * (2.0 * BODY_PRESSURE_FACTOR - 1.0));
+            self.push_gradient[i] = g + free_body_push(&walls[i], rho0);
         }
         self.predicted.clear();
         self.predicted.extend(

@@ -66,6 +66,14 @@ pub use shape::{Shape, ShapeError};
 /// floating pair 10-100 mm/s), so fixed colliders keep ½.
 pub const BODY_PRESSURE_FACTOR: f32 = 0.75;
 
+/// What the implicit solvers add to a particle's boundary gradient `B_i` for the push `κ_i P_i`
+/// (DFSPH) or `λ_i P_i` (PBF): `(2c − 1) ρ0 ∇D_i^free`, since their `κ_i B_i` alone is eq.
+/// 10's `(p_i + 0)/2` of the walls and `c` is [`BODY_PRESSURE_FACTOR`].
+#[inline]
+pub(crate) fn free_body_push(terms: &crate::sph::boundary::WallTerms, rho0: f32) -> glam::Vec3A {
+    glam::Vec3A::from(terms.free_body_gradient) * (rho0 * (2.0 * BODY_PRESSURE_FACTOR - 1.0))
+}
+
 /// The most boundary samples one body may have: more is refused (a finer spacing than the
 /// body's size warrants would exhaust memory).
 pub const MAX_SAMPLES_PER_BODY: usize = 4_000_000;

@@ -25,8 +25,6 @@ struct BodySlot {
     shape: Arc<Shape>,
     mesh: Option<Arc<MeshQuery>>,
     motion: BodyMotion,
-    /// Whether the fluid's force on it is gathered.
-    react: bool,
     /// Its samples: `start..end` of the set's arrays.
     start: usize,
     end: usize,
@@ -51,7 +49,8 @@ pub struct BoundarySet {
     velocity: Vec<Vec3>,
     normal: Vec<Vec3>,
     volume: Vec<f32>,
-    /// Per sample: 1 for a free body's (one the fluid moves), 0 for a driven one's.
+    /// Per sample: 1 for a free body's (one the fluid moves, whose force is gathered), 0 for
+    /// a driven one's.
     free: Vec<f32>,
     grid: NeighbourGrid,
     /// Radius the grid was built for; 0 when it must be rebuilt.
@@ -61,7 +60,6 @@ pub struct BoundarySet {
     max: Vec3,
     forces: Vec<BodyForce>,
     sample_force: Vec<Vec3>,
-    sample_react: Vec<bool>,
     /// Per particle: the body the safety net pushed it out of, where, and the impulse.
     hits: Vec<Hit>,
     /// Particles put back out of a body by the safety net, summed over steps.
@@ -160,7 +158,6 @@ impl BoundarySet {
         self.bodies.push(BodySlot {
             shape: boundary.shape.clone(),
             mesh: boundary.mesh.clone(),
-            react,
             motion,
             start,
             end: self.position.len(),
@@ -285,14 +282,9 @@ impl BoundarySet {
         let (position, velocity, volume) = (&self.position, &self.velocity, &self.volume);
         self.sample_force.resize(position.len(), Vec3::ZERO);
         // Samples of driven bodies get no force (nothing reads it).
-        let react = &mut self.sample_react;
-        react.clear();
-        for slot in &self.bodies {
-            react.extend(std::iter::repeat_n(slot.react, slot.end - slot.start));
-        }
-        let react = &*react;
+        let free = &self.free;
         let per_sample = |b: usize| -> Vec3 {
-            if !react[b] {
+            if free[b] == 0.0 {
                 return Vec3::ZERO;
             }
             let xb = Vec3A::from(position[b]);
