@@ -132,7 +132,7 @@ pub fn density_pass(
     mass: f32,
     params: &FluidParams,
     container: &BoxContainer,
-    bodies: &BoundarySet,
+    bodies: &mut BoundarySet,
     others: &[FluidNeighbour],
     scratch: &mut PassScratch,
 ) {
@@ -142,12 +142,7 @@ pub fn density_pass(
     let rho0 = params.rest_density;
     let n = particles.len();
     scratch.walls.resize(n, WallTerms::default());
-    fill(parallel, &mut scratch.walls, |i| {
-        let x = position[i].into();
-        let mut terms = container.wall_terms(x, kernels).unwrap_or_default();
-        bodies.add_terms(x, kernels, &mut terms);
-        terms
-    });
+    bodies.fill_wall_terms(position, container, kernels, &mut scratch.walls, parallel);
     let walls = &scratch.walls;
     fill(parallel, &mut particles.density, |i| {
         let xi = position[i];

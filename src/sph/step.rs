@@ -222,7 +222,7 @@ impl Solver {
             mass,
             &params,
             container,
-            &self.bodies,
+            &mut self.bodies,
             others,
             &mut self.passes,
         );

@@ -67,7 +67,23 @@ pub struct BoundarySet {
     /// Every body through its samples, none through a [`BoundaryMap`] (the slow reference
     /// of the maps; see [`BoundarySet::add_driven`]).
     pub sampled_only: bool,
+    /// The reaction gathered by querying the fluid's grid around every sample (the slow
+    /// reference of the (particle, sample) pairs the density stage records; see
+    /// [`BoundarySet::fill_wall_terms`]).
+    pub reference_gather: bool,
+    /// The (particle, free sample) pairs within h the density stage found, per chunk of
+    /// [`PAIR_CHUNK`] particles, in particle order.
+    pair_chunks: Vec<Vec<(u32, u32)>>,
+    /// The same pairs by sample: `sample_particle[sample_start[b]..sample_start[b + 1]]` are
+    /// the particles within h of sample b, in increasing index.
+    sample_start: Vec<u32>,
+    sample_particle: Vec<u32>,
+    /// Whether the pairs are this step's (set by the density stage, cleared with the bodies).
+    pairs_valid: bool,
 }
+
+/// Particles per chunk of the density stage's pair recording.
+const PAIR_CHUNK: usize = 256;
 
 impl BoundarySet {
     /// An empty set.
@@ -85,6 +101,7 @@ impl BoundarySet {
         self.free.clear();
         self.forces.clear();
         self.grid_h = 0.0;
+        self.pairs_valid = false;
     }
 
     /// Number of bodies.
@@ -217,6 +234,100 @@ impl BoundarySet {
     /// within h of `p`, and the viscosity sums `Σ V_b v_b ∇²W_visc`, `Σ V_b ∇²W_visc`.
     #[inline]
     pub(crate) fn add_terms(&self, p: Vec3, kernels: &Kernels, terms: &mut WallTerms) {
+        self.add_terms_with(p, kernels, terms, |_| {});
+    }
+
+    /// Every particle's wall terms, the container's ([`BoxContainer::wall_terms`]) and the
+    /// bodies' ([`BoundarySet::add_terms`]), at `position`; records the (particle, sample)
+    /// pairs within h of the free bodies' samples on the way, so that
+    /// [`BoundarySet::gather_forces`] visits only those instead of searching the fluid's
+    /// grid around every sample (measured: a 1538-sample box in an 8000-particle tank, the
+    /// search visited ~25 particles for each one within h).
+    pub(crate) fn fill_wall_terms(
+        &mut self,
+        position: &[Vec3A],
+        container: &BoxContainer,
+        kernels: &Kernels,
+        out: &mut [WallTerms],
+        parallel: bool,
+    ) {
+        let record = !self.reference_gather
+            && self
+                .bodies
+                .iter()
+                .any(|b| b.start < b.end && self.free[b.start] != 0.0);
+        let chunks = out.len().div_ceil(PAIR_CHUNK);
+        let mut pool = std::mem::take(&mut self.pair_chunks);
+        if pool.len() < chunks {
+            pool.resize_with(chunks, Vec::new);
+        }
+        let this = &*self;
+        let run = |(c, (walls, pairs)): (usize, (&mut [WallTerms], &mut Vec<(u32, u32)>))| {
+            pairs.clear();
+            for (k, w) in walls.iter_mut().enumerate() {
+                let i = c * PAIR_CHUNK + k;
+                let x = position[i].into();
+                let mut terms = container.wall_terms(x, kernels).unwrap_or_default();
+                if record {
+                    this.add_terms_with(x, kernels, &mut terms, |b| {
+                        if this.free[b] != 0.0 {
+                            pairs.push((i as u32, b as u32));
+                        }
+                    });
+                } else {
+                    this.add_terms(x, kernels, &mut terms);
+                }
+                *w = terms;
+            }
+        };
+        if parallel {
+            out.par_chunks_mut(PAIR_CHUNK)
+                .zip(pool[..chunks].par_iter_mut())
+                .enumerate()
+                .for_each(run);
+        } else {
+            out.chunks_mut(PAIR_CHUNK)
+                .zip(pool[..chunks].iter_mut())
+                .enumerate()
+                .for_each(run);
+        }
+        self.pairs_valid = record;
+        if record {
+            // By sample (a counting sort; particles stay in increasing order per sample).
+            let start = &mut self.sample_start;
+            start.clear();
+            start.resize(self.position.len() + 1, 0);
+            for &(_, b) in pool[..chunks].iter().flatten() {
+                start[b as usize + 1] += 1;
+            }
+            for k in 1..start.len() {
+                start[k] += start[k - 1];
+            }
+            self.sample_particle
+                .resize(start[self.position.len()] as usize, 0);
+            for &(i, b) in pool[..chunks].iter().flatten() {
+                // `start[b]` runs ahead as a cursor; shifted back below.
+                let k = &mut start[b as usize];
+                self.sample_particle[*k as usize] = i;
+                *k += 1;
+            }
+            for k in (1..start.len()).rev() {
+                start[k] = start[k - 1];
+            }
+            start[0] = 0;
+        }
+        self.pair_chunks = pool;
+    }
+
+    /// [`BoundarySet::add_terms`], calling `on_pair(b)` for every sample `b` within h.
+    #[inline]
+    fn add_terms_with(
+        &self,
+        p: Vec3,
+        kernels: &Kernels,
+        terms: &mut WallTerms,
+        mut on_pair: impl FnMut(usize),
+    ) {
         if !self.near(p) {
             return;
         }
@@ -242,6 +353,7 @@ impl BoundarySet {
         let (position, velocity, volume) = (&self.position, &self.velocity, &self.volume);
         let free = &self.free;
         self.grid.for_each_within(p, kernels.h, |b, r2| {
+            on_pair(b);
             let v_b = volume[b];
             let r = pa - Vec3A::from(position[b]);
             d += v_b * kernels.poly6_inside(r2);
@@ -283,6 +395,8 @@ impl BoundarySet {
         self.sample_force.resize(position.len(), Vec3::ZERO);
         // Samples of driven bodies get no force (nothing reads it).
         let free = &self.free;
+        let (pairs, start) = (&self.sample_particle, &self.sample_start);
+        let use_pairs = self.pairs_valid;
         let per_sample = |b: usize| -> Vec3 {
             if free[b] == 0.0 {
                 return Vec3::ZERO;
@@ -290,7 +404,7 @@ impl BoundarySet {
             let xb = Vec3A::from(position[b]);
             let vb = Vec3A::from(velocity[b]);
             let mut f = Vec3A::ZERO;
-            fluid_grid.for_each_within(position[b], kernels.h, |i, r2| {
+            let mut pair = |i: usize, r2: f32| {
                 let (xi, vi) = (position_pw[i], velocity_w[i]);
                 let r = Vec3A::from_vec4(xi) - xb;
                 let inv_rho = vi.w;
@@ -309,7 +423,17 @@ impl BoundarySet {
                     let w = kernels.viscosity_laplacian(r2.sqrt());
                     f -= (vb - Vec3A::from_vec4(vi)) * (mu * inv_rho * w);
                 }
-            });
+            };
+            if use_pairs {
+                // The pairs the density stage found, at the same positions.
+                for &i in &pairs[start[b] as usize..start[b + 1] as usize] {
+                    let i = i as usize;
+                    let r2 = (xb - Vec3A::from_vec4(position_pw[i])).length_squared();
+                    pair(i, r2);
+                }
+            } else {
+                fluid_grid.for_each_within(position[b], kernels.h, pair);
+            }
             Vec3::from(f * (mass * volume[b]))
         };
         crate::sph::forces::fill(params.parallel, &mut self.sample_force, per_sample);
@@ -440,5 +564,90 @@ impl BoundarySet {
             }
         }
         moved
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::sph::Solver;
+    use crate::sph::boundary::BoxContainer;
+    use crate::sph::fluid::Fluid;
+    use crate::sph::params::FluidParams;
+    use crate::sph::pressure::{DfsphParams, PressureMethod};
+    use crate::sph::rigid::{BodyMotion, RigidBoundary, Shape};
+    use glam::{Quat, Vec3};
+
+    /// The forces on a moving half-submerged box and a ball through the density stage's
+    /// pairs against the reference that searches the fluid's grid around every sample.
+    fn pairs_match_the_search(method: PressureMethod) {
+        let params = FluidParams {
+            method,
+            ..FluidParams::water()
+        };
+        let container = BoxContainer::new(Vec3::ZERO, Vec3::new(0.3, 0.3, 0.3), 0.0).unwrap();
+        let fluid = Fluid::block(
+            params.clone(),
+            Vec3::ZERO,
+            Vec3::new(0.3, 0.16, 0.3),
+            Vec3::ZERO,
+        )
+        .unwrap();
+        let bodies = [
+            (
+                RigidBoundary::new(
+                    Shape::Cuboid {
+                        half_extents: Vec3::splat(0.05),
+                    },
+                    &params,
+                )
+                .unwrap(),
+                Vec3::new(0.09, 0.15, 0.1),
+            ),
+            (
+                RigidBoundary::new(Shape::Ball { radius: 0.04 }, &params).unwrap(),
+                Vec3::new(0.2, 0.14, 0.2),
+            ),
+        ];
+        let mut runs = [(fluid.clone(), Solver::new()), (fluid, Solver::new())];
+        runs[1].1.bodies_mut().reference_gather = true;
+        for step in 0..4 {
+            let mut forces = Vec::new();
+            for (fluid, solver) in &mut runs {
+                let set = solver.bodies_mut();
+                set.clear();
+                for (b, at) in &bodies {
+                    let mut motion = BodyMotion::at_rest(*at, Quat::from_rotation_z(0.3));
+                    motion.linear_velocity = Vec3::new(0.0, -0.5, 0.2);
+                    set.add(b, motion);
+                }
+                solver.step(fluid, &container, &[]).unwrap();
+                forces.push(solver.bodies().forces().to_vec());
+            }
+            for (k, (fast, slow)) in forces[0].iter().zip(&forces[1]).enumerate() {
+                let scale = slow.force.length().max(1e-3);
+                assert!(
+                    slow.force.length() > 1e-3,
+                    "step {step}, body {k}: the water must push the body, got {:?}",
+                    slow.force
+                );
+                assert!(
+                    (fast.force - slow.force).length() < 1e-4 * scale
+                        && (fast.torque - slow.torque).length() < 1e-4 * scale,
+                    "step {step}, body {k}: pairs give {:?}, the search {:?}",
+                    fast,
+                    slow
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_recorded_pairs_give_the_searched_reaction_explicit() {
+        pairs_match_the_search(PressureMethod::Muller2003);
+    }
+
+    #[test]
+    fn the_recorded_pairs_give_the_searched_reaction_implicit() {
+        pairs_match_the_search(PressureMethod::Dfsph(DfsphParams::default()));
     }
 }
