@@ -230,6 +230,24 @@ impl BoundarySet {
                 .any(|b| p.cmpge(b.min).all() && p.cmple(b.max).all())
     }
 
+    /// Whether some body may have terms for a particle at `p` (within its padded bounds, and
+    /// for a sampled primitive also within h of its surface: a ball's bounding box has
+    /// corners where nothing is near, which [`BoundarySet::near`] lets through and which
+    /// would then pay the samples' grid search).
+    #[inline]
+    fn touches(&self, p: Vec3, h: f32) -> bool {
+        // The kernel radius with room for rounding (samples lie on the surface).
+        let reach = h * (1.0 + 1e-4);
+        self.bodies.iter().any(|b| {
+            p.cmpge(b.min).all()
+                && p.cmple(b.max).all()
+                && (b.map.is_some()
+                    || b.shape
+                        .outside_distance(b.motion.rotation.inverse() * (p - b.motion.translation))
+                        .is_none_or(|d| d < reach))
+        })
+    }
+
     /// Adds the bodies' share to a particle's wall terms: `D`, `∇D`, `∇²D` of the samples
     /// within h of `p`, and the viscosity sums `Σ V_b v_b ∇²W_visc`, `Σ V_b ∇²W_visc`.
     #[inline]
@@ -328,7 +346,7 @@ impl BoundarySet {
         terms: &mut WallTerms,
         mut on_pair: impl FnMut(usize),
     ) {
-        if !self.near(p) {
+        if !self.near(p) || !self.touches(p, kernels.h) {
             return;
         }
         for b in &self.bodies {
@@ -639,6 +657,77 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn the_terms_are_the_sums_over_all_samples_where_the_shapes_cull() {
+        use crate::sph::boundary::WallTerms;
+        use crate::sph::kernel::Kernels;
+        let params = FluidParams::water();
+        let kernels = Kernels::new(params.smoothing_radius);
+        let shapes = [
+            Shape::Ball { radius: 0.06 },
+            Shape::Cuboid {
+                half_extents: Vec3::new(0.05, 0.03, 0.04),
+            },
+            Shape::Capsule {
+                half_height: 0.05,
+                radius: 0.03,
+            },
+            Shape::Cylinder {
+                half_height: 0.03,
+                radius: 0.05,
+            },
+        ];
+        let mut set = super::BoundarySet::new();
+        for (k, shape) in shapes.iter().enumerate() {
+            let b = RigidBoundary::new(shape.clone(), &params).unwrap();
+            let at = Vec3::new(0.3 * k as f32, 0.0, 0.0);
+            set.add(
+                &b,
+                BodyMotion::at_rest(at, Quat::from_rotation_x(0.4 * k as f32)),
+            );
+        }
+        set.prepare(kernels.h, false);
+        let mut seed = 3_u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let (mut culled, mut touching) = (0, 0);
+        for _ in 0..4000 {
+            let p = Vec3::new(-0.1, -0.1, -0.1)
+                + Vec3::new(1.1, 0.2, 0.2) * Vec3::new(next(), next(), next());
+            let mut terms = WallTerms::default();
+            set.add_terms(p, &kernels, &mut terms);
+            let (mut d, mut g) = (0.0_f32, Vec3::ZERO);
+            for (x, v) in set.position.iter().zip(&set.volume) {
+                let r = p - *x;
+                if r.length_squared() < kernels.h * kernels.h {
+                    d += v * kernels.poly6(r.length_squared());
+                    g += r * (v * kernels.poly6_grad_factor(r.length_squared()));
+                }
+            }
+            if d > 0.0 {
+                touching += 1;
+            } else if set.near(p) && !set.touches(p, kernels.h) {
+                culled += 1;
+            }
+            assert!(
+                (terms.density_fraction - d).abs() <= 1e-5 * d.max(1e-3)
+                    && (Vec3::from(terms.density_gradient) - g).length()
+                        <= 1e-4 * g.length().max(1e-2),
+                "at {p}: D {} against {d}, ∇D {:?} against {g}",
+                terms.density_fraction,
+                terms.density_gradient
+            );
+        }
+        assert!(
+            touching > 100 && culled > 100,
+            "{touching} points touched a body, {culled} were culled"
+        );
     }
 
     #[test]

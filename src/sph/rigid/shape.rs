@@ -349,6 +349,32 @@ impl Shape {
         }
     }
 
+    /// A lower bound of the distance from the local point `p` to the shape (0 inside it), for
+    /// the primitives, whose boundary samples lie on their surface: a particle farther than
+    /// h has none within its kernel. `None` for meshes (their bounds serve).
+    pub fn outside_distance(&self, p: Vec3) -> Option<f32> {
+        Some(match *self {
+            Shape::Ball { radius } => (p.length() - radius).max(0.0),
+            Shape::Cuboid { half_extents } => (p.abs() - half_extents).max(Vec3::ZERO).length(),
+            Shape::Capsule {
+                half_height,
+                radius,
+            } => {
+                let c = Vec3::new(0.0, p.y.clamp(-half_height, half_height), 0.0);
+                ((p - c).length() - radius).max(0.0)
+            }
+            Shape::Cylinder {
+                half_height,
+                radius,
+            } => {
+                let radial = ((p.x * p.x + p.z * p.z).sqrt() - radius).max(0.0);
+                let axial = (p.y.abs() - half_height).max(0.0);
+                (radial * radial + axial * axial).sqrt()
+            }
+            Shape::TriMesh { .. } => return None,
+        })
+    }
+
     /// If the local point `p` lies inside the shape: the nearest point of the surface and the
     /// outward normal there. `None` outside, and always for meshes (their samples serve, see
     /// `BoundarySet::resolve`).
@@ -444,4 +470,68 @@ fn crossings(vertices: &[Vec3], triangles: &[[u32; 3]], p: Vec3, dir: Vec3) -> u
         }
     }
     n
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn outside_distance_never_exceeds_the_distance_to_a_sample() {
+        let shapes = [
+            Shape::Ball { radius: 0.07 },
+            Shape::Cuboid {
+                half_extents: Vec3::new(0.05, 0.08, 0.03),
+            },
+            Shape::Capsule {
+                half_height: 0.06,
+                radius: 0.03,
+            },
+            Shape::Cylinder {
+                half_height: 0.04,
+                radius: 0.06,
+            },
+        ];
+        let mut seed = 7_u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 40) as f32 / (1u64 << 24) as f32
+        };
+        for shape in &shapes {
+            let (samples, _) = shape.sample(0.01).unwrap();
+            let (lo, hi) = shape.local_bounds();
+            let (lo, hi) = (lo - Vec3::splat(0.05), hi + Vec3::splat(0.05));
+            let mut tight = 0;
+            for _ in 0..2000 {
+                let p = lo + (hi - lo) * Vec3::new(next(), next(), next());
+                let bound = shape.outside_distance(p).unwrap();
+                let nearest = samples
+                    .iter()
+                    .map(|s| (*s - p).length())
+                    .fold(f32::INFINITY, f32::min);
+                assert!(
+                    bound <= nearest + 1e-6,
+                    "{shape:?} at {p}: bound {bound} m but a sample {nearest} m away"
+                );
+                // The bound is worth having: off the surface it is within a sample spacing.
+                if bound > 0.0 && nearest - bound < 0.01 {
+                    tight += 1;
+                }
+            }
+            assert!(
+                tight > 500,
+                "{shape:?}: the bound was tight for {tight} of 2000 points"
+            );
+        }
+        assert_eq!(
+            Shape::TriMesh {
+                vertices: vec![Vec3::ZERO, Vec3::X, Vec3::Y],
+                triangles: vec![[0, 1, 2]],
+            }
+            .outside_distance(Vec3::ONE),
+            None
+        );
+    }
 }
