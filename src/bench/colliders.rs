@@ -28,6 +28,10 @@ pub struct ColliderRow {
     pub steps: usize,
     /// Summed stage timings (the fastest of three runs).
     pub timings: StageTimings,
+    /// Pressure-solve iterations per timed step (both solves; 0 for explicit methods): a
+    /// body can make the solve iterate more, which is the water's cost, not the collider's
+    /// passes.
+    pub iterations: f64,
 }
 
 impl ColliderRow {
@@ -244,9 +248,11 @@ fn run_one(
     };
     let mut solver = Solver::new();
     solver.bodies_mut().sampled_only = matches!(meets, Meets::Glass { sampled: true });
+    let mut iterations = 0_u64;
     for k in 0..warmup + steps {
         if k == warmup {
             solver.reset_timings();
+            iterations = 0;
         }
         if let Some(b) = &boundary {
             let set = solver.bodies_mut();
@@ -258,6 +264,8 @@ fn run_one(
             }
         }
         solver.step(&mut fluid, &container, &[])?;
+        let l = solver.last_solve;
+        iterations += (l.density_iterations + l.divergence_iterations) as u64;
     }
     let (samples, touching) = match &boundary {
         Some(b) => {
@@ -291,6 +299,7 @@ fn run_one(
         touching,
         steps,
         timings: solver.total,
+        iterations: iterations as f64 / steps.max(1) as f64,
     })
 }
 
@@ -298,7 +307,7 @@ fn run_one(
 /// excess over the solver's first row (the tank alone) in per cent.
 pub fn markdown(rows: &[ColliderRow]) -> String {
     let mut out = String::from(
-        "| solver | fluid meets | particles | samples | particles within h % | ns / particle-step | over the tank alone | neighbours | density | forces | pressure | integrate |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+        "| solver | fluid meets | particles | samples | particles within h % | ns / particle-step | over the tank alone | neighbours | density | forces | pressure | integrate | iterations/step |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
     );
     for r in rows {
         // Each solver's first row is its tank alone.
@@ -316,7 +325,7 @@ pub fn markdown(rows: &[ColliderRow]) -> String {
         };
         let _ = writeln!(
             out,
-            "| {} | {} | {} | {} | {:.0} | {:.0} | {} | {:.0} | {:.0} | {:.0} | {:.0} | {:.0} |",
+            "| {} | {} | {} | {} | {:.0} | {:.0} | {} | {:.0} | {:.0} | {:.0} | {:.0} | {:.0} | {:.2} |",
             r.solver,
             r.name,
             r.particles,
@@ -329,6 +338,7 @@ pub fn markdown(rows: &[ColliderRow]) -> String {
             per(t.forces),
             per(t.pressure),
             per(t.integrate),
+            r.iterations,
         );
     }
     out

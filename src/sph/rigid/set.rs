@@ -73,7 +73,7 @@ pub struct BoundarySet {
     pub reference_gather: bool,
     /// The (particle, free sample) pairs within h the density stage found, per chunk of
     /// [`PAIR_CHUNK`] particles, in particle order.
-    pair_chunks: Vec<Vec<(u32, u32)>>,
+    pair_chunks: Vec<PairChunk>,
     /// The same pairs by sample: `sample_particle[sample_start[b]..sample_start[b + 1]]` are
     /// the particles within h of sample b, in increasing index.
     sample_start: Vec<u32>,
@@ -84,6 +84,9 @@ pub struct BoundarySet {
 
 /// Particles per chunk of the density stage's pair recording.
 const PAIR_CHUNK: usize = 256;
+
+/// One chunk's (particle, sample) pairs.
+type PairChunk = Vec<(u32, u32)>;
 
 impl BoundarySet {
     /// An empty set.
@@ -280,7 +283,7 @@ impl BoundarySet {
             pool.resize_with(chunks, Vec::new);
         }
         let this = &*self;
-        let run = |(c, (walls, pairs)): (usize, (&mut [WallTerms], &mut Vec<(u32, u32)>))| {
+        let run = |(c, (walls, pairs)): (usize, (&mut [WallTerms], &mut PairChunk))| {
             pairs.clear();
             for (k, w) in walls.iter_mut().enumerate() {
                 let i = c * PAIR_CHUNK + k;
@@ -717,8 +720,7 @@ mod tests {
             }
             assert!(
                 (terms.density_fraction - d).abs() <= 1e-5 * d.max(1e-3)
-                    && (Vec3::from(terms.density_gradient) - g).length()
-                        <= 1e-4 * g.length().max(1e-2),
+                    && (terms.density_gradient - g).length() <= 1e-4 * g.length().max(1e-2),
                 "at {p}: D {} against {d}, ∇D {:?} against {g}",
                 terms.density_fraction,
                 terms.density_gradient
