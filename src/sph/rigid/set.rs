@@ -68,8 +68,8 @@ pub struct BoundarySet {
     /// of the maps; see [`BoundarySet::add_driven`]).
     pub sampled_only: bool,
     /// The reaction gathered by querying the fluid's grid around every sample (the slow
-    /// reference of the (particle, sample) pairs the density stage records; see
-    /// [`BoundarySet::fill_wall_terms`]).
+    /// reference of the (particle, sample) pairs the density stage records as it finds each
+    /// particle's samples).
     pub reference_gather: bool,
     /// The (particle, free sample) pairs within h the density stage found, per chunk of
     /// [`PAIR_CHUNK`] particles, in particle order.
