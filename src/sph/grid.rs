@@ -699,16 +699,19 @@ pub fn brute_force_neighbours(positions: &[Vec3], h: f32) -> Vec<Vec<u32>> {
         .collect()
 }
 
+/// A reproducible uniform number in [0, 1) for the core's tests (a 64-bit LCG, Knuth's
+/// MMIX constants).
+#[cfg(test)]
+pub(crate) fn lcg(seed: &mut u64) -> f32 {
+    *seed = seed
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
+    (*seed >> 40) as f32 / (1u64 << 24) as f32
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn lcg(seed: &mut u64) -> f32 {
-        *seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (*seed >> 40) as f32 / (1u64 << 24) as f32
-    }
 
     fn check_against_oracle(positions: &[Vec3], h: f32, what: &str) {
         let expected = brute_force_neighbours(positions, h);

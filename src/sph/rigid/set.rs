@@ -233,12 +233,14 @@ impl BoundarySet {
                 .any(|b| p.cmpge(b.min).all() && p.cmple(b.max).all())
     }
 
-    /// Whether some body may have terms for a particle at `p` (within its padded bounds, and
-    /// for a sampled primitive also within h of its surface: a ball's bounding box has
-    /// corners where nothing is near, which [`BoundarySet::near`] lets through and which
-    /// would then pay the samples' grid search).
+    /// Whether some body may have terms for a particle at `p`: [`BoundarySet::near`], and for
+    /// a sampled primitive also within h of its surface (a ball's bounding box has corners
+    /// where nothing is near, which would otherwise pay the samples' grid search).
     #[inline]
     fn touches(&self, p: Vec3, h: f32) -> bool {
+        if self.bodies.is_empty() || !(p.cmpge(self.min).all() && p.cmple(self.max).all()) {
+            return false;
+        }
         // The kernel radius with room for rounding (samples lie on the surface).
         let reach = h * (1.0 + 1e-4);
         self.bodies.iter().any(|b| {
@@ -249,13 +251,6 @@ impl BoundarySet {
                         .outside_distance(b.motion.rotation.inverse() * (p - b.motion.translation))
                         .is_none_or(|d| d < reach))
         })
-    }
-
-    /// Adds the bodies' share to a particle's wall terms: `D`, `∇D`, `∇²D` of the samples
-    /// within h of `p`, and the viscosity sums `Σ V_b v_b ∇²W_visc`, `Σ V_b ∇²W_visc`.
-    #[inline]
-    pub(crate) fn add_terms(&self, p: Vec3, kernels: &Kernels, terms: &mut WallTerms) {
-        self.add_terms_with(p, kernels, terms, |_| {});
     }
 
     /// Every particle's wall terms, the container's ([`BoxContainer::wall_terms`]) and the
@@ -289,15 +284,11 @@ impl BoundarySet {
                 let i = c * PAIR_CHUNK + k;
                 let x = position[i].into();
                 let mut terms = container.wall_terms(x, kernels).unwrap_or_default();
-                if record {
-                    this.add_terms_with(x, kernels, &mut terms, |b| {
-                        if this.free[b] != 0.0 {
-                            pairs.push((i as u32, b as u32));
-                        }
-                    });
-                } else {
-                    this.add_terms(x, kernels, &mut terms);
-                }
+                this.add_terms(x, kernels, &mut terms, |b| {
+                    if record && this.free[b] != 0.0 {
+                        pairs.push((i as u32, b as u32));
+                    }
+                });
                 *w = terms;
             }
         };
@@ -340,16 +331,18 @@ impl BoundarySet {
         self.pair_chunks = pool;
     }
 
-    /// [`BoundarySet::add_terms`], calling `on_pair(b)` for every sample `b` within h.
+    /// Adds the bodies' share to a particle's wall terms: `D`, `∇D`, `∇²D` of the samples
+    /// within h of `p`, and the viscosity sums `Σ V_b v_b ∇²W_visc`, `Σ V_b ∇²W_visc`;
+    /// calls `on_pair(b)` for every sample `b` within h.
     #[inline]
-    fn add_terms_with(
+    fn add_terms(
         &self,
         p: Vec3,
         kernels: &Kernels,
         terms: &mut WallTerms,
         mut on_pair: impl FnMut(usize),
     ) {
-        if !self.near(p) || !self.touches(p, kernels.h) {
+        if !self.touches(p, kernels.h) {
             return;
         }
         for b in &self.bodies {
@@ -693,18 +686,13 @@ mod tests {
         }
         set.prepare(kernels.h, false);
         let mut seed = 3_u64;
-        let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut next = || crate::sph::grid::lcg(&mut seed);
         let (mut culled, mut touching) = (0, 0);
         for _ in 0..4000 {
             let p = Vec3::new(-0.1, -0.1, -0.1)
                 + Vec3::new(1.1, 0.2, 0.2) * Vec3::new(next(), next(), next());
             let mut terms = WallTerms::default();
-            set.add_terms(p, &kernels, &mut terms);
+            set.add_terms(p, &kernels, &mut terms, |_| {});
             let (mut d, mut g) = (0.0_f32, Vec3::ZERO);
             for (x, v) in set.position.iter().zip(&set.volume) {
                 let r = p - *x;

@@ -493,12 +493,7 @@ mod tests {
             },
         ];
         let mut seed = 7_u64;
-        let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut next = || crate::sph::grid::lcg(&mut seed);
         for shape in &shapes {
             let (samples, _) = shape.sample(0.01).unwrap();
             let (lo, hi) = shape.local_bounds();
