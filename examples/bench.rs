@@ -1,7 +1,8 @@
 //! The core's benchmarks of `tidepool bench trade` and `tidepool bench models`, without
 //! building Bevy: `cargo run --release --no-default-features --example bench -- trade
 //! [--quick] [--out DIR] [--realtime]`, `... -- models [--particles N] [--steps K]`,
-//! `... -- buoyancy [--size S] [--solver M] [--shape K]` or `... -- colliders [--particles N]`.
+//! `... -- buoyancy [--size S] [--solver M] [--shape K]` or `... -- colliders [--particles N]
+//! [--steps K] [--settle S]`.
 
 #[path = "../src/cli/bench_args.rs"]
 mod bench_args;
@@ -29,7 +30,7 @@ fn main() -> std::process::ExitCode {
         Sweep::Models(m) => tidepool::bench::models::report(m.particles as usize, m.steps as usize),
         Sweep::Buoyancy(b) => b.run(),
         Sweep::Colliders(c) => {
-            tidepool::bench::colliders::report(c.particles as usize, c.steps as usize)
+            tidepool::bench::colliders::report(c.particles as usize, c.steps as usize, c.settle)
         }
     };
     match result {

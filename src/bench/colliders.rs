@@ -83,9 +83,26 @@ enum Meets {
     },
 }
 
-/// Runs every configuration on about `n` particles: `warmup` untimed steps, then `steps`
-/// timed ones, three times each, keeping the fastest.
-pub fn run(n: usize, warmup: usize, steps: usize) -> Result<Vec<ColliderRow>, BenchError> {
+/// The untimed steps before the timed ones: at least `steps`, and until `seconds` of
+/// simulated time have passed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Warmup {
+    /// At least this many steps.
+    pub steps: usize,
+    /// And at least this much simulated time, in seconds.
+    pub seconds: f64,
+}
+
+impl Warmup {
+    /// Whether a run that took `steps` steps to simulated time `time` is warm.
+    fn done(&self, steps: usize, time: f64) -> bool {
+        steps >= self.steps && time >= self.seconds
+    }
+}
+
+/// Runs every configuration on about `n` particles: the `warmup`'s untimed steps, then
+/// `steps` timed ones, three times each, keeping the fastest.
+pub fn run(n: usize, warmup: Warmup, steps: usize) -> Result<Vec<ColliderRow>, BenchError> {
     let dfsph = FluidParams {
         method: crate::sph::PressureMethod::Dfsph(crate::sph::DfsphParams {
             density_tolerance_pct: 0.3,
@@ -111,7 +128,7 @@ fn run_solver(
     solver: &'static str,
     params: &FluidParams,
     n: usize,
-    warmup: usize,
+    warmup: Warmup,
     steps: usize,
 ) -> Result<Vec<ColliderRow>, BenchError> {
     let tank = scenario::resting_tank(params.clone(), n, 1.0)?;
@@ -170,7 +187,7 @@ fn run_one(
     meets: &Meets,
     params: &FluidParams,
     n: usize,
-    warmup: usize,
+    warmup: Warmup,
     steps: usize,
 ) -> Result<ColliderRow, BenchError> {
     let s = params.spacing;
@@ -249,11 +266,14 @@ fn run_one(
     let mut solver = Solver::new();
     solver.bodies_mut().sampled_only = matches!(meets, Meets::Glass { sampled: true });
     let mut iterations = 0_u64;
-    for k in 0..warmup + steps {
-        if k == warmup {
+    let (mut k, mut timed) = (0, None);
+    while timed.is_none_or(|start| k < start + steps) {
+        if timed.is_none() && warmup.done(k, fluid.time()) {
+            timed = Some(k);
             solver.reset_timings();
             iterations = 0;
         }
+        k += 1;
         if let Some(b) = &boundary {
             let set = solver.bodies_mut();
             set.clear();
@@ -344,9 +364,14 @@ pub fn markdown(rows: &[ColliderRow]) -> String {
     out
 }
 
-/// `tidepool bench colliders`: [`run`] on `n` particles, 30 untimed steps, then `steps`.
-pub fn report(n: usize, steps: usize) -> Result<(), BenchError> {
-    let rows = run(n, 30, steps.max(1))?;
+/// `tidepool bench colliders`: [`run`] on `n` particles, 30 untimed steps or `settle`
+/// simulated seconds of them if more, then `steps`.
+pub fn report(n: usize, steps: usize, settle: f64) -> Result<(), BenchError> {
+    let warmup = Warmup {
+        steps: 30,
+        seconds: settle,
+    };
+    let rows = run(n, warmup, steps.max(1))?;
     print!("{}", markdown(&rows));
     Ok(())
 }

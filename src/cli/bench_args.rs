@@ -115,7 +115,25 @@ pub struct CollidersArgs {
     /// Particles of the resting tank.
     #[arg(long, value_name = "N", default_value_t = 8000, value_parser = clap::value_parser!(u32).range(1..))]
     pub particles: u32,
-    /// Timed steps (after 30 untimed ones).
+    /// Timed steps (after 30 untimed ones, or `--settle`'s).
     #[arg(long, value_name = "K", default_value_t = 60, value_parser = clap::value_parser!(u32).range(1..))]
     pub steps: u32,
+    /// Simulated seconds of untimed steps before the timed ones (at least 30 steps): the
+    /// water settled around each collider (the default window ends before it has).
+    #[arg(long, value_name = "S", default_value_t = 0.0, value_parser = settle_seconds)]
+    pub settle: f64,
+}
+
+/// `--settle`: a finite number of seconds, 0 to 60.
+fn settle_seconds(s: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .parse()
+        .map_err(|_| format!("expected seconds of simulated time (0 to 60), got `{s}`"))?;
+    if v.is_finite() && (0.0..=60.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!(
+            "expected seconds of simulated time (0 to 60), got `{s}`"
+        ))
+    }
 }

@@ -128,7 +128,7 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
             return Ok(ExitCode::SUCCESS);
         }
         Some(BenchSweep::Colliders(c)) => {
-            bench::colliders::report(c.particles as usize, c.steps as usize)
+            bench::colliders::report(c.particles as usize, c.steps as usize, c.settle)
                 .context("bench colliders")?;
             return Ok(ExitCode::SUCCESS);
         }

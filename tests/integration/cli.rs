@@ -236,6 +236,7 @@ fn every_subcommand_has_help_and_errors_are_one_line() {
         ],
         &["bench", "--ordering", "spiral"],
         &["bench", "--particles", "0"],
+        &["bench", "colliders", "--settle", "100"],
         &["play", "assets/validation/dam_break.ron"],
         &["frobnicate"],
     ] {
