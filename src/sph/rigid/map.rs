@@ -235,70 +235,55 @@ impl BoundaryMap {
     }
 
     /// A lower bound of the distance from `local` (collider frame) to what the nodes hold the
-    /// distance of (the nearest sample, or the surface): that distance interpolated trilinearly, less the interpolation's largest error
-    /// (the distance changes by at most the node spacing times √3 across a cell); infinite
-    /// outside the map (farther than h from every sample).
+    /// distance of (the nearest sample, or the surface): that distance interpolated
+    /// trilinearly, less the interpolation's largest error (the distance changes by at most
+    /// the node spacing times √3 across a cell); infinite outside the map (farther than h
+    /// from every sample).
     #[inline]
     pub fn sample_distance_at_least(&self, local: Vec3) -> f32 {
-        let f = (local - self.origin) * self.inv_cell;
-        let [nx, ny, nz] = self.dims;
-        if !(f.x >= 0.0 && f.y >= 0.0 && f.z >= 0.0) {
-            return f32::INFINITY;
+        match self.cell_of(local) {
+            Some((base, t)) => self.distance_bound(base, t),
+            None => f32::INFINITY,
         }
-        let (i, j, k) = (f.x as usize, f.y as usize, f.z as usize);
-        if i + 1 >= nx || j + 1 >= ny || k + 1 >= nz {
-            return f32::INFINITY;
-        }
-        let t = f - Vec3::new(i as f32, j as f32, k as f32);
-        let at = |di: usize, dj: usize, dk: usize| {
-            self.decode(self.distance[(i + di) + nx * ((j + dj) + ny * (k + dk))])
-        };
-        let lerp = |a: f32, b: f32, w: f32| a + (b - a) * w;
-        let x00 = lerp(at(0, 0, 0), at(1, 0, 0), t.x);
-        let x10 = lerp(at(0, 1, 0), at(1, 1, 0), t.x);
-        let x01 = lerp(at(0, 0, 1), at(1, 0, 1), t.x);
-        let x11 = lerp(at(0, 1, 1), at(1, 1, 1), t.x);
-        lerp(lerp(x00, x10, t.y), lerp(x01, x11, t.y), t.z) - self.cell * 3f32.sqrt()
     }
 
     /// The terms at `local` (collider frame); zero outside the map (farther than h from
     /// every sample).
     #[inline]
     pub fn terms(&self, local: Vec3) -> MapTerms {
-        let f = (local - self.origin) * self.inv_cell;
-        let [nx, ny, nz] = self.dims;
-        if !(f.x >= 0.0 && f.y >= 0.0 && f.z >= 0.0) {
-            return MapTerms::default();
-        }
-        let (i, j, k) = (f.x as usize, f.y as usize, f.z as usize);
-        if i + 1 >= nx || j + 1 >= ny || k + 1 >= nz {
-            return MapTerms::default();
-        }
-        // Nothing within h of any corner: every corner's terms are zero, and so is the
-        // interpolation (one byte a corner read instead of 24).
-        let far = |di: usize, dj: usize, dk: usize| {
-            self.distance[(i + di) + nx * ((j + dj) + ny * (k + dk))] == FAR
+        self.terms_and_clearance(local).0
+    }
+
+    /// [`BoundaryMap::terms`] and a lower bound of the distance to the surface at `local`, in
+    /// one lookup: the density stage's, which keeps the distance for the safety net (read
+    /// there again, the distance bytes had left the cache: the glass's net spent most of its
+    /// time waiting for them). The bound is the first corner's distance with something within
+    /// h, less the corner's distance from `local` (the distance to a set changes no faster
+    /// than that); h less that where all are far.
+    #[inline]
+    pub fn terms_and_clearance(&self, local: Vec3) -> (MapTerms, f32) {
+        let Some((base, t)) = self.cell_of(local) else {
+            return (MapTerms::default(), f32::INFINITY);
         };
-        if far(0, 0, 0)
-            && far(1, 0, 0)
-            && far(0, 1, 0)
-            && far(1, 1, 0)
-            && far(0, 0, 1)
-            && far(1, 0, 1)
-            && far(0, 1, 1)
-            && far(1, 1, 1)
-        {
-            return MapTerms::default();
+        let offsets = self.corner_offsets();
+        // Nothing within h of any corner: every corner's terms are zero, and so is the
+        // interpolation (one byte a corner read instead of 24; the first near corner ends
+        // the search).
+        let near = (0..8).find(|&c| self.distance[base + offsets[c]] != FAR);
+        let c = near.unwrap_or(0);
+        let corner = Vec3::new((c & 1) as f32, ((c >> 1) & 1) as f32, ((c >> 2) & 1) as f32);
+        let clearance = self.decode(self.distance[base + offsets[c]])
+            - (t - corner).length() * self.cell
+            - self.surface_gap;
+        if near.is_none() {
+            return (MapTerms::default(), clearance);
         }
-        let t = f - Vec3::new(i as f32, j as f32, k as f32);
         let mut out = [0.0f32; 6];
         let mut taylor = 0.0;
-        for c in 0..8 {
+        for (c, offset) in offsets.into_iter().enumerate() {
             let (di, dj, dk) = (c & 1, (c >> 1) & 1, (c >> 2) & 1);
-            let w = (if di == 1 { t.x } else { 1.0 - t.x })
-                * (if dj == 1 { t.y } else { 1.0 - t.y })
-                * (if dk == 1 { t.z } else { 1.0 - t.z });
-            let node = &self.nodes[(i + di) + nx * ((j + dj) + ny * (k + dk))];
+            let w = corner_weight(c, t);
+            let node = &self.nodes[base + offset];
             for (o, v) in out.iter_mut().zip(node) {
                 *o += w * v;
             }
@@ -306,13 +291,58 @@ impl BoundaryMap {
             let d = (t - Vec3::new(di as f32, dj as f32, dk as f32)) * self.cell;
             taylor += w * (node[0] + node[1] * d.x + node[2] * d.y + node[3] * d.z);
         }
-        MapTerms {
+        let terms = MapTerms {
             density_fraction: 0.5 * (out[0] + taylor),
             density_gradient: Vec3::new(out[1], out[2], out[3]),
             density_laplacian: out[4],
             viscous_weight: out[5],
-        }
+        };
+        (terms, clearance)
     }
+
+    /// The cell holding `local`: the index of its lowest node and the point's fraction
+    /// across it; `None` outside the map.
+    #[inline(always)]
+    fn cell_of(&self, local: Vec3) -> Option<(usize, Vec3)> {
+        let f = (local - self.origin) * self.inv_cell;
+        let [nx, ny, nz] = self.dims;
+        if !(f.x >= 0.0 && f.y >= 0.0 && f.z >= 0.0) {
+            return None;
+        }
+        let (i, j, k) = (f.x as usize, f.y as usize, f.z as usize);
+        if i + 1 >= nx || j + 1 >= ny || k + 1 >= nz {
+            return None;
+        }
+        let t = f - Vec3::new(i as f32, j as f32, k as f32);
+        Some((i + nx * (j + ny * k), t))
+    }
+
+    /// The offsets of a cell's eight nodes from its lowest, corner c = di + 2 dj + 4 dk.
+    #[inline(always)]
+    fn corner_offsets(&self) -> [usize; 8] {
+        let [nx, ny, _] = self.dims;
+        let (y, z) = (nx, nx * ny);
+        [0, 1, y, y + 1, z, z + 1, z + y, z + y + 1]
+    }
+
+    /// The lower bound of [`BoundaryMap::sample_distance_at_least`] in the cell at `base`, at
+    /// fraction `t` across it.
+    #[inline(always)]
+    fn distance_bound(&self, base: usize, t: Vec3) -> f32 {
+        let mut d = 0.0;
+        for (c, o) in self.corner_offsets().into_iter().enumerate() {
+            d += corner_weight(c, t) * self.decode(self.distance[base + o]);
+        }
+        d - self.cell * 3f32.sqrt()
+    }
+}
+
+/// The trilinear weight of a cell's corner c (= di + 2 dj + 4 dk) at fraction `t` across it.
+#[inline(always)]
+fn corner_weight(c: usize, t: Vec3) -> f32 {
+    (if c & 1 == 1 { t.x } else { 1.0 - t.x })
+        * (if c & 2 == 2 { t.y } else { 1.0 - t.y })
+        * (if c & 4 == 4 { t.z } else { 1.0 - t.z })
 }
 
 /// A distance `d` as a byte: [`FAR`] from h on, else `d` rounded down to a step (at most
@@ -443,6 +473,15 @@ mod tests {
                             "{shape:?}: distance bound {bound} above the nearest sample's {nearest}"
                         );
                         slack = slack.max(nearest - bound);
+                        // The density stage's bound, from one corner, holds the same way.
+                        let (terms, clearance) = map.terms_and_clearance(p);
+                        let clearance = clearance + map.surface_gap;
+                        assert!(
+                            clearance <= nearest
+                                && nearest - clearance < 2.0 * map.cell() * 3f32.sqrt(),
+                            "{shape:?}: clearance {clearance} against the nearest sample's {nearest}"
+                        );
+                        assert_eq!(terms, map.terms(p));
                     }
                 }
                 assert!(
@@ -499,6 +538,12 @@ mod tests {
                 "bound {bound} above the distance {d} at {p}"
             );
             slack = slack.max(d - bound);
+            let clearance = map.terms_and_clearance(p).1;
+            assert!(
+                clearance <= d + 1e-6,
+                "clearance {clearance} above the distance {d} at {p}"
+            );
+            slack = slack.max(d - clearance);
         }
         assert!(
             slack < 2.0 * map.cell() * 3f32.sqrt(),

@@ -17,10 +17,77 @@ pub struct MeshQuery {
     /// Each triangle's bounding sphere (centroid, radius): with its plane, a lower bound of
     /// its distance that lets a query skip the exact test.
     bound: Vec<(Vec3, f32)>,
+    /// The triangles within the cell size (h) of each cell's points.
+    cells: Buckets,
+    /// The same in cells of a quarter of that: the safety net's points lie on or just
+    /// behind the surface, and a fine cell lists a few triangles where a coarse one lists
+    /// every facet of a glass's wall within 1.9 h (its query cost ~1 µs).
+    fine: Buckets,
+}
+
+/// Triangles bucketed in a uniform grid: each cell lists the triangles with a point within
+/// the cell size of one of its points, nearest to the cell's centre first (so that the best
+/// found early prunes the rest).
+#[derive(Clone, Debug, PartialEq)]
+struct Buckets {
     cell: f32,
-    /// Per cell, the triangles within reach, nearest to the cell's centre first (so that the
-    /// best found early prunes the rest).
-    cells: HashMap<[i32; 3], Vec<u32>>,
+    /// Per cell, its range in `items`.
+    ranges: HashMap<[i32; 3], (u32, u32)>,
+    items: Vec<u32>,
+}
+
+impl Buckets {
+    fn new(vertices: &[Vec3], triangles: &[[u32; 3]], cell: f32) -> Self {
+        let mut reached: HashMap<[i32; 3], Vec<(f32, u32)>> = HashMap::new();
+        // Only the cells with a point within `cell` of the triangle: a cell whose centre is
+        // farther than cell (1 + √3/2) has none. (The bounding box alone listed every
+        // triangle of a glass's bottom fan in each cell near its centre.)
+        let reach = cell * (1.0 + 0.5 * 3f32.sqrt());
+        for (t, tri) in triangles.iter().enumerate() {
+            let [a, b, c] = tri.map(|i| vertices[i as usize]);
+            let lo = Self::key(a.min(b).min(c) - Vec3::splat(cell), cell);
+            let hi = Self::key(a.max(b).max(c) + Vec3::splat(cell), cell);
+            for z in lo[2]..=hi[2] {
+                for y in lo[1]..=hi[1] {
+                    for x in lo[0]..=hi[0] {
+                        let centre = (Vec3::new(x as f32, y as f32, z as f32) + 0.5) * cell;
+                        let (q, _) = closest_on_triangle(centre, a, b, c);
+                        let d2 = (q - centre).length_squared();
+                        if d2 <= reach * reach {
+                            reached.entry([x, y, z]).or_default().push((d2, t as u32));
+                        }
+                    }
+                }
+            }
+        }
+        let mut keys: Vec<[i32; 3]> = reached.keys().copied().collect();
+        keys.sort_unstable();
+        let mut ranges = HashMap::with_capacity(keys.len());
+        let mut items = Vec::new();
+        for k in keys {
+            let mut list = reached.remove(&k).unwrap_or_default();
+            list.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+            ranges.insert(k, (items.len() as u32, list.len() as u32));
+            items.extend(list.into_iter().map(|(_, t)| t));
+        }
+        Self {
+            cell,
+            ranges,
+            items,
+        }
+    }
+
+    #[inline]
+    fn key(p: Vec3, cell: f32) -> [i32; 3] {
+        (p / cell).floor().as_ivec3().to_array()
+    }
+
+    /// The triangles within the cell size of `p` (and maybe some farther), `None` if none.
+    #[inline]
+    fn near(&self, p: Vec3) -> Option<&[u32]> {
+        let &(start, len) = self.ranges.get(&Self::key(p, self.cell))?;
+        Some(&self.items[start as usize..(start + len) as usize])
+    }
 }
 
 impl MeshQuery {
@@ -30,10 +97,8 @@ impl MeshQuery {
         let mut face_normal = Vec::with_capacity(triangles.len());
         let mut edge_normal: HashMap<(u32, u32), Vec3> = HashMap::new();
         let mut vertex_normal = vec![Vec3::ZERO; vertices.len()];
-        let mut reached: HashMap<[i32; 3], Vec<(f32, u32)>> = HashMap::new();
         let mut bound = Vec::with_capacity(triangles.len());
-        let key = |p: Vec3| (p / cell).floor().as_ivec3().to_array();
-        for (t, tri) in triangles.iter().enumerate() {
+        for tri in triangles {
             let [a, b, c] = tri.map(|i| vertices[i as usize]);
             let n = (b - a).cross(c - a).normalize_or_zero();
             face_normal.push(n);
@@ -58,35 +123,7 @@ impl MeshQuery {
                     .acos();
                 vertex_normal[i as usize] += n * angle;
             }
-            let (lo, hi) = (
-                a.min(b).min(c) - Vec3::splat(cell),
-                a.max(b).max(c) + Vec3::splat(cell),
-            );
-            let (lo, hi) = (key(lo), key(hi));
-            // Only the cells with a point within `cell` of the triangle: a cell whose centre
-            // is farther than cell (1 + √3/2) has none. (The bounding box alone listed every
-            // triangle of a glass's bottom fan in each cell near its centre.)
-            let reach = cell * (1.0 + 0.5 * 3f32.sqrt());
-            for z in lo[2]..=hi[2] {
-                for y in lo[1]..=hi[1] {
-                    for x in lo[0]..=hi[0] {
-                        let centre = (Vec3::new(x as f32, y as f32, z as f32) + 0.5) * cell;
-                        let (q, _) = closest_on_triangle(centre, a, b, c);
-                        let d2 = (q - centre).length_squared();
-                        if d2 <= reach * reach {
-                            reached.entry([x, y, z]).or_default().push((d2, t as u32));
-                        }
-                    }
-                }
-            }
         }
-        let cells = reached
-            .into_iter()
-            .map(|(k, mut list)| {
-                list.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
-                (k, list.into_iter().map(|(_, t)| t).collect())
-            })
-            .collect();
         Self {
             vertices: vertices.to_vec(),
             triangles: triangles.to_vec(),
@@ -94,8 +131,8 @@ impl MeshQuery {
             edge_normal,
             vertex_normal,
             bound,
-            cell,
-            cells,
+            cells: Buckets::new(vertices, triangles, cell),
+            fine: Buckets::new(vertices, triangles, 0.25 * cell),
         }
     }
 
@@ -115,11 +152,31 @@ impl MeshQuery {
     /// into its cavity and the hull blew up (`tidepool bench buoyancy`). 1 % of h forgives it
     /// and still tells apart the two faces of any wall thicker than that.
     pub fn closest_within(&self, p: Vec3, from: Vec3, slack: f32) -> Option<(Vec3, Vec3)> {
-        let list = self
-            .cells
-            .get(&(p / self.cell).floor().as_ivec3().to_array())?;
-        let tolerance = slack * self.cell;
-        let mut best: Option<(f32, Vec3, Vec3)> = None;
+        let tolerance = slack * self.cells.cell;
+        // A fine cell lists every triangle within its size of `p`: a nearest one within
+        // that is the nearest of all.
+        let fine = self
+            .fine
+            .near(p)
+            .and_then(|list| self.nearest_in(list, p, from, tolerance, None));
+        let best = match fine {
+            Some(found) if found.0 <= self.fine.cell * self.fine.cell => Some(found),
+            _ => self.nearest_in(self.cells.near(p)?, p, from, tolerance, fine),
+        };
+        best.map(|(_, q, n)| (q, n))
+    }
+
+    /// The nearest of the triangles `list` whose plane `from` is at most `tolerance` behind,
+    /// if nearer than `best`: its squared distance, point and pseudo-normal.
+    #[inline]
+    fn nearest_in(
+        &self,
+        list: &[u32],
+        p: Vec3,
+        from: Vec3,
+        tolerance: f32,
+        mut best: Option<(f32, Vec3, Vec3)>,
+    ) -> Option<(f32, Vec3, Vec3)> {
         for &t in list {
             let tri = self.triangles[t as usize];
             let [a, b, c] = tri.map(|i| self.vertices[i as usize]);
@@ -137,7 +194,7 @@ impl MeshQuery {
             }
             best = Some((d2, q, self.pseudo_normal(t, feature)));
         }
-        best.map(|(_, q, n)| (q, n))
+        best
     }
 
     /// The angle-weighted pseudo-normal of triangle `t`'s closest `feature`, unit length.
@@ -159,7 +216,7 @@ impl MeshQuery {
     /// order, without the cells' order or the pruning (its reference, for tests).
     #[cfg(test)]
     fn closest_within_brute_force(&self, p: Vec3, from: Vec3, slack: f32) -> Option<(Vec3, Vec3)> {
-        let tolerance = slack * self.cell;
+        let tolerance = slack * self.cells.cell;
         let mut best: Option<(f32, Vec3, Vec3)> = None;
         for (t, tri) in self.triangles.iter().enumerate() {
             let [a, b, c] = tri.map(|i| self.vertices[i as usize]);
@@ -169,7 +226,7 @@ impl MeshQuery {
             }
             let (q, feature) = closest_on_triangle(p, a, b, c);
             let d2 = (p - q).length_squared();
-            if d2 <= self.cell * self.cell && best.is_none_or(|(b2, _, _)| d2 < b2) {
+            if d2 <= self.cells.cell * self.cells.cell && best.is_none_or(|(b2, _, _)| d2 < b2) {
                 best = Some((d2, q, self.pseudo_normal(t as u32, feature)));
             }
         }
@@ -190,9 +247,7 @@ impl MeshQuery {
     /// The distance from `p` to the nearest triangle within the cell size, `None` if there is
     /// none (then it is farther than the cell size).
     pub fn distance(&self, p: Vec3) -> Option<f32> {
-        let list = self
-            .cells
-            .get(&(p / self.cell).floor().as_ivec3().to_array())?;
+        let list = self.cells.near(p)?;
         let mut best: Option<f32> = None;
         for &t in list {
             let tri = self.triangles[t as usize];
@@ -336,6 +391,53 @@ mod tests {
         assert!(
             within > 5000 && beyond > 1000,
             "{within} within h, {beyond} beyond"
+        );
+    }
+
+    /// Where the safety net asks (a particle on or just behind a face, answered from the
+    /// fine cells): the query finds what testing every triangle finds, at 20 000 points
+    /// within 2 mm of the glass's faces, each judged from a point just in front of its face.
+    #[test]
+    fn the_fine_cells_answer_points_at_the_surface_as_a_search_of_all_does() {
+        let (query, _, _) = glass_query(H);
+        let mut rand = uniform(13);
+        let (mut found, mut apart) = (0, 0);
+        for _ in 0..20_000 {
+            let t =
+                ((rand() * query.triangles.len() as f32) as usize).min(query.triangles.len() - 1);
+            let [a, b, c] = query.triangles[t].map(|i| query.vertices[i as usize]);
+            let (mut u, mut v) = (rand(), rand());
+            if u + v > 1.0 {
+                (u, v) = (1.0 - u, 1.0 - v);
+            }
+            let n = query.face_normal[t];
+            let on = a + (b - a) * u + (c - a) * v;
+            let p = on - n * (0.002 * rand() - 0.0005);
+            let from = on + n * 0.001;
+            let slow = query.closest_within_brute_force(p, from, 0.01);
+            let fast = query.closest_within(p, from, 0.01);
+            let (Some((q, nq)), Some((qf, nf))) = (slow, fast) else {
+                assert_eq!(
+                    slow.is_some(),
+                    fast.is_some(),
+                    "at {p}: {fast:?} against {slow:?}"
+                );
+                continue;
+            };
+            let (df, d) = ((qf - p).length(), (q - p).length());
+            assert!(
+                (df - d).abs() < 1e-6,
+                "at {p} from {from}: {qf} ({df} m) from the fine cells, {q} ({d} m) by all"
+            );
+            found += 1;
+            if (qf - q).length() > 1e-6 || (nf - nq).length() > 1e-4 {
+                apart += 1;
+            }
+        }
+        assert!(found > 19_000, "{found} of 20 000 points found a face");
+        assert!(
+            apart * 100 <= found,
+            "{apart} of {found} points or normals differ (more than ties can explain)"
         );
     }
 

@@ -71,6 +71,9 @@ pub struct BoundarySet {
     /// reference of the (particle, sample) pairs the density stage records as it finds each
     /// particle's samples).
     pub reference_gather: bool,
+    /// The safety net reads each particle's distance from a still mapped body's map again
+    /// (the slow reference of the clearance the density stage keeps for it).
+    pub reference_net: bool,
     /// The (particle, free sample) pairs within h the density stage found, per chunk of
     /// [`PAIR_CHUNK`] particles, in particle order.
     pair_chunks: Vec<PairChunk>,
@@ -80,6 +83,13 @@ pub struct BoundarySet {
     sample_particle: Vec<u32>,
     /// Whether the pairs are this step's (set by the density stage, cleared with the bodies).
     pairs_valid: bool,
+    /// Per particle, from the density stage: where it was (xyz) and a lower bound of its
+    /// distance to every mapped body's surface (w), so that the safety net skips the
+    /// particles that cannot have reached a mapped body since without reading the map again.
+    clearance: Vec<Vec4>,
+    /// Whether `clearance` is for the bodies in the set (set by the density stage when a
+    /// body is mapped, cleared with the bodies).
+    clearance_valid: bool,
 }
 
 /// Particles per chunk of the density stage's pair recording.
@@ -87,6 +97,12 @@ const PAIR_CHUNK: usize = 256;
 
 /// One chunk's (particle, sample) pairs.
 type PairChunk = Vec<(u32, u32)>;
+
+/// One chunk of the density stage's outputs: wall terms, pairs, clearances.
+type WallChunk<'a> = ((&'a mut [WallTerms], &'a mut PairChunk), &'a mut [Vec4]);
+
+/// One particle of the safety net: position, velocity, half-step velocity, what it did.
+type NetParticle<'a> = (((&'a mut Vec3, &'a mut Vec3), &'a mut Vec3), &'a mut Hit);
 
 impl BoundarySet {
     /// An empty set.
@@ -105,6 +121,7 @@ impl BoundarySet {
         self.forces.clear();
         self.grid_h = 0.0;
         self.pairs_valid = false;
+        self.clearance_valid = false;
     }
 
     /// Number of bodies.
@@ -149,6 +166,7 @@ impl BoundarySet {
     }
 
     fn add_body(&mut self, boundary: &RigidBoundary, motion: BodyMotion, react: bool) -> usize {
+        self.clearance_valid = false;
         let start = self.position.len();
         let map = (!react && motion.is_still() && !self.sampled_only)
             .then(|| boundary.map().cloned())
@@ -272,37 +290,47 @@ impl BoundarySet {
                 .bodies
                 .iter()
                 .any(|b| b.start < b.end && self.free[b.start] != 0.0);
+        let mapped = self.bodies.iter().any(|b| b.map.is_some());
         let chunks = out.len().div_ceil(PAIR_CHUNK);
         let mut pool = std::mem::take(&mut self.pair_chunks);
         if pool.len() < chunks {
             pool.resize_with(chunks, Vec::new);
         }
+        let mut clearance = std::mem::take(&mut self.clearance);
+        clearance.resize(out.len(), Vec4::ZERO);
         let this = &*self;
-        let run = |(c, (walls, pairs)): (usize, (&mut [WallTerms], &mut PairChunk))| {
+        let run = |(c, ((walls, pairs), clear)): (usize, WallChunk)| {
             pairs.clear();
             for (k, w) in walls.iter_mut().enumerate() {
                 let i = c * PAIR_CHUNK + k;
                 let x = position[i].into();
                 let mut terms = container.wall_terms(x, kernels).unwrap_or_default();
-                this.add_terms(x, kernels, &mut terms, |b| {
+                let d = this.add_terms(x, kernels, &mut terms, |b| {
                     if record && this.free[b] != 0.0 {
                         pairs.push((i as u32, b as u32));
                     }
                 });
+                if mapped {
+                    clear[k] = x.extend(d);
+                }
                 *w = terms;
             }
         };
         if parallel {
             out.par_chunks_mut(PAIR_CHUNK)
                 .zip(pool[..chunks].par_iter_mut())
+                .zip(clearance.par_chunks_mut(PAIR_CHUNK))
                 .enumerate()
                 .for_each(run);
         } else {
             out.chunks_mut(PAIR_CHUNK)
                 .zip(pool[..chunks].iter_mut())
+                .zip(clearance.chunks_mut(PAIR_CHUNK))
                 .enumerate()
                 .for_each(run);
         }
+        self.clearance = clearance;
+        self.clearance_valid = mapped;
         self.pairs_valid = record;
         if record {
             // By sample (a counting sort; particles stay in increasing order per sample).
@@ -333,7 +361,9 @@ impl BoundarySet {
 
     /// Adds the bodies' share to a particle's wall terms: `D`, `∇D`, `∇²D` of the samples
     /// within h of `p`, and the viscosity sums `Σ V_b v_b ∇²W_visc`, `Σ V_b ∇²W_visc`;
-    /// calls `on_pair(b)` for every sample `b` within h.
+    /// calls `on_pair(b)` for every sample `b` within h. Returns a lower bound of the
+    /// distance from `p` to the mapped bodies' surfaces (infinite where no map reaches:
+    /// farther than h from their samples).
     #[inline]
     fn add_terms(
         &self,
@@ -341,9 +371,10 @@ impl BoundarySet {
         kernels: &Kernels,
         terms: &mut WallTerms,
         mut on_pair: impl FnMut(usize),
-    ) {
+    ) -> f32 {
+        let mut clearance = f32::INFINITY;
         if !self.touches(p, kernels.h) {
-            return;
+            return clearance;
         }
         for b in &self.bodies {
             if let Some(map) = &b.map
@@ -351,7 +382,8 @@ impl BoundarySet {
                 && p.cmple(b.max).all()
             {
                 let m = &b.motion;
-                let t = map.terms(m.rotation.inverse() * (p - m.translation));
+                let (t, d) = map.terms_and_clearance(m.rotation.inverse() * (p - m.translation));
+                clearance = clearance.min(d);
                 terms.density_fraction += t.density_fraction;
                 terms.density_gradient += m.rotation * t.density_gradient;
                 terms.density_laplacian += t.density_laplacian;
@@ -359,7 +391,7 @@ impl BoundarySet {
             }
         }
         if self.position.is_empty() {
-            return;
+            return clearance;
         }
         let pa = Vec3A::from(p);
         let (mut d, mut grad, mut free_grad, mut lap) = (0.0, Vec3A::ZERO, Vec3A::ZERO, 0.0);
@@ -387,6 +419,7 @@ impl BoundarySet {
         terms.viscous_velocity += Vec3::from(vis_v);
         terms.viscous_weight += vis_w;
         terms.boundary_flux += flux;
+        clearance
     }
 
     /// The forces on the samples from a fluid's particles: for each sample, the opposite of
@@ -493,21 +526,25 @@ impl BoundarySet {
         }
         let mut hits = std::mem::take(&mut self.hits);
         hits.resize(x.len(), None);
+        // The density stage's clearances, where they are for these bodies and particles.
+        let clearance = &self.clearance[..];
+        let recorded = !self.reference_net && self.clearance_valid && clearance.len() == x.len();
         let this = &*self;
-        let per_particle =
-            |(((x, v), vh), hit): (((&mut Vec3, &mut Vec3), &mut Vec3), &mut Hit)| {
-                let before = *vh;
-                *hit = this.resolve(x, v, vh, dt).map(|(k, point)| {
-                    // A body may have pushed it out through a container wall.
-                    container.resolve(x, v, vh);
-                    (k as u32, point, (*vh - before) * mass)
-                });
-            };
+        let per_particle = |(i, (((x, v), vh), hit)): (usize, NetParticle)| {
+            let before = *vh;
+            let clear = recorded.then(|| clearance[i]);
+            *hit = this.resolve(x, v, vh, dt, clear).map(|(k, point)| {
+                // A body may have pushed it out through a container wall.
+                container.resolve(x, v, vh);
+                (k as u32, point, (*vh - before) * mass)
+            });
+        };
         if parallel {
             x.par_iter_mut()
                 .zip(v.par_iter_mut())
                 .zip(v_half.par_iter_mut())
                 .zip(hits.par_iter_mut())
+                .enumerate()
                 .with_min_len(1024)
                 .for_each(per_particle);
         } else {
@@ -515,6 +552,7 @@ impl BoundarySet {
                 .zip(v.iter_mut())
                 .zip(v_half.iter_mut())
                 .zip(hits.iter_mut())
+                .enumerate()
                 .for_each(per_particle);
         }
         // The opposite impulses, summed in particle order (deterministic).
@@ -531,6 +569,7 @@ impl BoundarySet {
     }
 
     /// One particle through the safety net: the body it was last pushed out of, and where.
+    /// `clear`: where the density stage saw it and its clearance of the mapped bodies there.
     #[inline]
     fn resolve(
         &self,
@@ -538,6 +577,7 @@ impl BoundarySet {
         v: &mut Vec3,
         v_half: &mut Vec3,
         dt: f32,
+        clear: Option<Vec4>,
     ) -> Option<(usize, Vec3)> {
         if !self.near(*x) {
             return None;
@@ -555,8 +595,16 @@ impl BoundarySet {
             // step cannot have crossed it (it was outside before: the net put it there), so
             // it needs no mesh query (the glass's safety net cost 235 ns a particle-step).
             if let Some(map) = &body.map {
-                let local = m.rotation.inverse() * (*x - m.translation);
-                if map.surface_distance_at_least(local) > (*x - before).length() {
+                // The same from where the density stage saw it (outside: the net put it
+                // there), whose clearance it kept: nothing to read but that.
+                let far = match clear {
+                    Some(c) => c.w > (*x - c.truncate()).length(),
+                    None => {
+                        let local = m.rotation.inverse() * (*x - m.translation);
+                        map.surface_distance_at_least(local) > (*x - before).length()
+                    }
+                };
+                if far {
                     continue;
                 }
             }
@@ -590,6 +638,68 @@ mod tests {
     use crate::sph::pressure::{DfsphParams, PressureMethod};
     use crate::sph::rigid::{BodyMotion, RigidBoundary, Shape};
     use glam::{Quat, Vec3};
+
+    /// Water poured into a fixed mesh glass (through its map) settles on its floor and
+    /// walls: the safety net that skips the particles by the density stage's clearance puts
+    /// back the same particles to the same places, bit for bit, as the net that reads the
+    /// map again at each particle (its reference), under both solvers.
+    #[test]
+    fn the_net_by_the_density_stage_clearance_matches_its_reference() {
+        for method in [
+            PressureMethod::Muller2003,
+            PressureMethod::Dfsph(DfsphParams::default()),
+        ] {
+            let params = FluidParams {
+                method,
+                ..FluidParams::water()
+            };
+            let glass = Shape::glass(0.12, 0.2, 0.02, 48).unwrap();
+            let boundary = RigidBoundary::new(glass, &params).unwrap();
+            let s = params.spacing;
+            let inside: Vec<Vec3> = crate::sph::fluid::lattice(
+                Vec3::new(-0.09, -0.07, -0.09),
+                Vec3::new(0.09, 0.05, 0.09),
+                s,
+            )
+            .unwrap()
+            .into_iter()
+            .filter(|p| Vec3::new(p.x, 0.0, p.z).length() < 0.09)
+            .collect();
+            let fluid = Fluid::new(params.clone(), inside, Vec3::ZERO).unwrap();
+            let container = BoxContainer::new(Vec3::splat(-0.2), Vec3::splat(0.2), 0.0).unwrap();
+            let mut runs = [(fluid.clone(), Solver::new()), (fluid, Solver::new())];
+            runs[1].1.bodies_mut().reference_net = true;
+            for (fluid, solver) in &mut runs {
+                for _ in 0..150 {
+                    let set = solver.bodies_mut();
+                    set.clear();
+                    set.add_driven(&boundary, BodyMotion::at_rest(Vec3::ZERO, Quat::IDENTITY));
+                    assert_eq!(set.mapped_count(), 1, "the glass goes through its map");
+                    solver.step(fluid, &container, &[]).unwrap();
+                }
+            }
+            let [(fast, a), (slow, b)] = &runs;
+            assert!(
+                a.bodies().resolved > 1000,
+                "{method:?}: only {} particles put back over 150 steps",
+                a.bodies().resolved
+            );
+            assert_eq!(
+                a.bodies().resolved,
+                b.bodies().resolved,
+                "{method:?}: particles put back"
+            );
+            for (i, (p, q)) in fast
+                .particles
+                .position
+                .iter()
+                .zip(&slow.particles.position)
+                .enumerate()
+            {
+                assert_eq!(p, q, "{method:?}: particle {i}");
+            }
+        }
+    }
 
     /// The forces on a moving half-submerged box and a ball through the density stage's
     /// pairs against the reference that searches the fluid's grid around every sample.
