@@ -21,9 +21,14 @@ pub struct MeshQuery {
     cells: Buckets,
     /// The same in cells of a quarter of that: the safety net's points lie on or just
     /// behind the surface, and a fine cell lists a few triangles where a coarse one lists
-    /// every facet of a glass's wall within 1.9 h (its query cost ~1 µs).
-    fine: Buckets,
+    /// every facet of a glass's wall within 1.9 h (its query cost ~1 µs). None for a mesh
+    /// so large that they would number more than [`FINE_CELLS_MAX`].
+    fine: Option<Buckets>,
 }
+
+/// The most fine cells a [`MeshQuery`] builds (about 16 for each coarse one; 40 MB at most):
+/// a larger mesh (a terrain, a pool of many square metres) answers from its coarse cells.
+pub const FINE_CELLS_MAX: usize = 1 << 20;
 
 /// Triangles bucketed in a uniform grid: each cell lists the triangles with a point within
 /// the cell size of one of its points, nearest to the cell's centre first (so that the best
@@ -98,6 +103,10 @@ impl MeshQuery {
         let mut edge_normal: HashMap<(u32, u32), Vec3> = HashMap::new();
         let mut vertex_normal = vec![Vec3::ZERO; vertices.len()];
         let mut bound = Vec::with_capacity(triangles.len());
+        let cells = Buckets::new(vertices, triangles, cell);
+        // A quarter of the size: about 16 times as many cells (as many layers of them).
+        let fine = (cells.ranges.len() * 16 <= FINE_CELLS_MAX)
+            .then(|| Buckets::new(vertices, triangles, 0.25 * cell));
         for tri in triangles {
             let [a, b, c] = tri.map(|i| vertices[i as usize]);
             let n = (b - a).cross(c - a).normalize_or_zero();
@@ -131,8 +140,8 @@ impl MeshQuery {
             edge_normal,
             vertex_normal,
             bound,
-            cells: Buckets::new(vertices, triangles, cell),
-            fine: Buckets::new(vertices, triangles, 0.25 * cell),
+            cells,
+            fine,
         }
     }
 
@@ -155,13 +164,19 @@ impl MeshQuery {
         let tolerance = slack * self.cells.cell;
         // A fine cell lists every triangle within its size of `p`: a nearest one within
         // that is the nearest of all.
-        let fine = self
-            .fine
-            .near(p)
-            .and_then(|list| self.nearest_in(list, p, from, tolerance, None));
+        let fine = self.fine.as_ref().and_then(|fine| {
+            let list = fine.near(p)?;
+            Some((fine.cell, self.nearest_in(list, p, from, tolerance, None)?))
+        });
         let best = match fine {
-            Some(found) if found.0 <= self.fine.cell * self.fine.cell => Some(found),
-            _ => self.nearest_in(self.cells.near(p)?, p, from, tolerance, fine),
+            Some((cell, found)) if found.0 <= cell * cell => Some(found),
+            _ => self.nearest_in(
+                self.cells.near(p)?,
+                p,
+                from,
+                tolerance,
+                fine.map(|(_, found)| found),
+            ),
         };
         best.map(|(_, q, n)| (q, n))
     }
@@ -439,6 +454,56 @@ mod tests {
             apart * 100 <= found,
             "{apart} of {found} points or normals differ (more than ties can explain)"
         );
+    }
+
+    /// A mesh too large for its fine cells (a 3 m box at h = 4 cm: ~100 000 coarse cells)
+    /// builds none and answers from its coarse cells what a search of all triangles does.
+    #[test]
+    fn a_mesh_too_large_for_fine_cells_answers_from_its_coarse_ones() {
+        let shape = crate::bench::colliders::box_mesh(Vec3::splat(1.5));
+        let crate::sph::rigid::Shape::TriMesh {
+            vertices,
+            triangles,
+        } = &shape
+        else {
+            panic!("a box mesh is a triangle mesh");
+        };
+        let query = MeshQuery::new(vertices, triangles, H);
+        assert!(
+            query.fine.is_none(),
+            "{} coarse cells",
+            query.cells.ranges.len()
+        );
+        let small = MeshQuery::new(
+            &vertices.iter().map(|v| *v * 0.1).collect::<Vec<_>>(),
+            triangles,
+            H,
+        );
+        assert!(small.fine.is_some(), "a 30 cm box has fine cells");
+        let mut rand = uniform(17);
+        let mut compared = 0;
+        for _ in 0..2000 {
+            let p = (Vec3::new(rand(), rand(), rand()) - 0.5) * 3.1;
+            let from = p * 0.99;
+            let (fast, slow) = (
+                query.closest_within(p, from, 0.01),
+                query.closest_within_brute_force(p, from, 0.01),
+            );
+            // The reference looks within the cell size; the cells may find one farther.
+            match (fast, slow) {
+                (Some((qf, _)), Some((q, _))) => {
+                    assert!(
+                        ((qf - p).length() - (q - p).length()).abs() < 1e-5,
+                        "at {p}: {qf} against {q}"
+                    );
+                    compared += 1;
+                }
+                (Some((qf, _)), None) => assert!((qf - p).length() > H, "at {p}: {qf}"),
+                (None, None) => {}
+                (None, Some(q)) => panic!("at {p}: none found, the reference {q:?}"),
+            }
+        }
+        assert!(compared > 100, "{compared} points within h of the box");
     }
 
     /// The safety net's query (cells nearest first, triangles pruned by plane and bounding
