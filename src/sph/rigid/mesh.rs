@@ -375,6 +375,19 @@ mod tests {
         }
     }
 
+    /// Asserts that the query's answer `fast` (point, normal) at `p` judged from `from` is as
+    /// near as the search of all triangles' `slow`, within 1e-6 m; whether their points or
+    /// normals differ all the same (two features equally near, to rounding).
+    fn differs_at_a_tie(p: Vec3, from: Vec3, fast: (Vec3, Vec3), slow: (Vec3, Vec3)) -> bool {
+        let ((qf, nf), (q, n)) = (fast, slow);
+        let (df, d) = ((qf - p).length(), (q - p).length());
+        assert!(
+            (df - d).abs() < 1e-6,
+            "at {p} from {from}: {qf} ({df} m) by the cells, {q} ({d} m) by all"
+        );
+        (qf - q).length() > 1e-6 || (nf - n).length() > 1e-4
+    }
+
     /// The bucketed query finds what testing every triangle finds: the distance from 20 000
     /// points in and around a mesh glass (a floor fan of 48 slivers, walls 2 cm thick)
     /// within 1e-6 m wherever a triangle is within the cell size, and nothing nearer than
@@ -439,15 +452,8 @@ mod tests {
                 );
                 continue;
             };
-            let (df, d) = ((qf - p).length(), (q - p).length());
-            assert!(
-                (df - d).abs() < 1e-6,
-                "at {p} from {from}: {qf} ({df} m) from the fine cells, {q} ({d} m) by all"
-            );
             found += 1;
-            if (qf - q).length() > 1e-6 || (nf - nq).length() > 1e-4 {
-                apart += 1;
-            }
+            apart += usize::from(differs_at_a_tie(p, from, (qf, nf), (q, nq)));
         }
         assert!(found > 19_000, "{found} of 20 000 points found a face");
         assert!(
@@ -525,15 +531,8 @@ mod tests {
                 continue;
             };
             let (qf, nf) = fast.unwrap_or_else(|| panic!("at {p}: none found, the reference {q}"));
-            let (df, d) = ((qf - p).length(), (q - p).length());
-            assert!(
-                (df - d).abs() < 1e-6,
-                "at {p} from {from}: {qf} ({df} m) pruned, {q} ({d} m) by all"
-            );
             found += 1;
-            if (qf - q).length() > 1e-6 || (nf - n).length() > 1e-4 {
-                apart += 1;
-            }
+            apart += usize::from(differs_at_a_tie(p, from, (qf, nf), (q, n)));
         }
         assert!(found > 5000, "{found} points with a triangle within h");
         assert!(
