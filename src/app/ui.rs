@@ -360,6 +360,16 @@ fn solver_panel(
                             .logarithmic(true)
                             .text("divergence tolerance %"),
                     );
+                    ui.horizontal(|ui| {
+                        use crate::sph::DfsphGradient;
+                        ui.label("pair gradient");
+                        for (label, g) in [
+                            ("poly6 (calm, fewer iterations)", DfsphGradient::Poly6),
+                            ("spiky (Müller 2003)", DfsphGradient::Spiky),
+                        ] {
+                            ui.selectable_value(&mut d.gradient, g, label);
+                        }
+                    });
                 }
                 crate::sph::PressureMethod::Pbf(b) => {
                     ui.add(egui::Slider::new(&mut b.iterations, 1..=16).text("iterations"));

@@ -145,7 +145,7 @@ pub fn settings(config: &TradeConfig) -> Vec<Setting> {
             ..FluidParams::water()
         }
     }
-    let knobs: [Knob; 6] = [
+    let knobs: [Knob; 7] = [
         // Müller 2003 as the paper runs it: fixed 1 ms.
         ("dt", &[0.001], &[0.001], |dt| FluidParams {
             dt,
@@ -175,6 +175,22 @@ pub fn settings(config: &TradeConfig) -> Vec<Setting> {
                     PressureMethod::Dfsph(DfsphParams {
                         density_tolerance_pct: t,
                         divergence_tolerance_pct: t.clamp(0.1, 0.5),
+                        ..DfsphParams::default()
+                    }),
+                    0.005,
+                )
+            },
+        ),
+        (
+            "spiky_density_tolerance_pct",
+            &[0.05],
+            &[0.3, 0.1, 0.02],
+            |t| {
+                adaptive(
+                    PressureMethod::Dfsph(DfsphParams {
+                        density_tolerance_pct: t,
+                        divergence_tolerance_pct: t.clamp(0.1, 0.5),
+                        gradient: crate::sph::DfsphGradient::Spiky,
                         ..DfsphParams::default()
                     }),
                     0.005,

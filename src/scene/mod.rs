@@ -15,8 +15,8 @@ use crate::sph::drain::Drain;
 use crate::sph::emitter::Emitter;
 use crate::sph::fluid::MAX_PARTICLES;
 use crate::sph::{
-    BoxContainer, CellOrdering, DfsphParams, FieldKind, Fluid, FluidParams, ForceField, Models,
-    PbfParams, PressureMethod, TaitParams, TensionModel,
+    BoxContainer, CellOrdering, DfsphGradient, DfsphParams, FieldKind, Fluid, FluidParams,
+    ForceField, Models, PbfParams, PressureMethod, TaitParams, TensionModel,
 };
 use glam::Vec3;
 use locate::{Segment, format_path, parse_path};
@@ -321,6 +321,10 @@ fn method(s: &SolverSpec) -> PressureMethod {
             divergence: s.dfsph.divergence,
             max_iterations: s.dfsph.max_iterations,
             warm_start: s.dfsph.warm_start,
+            gradient: match s.dfsph.gradient {
+                DfsphGradientSpec::Poly6 => DfsphGradient::Poly6,
+                DfsphGradientSpec::Spiky => DfsphGradient::Spiky,
+            },
         }),
         MethodSpec::Pbf => PressureMethod::Pbf(PbfParams {
             iterations: s.pbf.iterations,

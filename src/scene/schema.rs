@@ -170,6 +170,18 @@ pub struct DfsphSpec {
     pub max_iterations: u32,
     /// Fraction of the last step's pressure that starts the density solve, 0..=1. Default 0.5.
     pub warm_start: f32,
+    /// The fluid pairs' kernel gradient in the solves. Default `Poly6`.
+    pub gradient: DfsphGradientSpec,
+}
+
+/// The kernel gradient of DFSPH's fluid pairs (see `sph::DfsphGradient`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Deserialize)]
+pub enum DfsphGradientSpec {
+    /// Poly6's (the density's kernel) beyond its peak, rising like spiky's inside it.
+    #[default]
+    Poly6,
+    /// Müller et al. 2003's spiky gradient (eq. 21) throughout.
+    Spiky,
 }
 
 impl Default for DfsphSpec {
@@ -181,6 +193,10 @@ impl Default for DfsphSpec {
             divergence: d.divergence,
             max_iterations: d.max_iterations,
             warm_start: d.warm_start,
+            gradient: match d.gradient {
+                crate::sph::DfsphGradient::Poly6 => DfsphGradientSpec::Poly6,
+                crate::sph::DfsphGradient::Spiky => DfsphGradientSpec::Spiky,
+            },
         }
     }
 }

@@ -313,18 +313,27 @@ pub fn lattice_sum(spacing: f32, reach: f32, f: impl Fn(f64) -> f64) -> f64 {
     sum
 }
 
-/// The spiky gradient's normalisation on the lattice of the parameters' spacing:
-/// `c = (1/3) Σ_j (m/ρ0) (x_j − x_i)·∇W_spiky(x_i − x_j)`, the factor by which the SPH sum
+/// The pressure gradient's normalisation on the lattice of the parameters' spacing:
+/// `c = (1/3) Σ_j (m/ρ0) (x_j − x_i)·∇W(x_i − x_j)`, the factor by which the SPH sum
 /// `Σ_j (m/ρ_j) p_j ∇W_ij` (the core of eq. 10 and of every pressure force here) recovers
 /// `∇p` for a linear `p` (1 in the continuum limit; below 1 at h = 2 spacings, where the
-/// lattice samples the kernel coarsely). A settled tank's pressure, stored as `c` times what
-/// the force was computed from, then reads `ρ0 g d`.
+/// lattice samples the kernel coarsely), with the method's pair gradient: spiky's (eq. 21),
+/// DFSPH's its own ([`crate::sph::pressure::dfsph`]). A settled tank's pressure, stored as
+/// `c` times what the force was computed from, then reads `ρ0 g d`.
 pub fn lattice_gradient_factor(params: &FluidParams, kernels: &Kernels, mass: f32) -> f32 {
-    // (x_j − x_i)·∇_i W = −r W'(r), W' = spiky_grad_magnitude < 0.
+    let dfsph = match params.method {
+        super::pressure::PressureMethod::Dfsph(d) => Some(d.gradient),
+        _ => None,
+    };
+    // (x_j − x_i)·∇_i W = −r W'(r), with the signed radial factor W' < 0.
     let sum = lattice_sum(params.spacing, params.smoothing_radius, |r2| {
-        let r = r2.sqrt();
+        let r = r2.sqrt() as f32;
         if r > 0.0 {
-            -r * kernels.spiky_grad_magnitude(r as f32) as f64
+            let w = match dfsph {
+                Some(g) => super::pressure::dfsph::grad_magnitude(g, kernels, r),
+                None => kernels.spiky_grad_magnitude(r),
+            };
+            -(r as f64) * w as f64
         } else {
             0.0
         }

@@ -48,7 +48,7 @@ pub use health::{EnergyWatch, HealthMonitor, Warning, WarningKind};
 pub use kernel::Kernels;
 pub use params::{CellOrdering, FluidParams, Models, ParamError};
 pub use particles::ParticleSet;
-pub use pressure::{DfsphParams, PbfParams, PressureMethod, SolveStats, TaitParams};
+pub use pressure::{DfsphGradient, DfsphParams, PbfParams, PressureMethod, SolveStats, TaitParams};
 pub use region::Region;
 pub use rigid::{
     BodyForce, BodyMotion, BoundarySet, FreeBody, MassProperties, RigidBoundary, Shape, ShapeError,

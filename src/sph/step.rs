@@ -332,6 +332,10 @@ impl Solver {
         };
         let p = &mut fluid.particles;
         let mut stats = SolveStats::default();
+        let gradient = match method {
+            PressureMethod::Dfsph(knobs) => knobs.gradient,
+            _ => Default::default(),
+        };
         let dfsph_input = super::pressure::dfsph::DfsphInput {
             grid: &self.grid,
             kernels: &kernels,
@@ -339,7 +343,13 @@ impl Solver {
             rest_density: params.rest_density,
             walls: &self.passes.walls,
             parallel: params.parallel,
-            s_floor: super::pressure::dfsph::DfsphInput::floor_for(&kernels, mass, params.spacing),
+            s_floor: super::pressure::dfsph::DfsphInput::floor_for(
+                gradient,
+                &kernels,
+                mass,
+                params.spacing,
+            ),
+            gradient,
         };
         if let PressureMethod::Dfsph(knobs) = method {
             self.dfsph.prepare(&dfsph_input, p, others);

@@ -6,8 +6,8 @@
 use glam::Vec3;
 use tidepool::sph::health::{HealthInput, HealthMonitor, WarningKind, check};
 use tidepool::sph::{
-    BoxContainer, DfsphParams, FieldKind, Fluid, FluidParams, FluidStats, ForceField, PbfParams,
-    PressureMethod, Solver, TaitParams, max_dt, scenario,
+    BoxContainer, DfsphGradient, DfsphParams, FieldKind, Fluid, FluidParams, FluidStats,
+    ForceField, PbfParams, PressureMethod, Solver, TaitParams, max_dt, scenario,
 };
 
 /// Steps `fluid` until `seconds`, checking its health every 10 steps.
@@ -149,6 +149,16 @@ solver_tests! {
     density_limit_pct: 1.0, hydrostatic_tolerance: 0.15;
     dfsph: FluidParams {
         method: PressureMethod::Dfsph(DfsphParams::default()),
+        cfl: Some(0.4),
+        dt: 0.005,
+        ..FluidParams::water()
+    }, density_limit_pct: 0.5, hydrostatic_tolerance: 0.05;
+    // DFSPH with the spiky pair gradient it had first (`dfsph.gradient: Spiky`).
+    dfsph_spiky: FluidParams {
+        method: PressureMethod::Dfsph(DfsphParams {
+            gradient: DfsphGradient::Spiky,
+            ..DfsphParams::default()
+        }),
         cfl: Some(0.4),
         dt: 0.005,
         ..FluidParams::water()

@@ -3,9 +3,11 @@
 //! solves per step, one that makes the velocity field divergence-free (algorithm 3) and one
 //! that keeps the density at ρ0 (algorithm 2), each with the per-particle factor α_i (eq. 9).
 //!
-//! Notation, with `∇W_ij = ∇_i W_spiky(x_i − x_j)` for fluid pairs (see `grad` for why
-//! not the density kernel's) and boundaries entering like in the density: box walls and rigid-body samples as `ρ0 ∇D_i` ([`crate::sph::boundary`],
-//! [`crate::sph::rigid`]), other fluids' particles as `m_o ∇W_io`, both at their own velocity:
+//! Notation, with `∇W_ij` for fluid pairs the gradient of the density's kernel (poly6)
+//! beyond its peak and rising like spiky's inside it (see `grad` for why) and boundaries
+//! entering like in the density: box walls and rigid-body samples as `ρ0 ∇D_i`
+//! ([`crate::sph::boundary`], [`crate::sph::rigid`]), other fluids' particles as
+//! `m_o ∇W_io`, both at their own velocity:
 //!
 //! - density rate (continuity): `Dρ_i/Dt = Σ_j m (v_i − v_j)·∇W_ij + v_i·B_i − F_i`, with
 //!   `B_i = ρ0 ∇D_i + Σ_o m_o ∇W_io` and `F_i = ρ0 Σ_b V_b v_b·∇W_ib + Σ_o m_o v_o·∇W_io`;
@@ -25,6 +27,7 @@
 //! follows the cell sort), scaled by the `warm_start` knob. Rigid bodies receive the reaction of their part of `κ_i P_i`
 //! through [`crate::sph::BoundarySet`]'s pressure gather.
 
+use super::DfsphGradient;
 use crate::sph::boundary::WallTerms;
 use crate::sph::forces::{FluidNeighbour, fill, fill_segments, fill2, pair_offsets};
 use crate::sph::grid::NeighbourGrid;
@@ -33,20 +36,65 @@ use crate::sph::particles::ParticleSet;
 use crate::sph::rigid::free_body_push;
 use glam::{Vec3, Vec3A};
 
-/// `∇_i W_spiky(x_i − x_j)` for `r = x_i − x_j` (eq. 21's gradient): the fluid pairs'
-/// gradient. Poly6's gradient vanishes as two particles meet, so under compression pairs
-/// clump, their α grows without bound and the solve explodes (measured: 10⁴ m/s bursts in a
-/// resting tank at dt = 5 ms); the spiky gradient is monotone (Müller et al. 2003, section
-/// 3.5). Boundaries keep their poly6 `∇D`, as their density share is poly6.
+/// `∇W_ij` of the fluid pairs for `r = x_i − x_j`. [`DfsphGradient::Spiky`]: spiky's
+/// (eq. 21's) throughout. [`DfsphGradient::Poly6`], the default: poly6's gradient (eq. 20's,
+/// the kernel of the density the solve corrects) beyond its peak at `r_p = h/√5`, and inside
+/// `r_p` the spiky gradient's shape (eq. 21's `(h − r)²`) scaled to meet it, so it keeps
+/// rising as a pair closes in.
+///
+/// Why: the solve predicts the density change with this gradient and corrects the poly6
+/// density, so the two should agree where the neighbours are (at h = 2 spacings the nearest
+/// shell sits at 0.5 h, beyond `r_p`); spiky's disagrees by 1.35 × at one spacing, 0.74 × at
+/// √2, 0.5 × at √3, and took half again the iterations and left the tank restless (a resting
+/// 2744-particle tank at 0.1 %: 12.6 against 8.4 iterations a step, rms 29 against 12 mm/s;
+/// docs/benchmarks.md). Poly6's own gradient vanishes as two particles meet, so under
+/// compression pairs clump, their α grows without bound and the solve explodes (measured:
+/// 10⁴ m/s bursts in a resting tank at dt = 5 ms; held flat at its peak instead of rising,
+/// the tank at 0.3 % jittered at 65 mm/s): inside `r_p` it rises like spiky's (Müller et al.
+/// 2003, section 3.5). Where it departs from poly6's, the prediction does too: the pairs
+/// closer than `r_p` at the walls leave a compression floor of about 0.13 % that tighter
+/// tolerances do not remove (spiky's: 0.04 %). Boundaries keep their poly6 `∇D`.
 #[inline(always)]
-fn grad(kernels: &Kernels, r: Vec3A) -> Vec3A {
-    let d2 = r.length_squared();
-    if d2 >= kernels.h * kernels.h || d2 < 1e-12 * kernels.h * kernels.h {
+fn grad(kind: DfsphGradient, kernels: &Kernels, r: Vec3A) -> Vec3A {
+    let (d2, h2) = (r.length_squared(), kernels.h * kernels.h);
+    if d2 >= h2 || d2 < 1e-12 * h2 {
         return Vec3A::ZERO;
     }
+    if kind == DfsphGradient::Poly6 && d2 >= PEAK_FRACTION_SQ * h2 {
+        return r * kernels.poly6_grad_factor(d2);
+    }
     let d = d2.sqrt();
-    r * (kernels.spiky_grad_magnitude(d) / d)
+    r * (grad_magnitude(kind, kernels, d) / d)
 }
+
+/// `(r_p / h)²`: poly6's gradient `r (h² − r²)²` peaks at `r_p = h/√5`.
+const PEAK_FRACTION_SQ: f32 = 0.2;
+
+/// The signed radial factor of [`grad`] at distance `d` (`∇W_ij = (r/d) × it`), in 1/m⁴.
+#[inline(always)]
+pub(crate) fn grad_magnitude(kind: DfsphGradient, kernels: &Kernels, d: f32) -> f32 {
+    let h = kernels.h;
+    if d >= h {
+        return 0.0;
+    }
+    if kind == DfsphGradient::Spiky {
+        return kernels.spiky_grad_magnitude(d);
+    }
+    let peak_sq = PEAK_FRACTION_SQ * h * h;
+    if d * d >= peak_sq {
+        return kernels.poly6_grad_factor(d * d) * d;
+    }
+    let rp = peak_sq.sqrt();
+    let q = (h - d) / (h - rp);
+    kernels.poly6_grad_factor(peak_sq) * rp * q * q
+}
+
+/// A solve stops when its mean error is within the tolerance and no particle's error is above
+/// this many tolerances (PCISPH's criterion is the largest error alone). With the gradient of
+/// `grad`, the mean alone let a 1000-particle dam break at the loosest tolerance (0.5 %) take
+/// one iteration a step while its most compressed particles were 9-12 % above ρ0, and blow
+/// up within 25 ms; with this bound it takes one or two and holds.
+const MAX_ERROR_FACTOR: f64 = 10.0;
 
 /// Fewer neighbours than this: the divergence solve leaves the particle alone (free surface).
 const MIN_NEIGHBOURS_DIVERGENCE: usize = 20;
@@ -115,12 +163,14 @@ pub struct DfsphInput<'a> {
     /// that of a pair at one spacing. Coincident or isolated particles have a vanishing
     /// `S_i`, and `α_i = 1/S_i` would turn a small density error into an unbounded κ.
     pub s_floor: f32,
+    /// The fluid pairs' kernel gradient.
+    pub gradient: DfsphGradient,
 }
 
 impl DfsphInput<'_> {
-    /// [`DfsphInput::s_floor`] for particles of mass `mass` at `spacing`.
-    pub fn floor_for(kernels: &Kernels, mass: f32, spacing: f32) -> f32 {
-        let g = mass * kernels.spiky_grad_magnitude(spacing);
+    /// [`DfsphInput::s_floor`] for particles of mass `mass` at `spacing`, with `gradient`.
+    pub fn floor_for(gradient: DfsphGradient, kernels: &Kernels, mass: f32, spacing: f32) -> f32 {
+        let g = mass * grad_magnitude(gradient, kernels, spacing);
         2.0 * g * g
     }
 }
@@ -188,6 +238,7 @@ impl DfsphState {
             walls,
             parallel,
             s_floor,
+            gradient,
         } = *input;
         let position = grid.aligned_positions();
         let mut bf: Vec<(Vec3A, f32)> = vec![(Vec3A::ZERO, 0.0); n];
@@ -201,7 +252,7 @@ impl DfsphState {
                 let (mut g, mut fl) = (Vec3A::ZERO, 0.0);
                 o.grid.for_each_within(xi.into(), k.h, |j, _| {
                     let r = xi - Vec3A::from_vec4(o.passes.position_pw[j]);
-                    let gr = grad(&k, r);
+                    let gr = grad(gradient, &k, r);
                     g += gr;
                     fl += Vec3A::from_vec4(o.passes.velocity_w[j]).dot(gr);
                 });
@@ -227,7 +278,7 @@ impl DfsphState {
             |i, out| {
                 let xi = position[i];
                 for (g, &j) in out.iter_mut().zip(grid.neighbours(i)) {
-                    *g = grad(kernels, xi - position[j as usize]) * mass;
+                    *g = grad(gradient, kernels, xi - position[j as usize]) * mass;
                 }
                 0.0
             },
@@ -299,7 +350,8 @@ impl DfsphState {
 
     /// The Jacobi loop both solves share: each iteration computes every particle's error
     /// `e_i = error(i, v)` (≥ 0) and `κ_i = e_i α_i · scale` in one pass, stops once the
-    /// mean error is at most `tolerance` (in the error's units) and `min_iterations` are
+    /// mean error is at most `tolerance` (in the error's units), no error is above
+    /// [`MAX_ERROR_FACTOR`] × `tolerance`, and `min_iterations` are
     /// done, or at `max_iterations`, and otherwise applies κ ([`DfsphState::apply`]).
     /// Returns (iterations, mean error).
     #[allow(clippy::too_many_arguments)]
@@ -323,10 +375,14 @@ impl DfsphState {
                 let e = error(self, &self.velocity, i).max(0.0);
                 (e, e * self.alpha[i] * scale)
             });
-            let mean = err.iter().map(|&e| e as f64).sum::<f64>() / n.max(1) as f64;
+            let (sum, max) = err
+                .iter()
+                .fold((0.0_f64, 0.0_f32), |(s, m), &e| (s + e as f64, m.max(e)));
+            let mean = sum / n.max(1) as f64;
+            let converged = mean <= tolerance && max as f64 <= MAX_ERROR_FACTOR * tolerance;
             self.kappa = kappa;
             self.error = err;
-            if (mean <= tolerance && iterations >= min_iterations) || iterations >= max_iterations {
+            if (converged && iterations >= min_iterations) || iterations >= max_iterations {
                 return (iterations, mean);
             }
             self.apply(input, dt, density);
@@ -459,5 +515,57 @@ mod tests {
             "a removed particle shifts the indices: every warm start must go, got {:?}",
             s.kappa_density
         );
+    }
+
+    #[test]
+    fn the_pair_gradient_is_the_density_kernels_beyond_its_peak_and_rises_inside_it() {
+        let k = Kernels::new(0.04);
+        let dir = Vec3A::new(0.6, -0.48, 0.64);
+        let rp = (PEAK_FRACTION_SQ * k.h * k.h).sqrt();
+        // Beyond the peak: poly6's gradient itself (the density's kernel).
+        for q in [0.46_f32, 0.5, 0.707, 0.866, 0.99] {
+            let r = dir * (q * k.h);
+            let want = Vec3A::from(k.poly6_grad(r.into()));
+            let got = grad(DfsphGradient::Poly6, &k, r);
+            assert!(
+                (got - want).length() <= 1e-5 * want.length(),
+                "at {q} h: {got} against poly6's {want}"
+            );
+        }
+        // Continuous at the peak, and its magnitude never falls as a pair closes in.
+        let below = grad_magnitude(DfsphGradient::Poly6, &k, rp * (1.0 - 1e-4));
+        let above = grad_magnitude(DfsphGradient::Poly6, &k, rp * (1.0 + 1e-4));
+        assert!(
+            (below - above).abs() <= 1e-3 * above.abs(),
+            "a jump at the peak: {below} against {above}"
+        );
+        let mut last = 0.0_f32;
+        for step in (1..=400).rev() {
+            let d = k.h * step as f32 / 400.0;
+            let m = grad_magnitude(DfsphGradient::Poly6, &k, d).abs();
+            assert!(
+                m >= last * (1.0 - 1e-6),
+                "|∇W| falls from {last} to {m} at {:.3} h as the pair closes in",
+                d / k.h
+            );
+            last = m;
+        }
+        // Inside the peak it keeps rising (spiky's shape): at r → 0 it is (h / (h − r_p))² ≈
+        // 3.27 times the peak's, where poly6's own would vanish.
+        let ratio = grad_magnitude(DfsphGradient::Poly6, &k, 1e-6 * k.h)
+            / grad_magnitude(DfsphGradient::Poly6, &k, rp);
+        assert!(
+            (ratio - (k.h / (k.h - rp)).powi(2)).abs() < 1e-3,
+            "at r → 0: {ratio} × the peak"
+        );
+        // It points from i to j (W falls with distance), so `−κ ∇W` repels; never NaN.
+        for kind in [DfsphGradient::Poly6, DfsphGradient::Spiky] {
+            assert!(grad(kind, &k, dir * (0.3 * k.h)).dot(dir) < 0.0);
+            assert_eq!(grad(kind, &k, Vec3A::ZERO), Vec3A::ZERO);
+        }
+        // The spiky choice is eq. 21's gradient.
+        let r = dir * (0.5 * k.h);
+        let spiky = Vec3A::from(k.spiky_grad(r.into()));
+        assert!((grad(DfsphGradient::Spiky, &k, r) - spiky).length() <= 1e-5 * spiky.length());
     }
 }

@@ -76,10 +76,12 @@ pub struct DfsphParams {
     pub max_iterations: u32,
     /// The fraction of the last step's κ that starts the constant-density solve, in [0, 1]
     /// (Bender & Koschier 2017, section 4.3, warm start). Default 0.5: measured on a resting
-    /// 3000-particle tank at dt = 5 ms, 0.5 takes 12 iterations a step; 1 overshoots (the
-    /// clamped solve cannot pull the expanded particles back) and stalls at the iteration
-    /// limit.
+    /// 3000-particle tank at dt = 5 ms, 0.5 takes 12 iterations a step (spiky's pair gradient;
+    /// 8 with poly6's); 1 overshoots (the clamped solve cannot pull the expanded particles
+    /// back) and stalls at the iteration limit.
     pub warm_start: f32,
+    /// The fluid pairs' kernel gradient in both solves. Default [`DfsphGradient::Poly6`].
+    pub gradient: DfsphGradient,
 }
 
 impl Default for DfsphParams {
@@ -90,6 +92,37 @@ impl Default for DfsphParams {
             divergence: true,
             max_iterations: 100,
             warm_start: 0.5,
+            gradient: DfsphGradient::default(),
+        }
+    }
+}
+
+/// The kernel gradient `∇W_ij` of fluid pairs in DFSPH's solves (their prediction of the
+/// density change, α and the pressure force alike). Measured on a resting 2744-particle tank
+/// at 2 cm, 3 s (docs/benchmarks.md, "DFSPH's pair gradient").
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum DfsphGradient {
+    /// Poly6's gradient (eq. 20's: the kernel of the density the solve corrects) beyond its
+    /// peak at h/√5, rising like spiky's inside it. The prediction agrees with the density
+    /// where the neighbours are: a third fewer iterations at 0.1 % (8.4 against 12.6 a step)
+    /// and a calmer tank (rms 12 against 29 mm/s), but pairs closer than the peak, where it
+    /// departs from poly6's, leave a compression the solve does not see (0.13 % at any
+    /// tolerance below 0.05 %). The default.
+    #[default]
+    Poly6,
+    /// The spiky gradient (Müller et al. 2003, eq. 21) throughout, as the solver had it
+    /// first: half again the iterations and a restless tank (more so the tighter the
+    /// tolerance: 43 mm/s at 0.005 %), but the mean compression follows the tolerance further
+    /// down (0.045 % at a tolerance of 0.02 %).
+    Spiky,
+}
+
+impl DfsphGradient {
+    /// The name used in scene files.
+    pub fn name(self) -> &'static str {
+        match self {
+            DfsphGradient::Poly6 => "Poly6",
+            DfsphGradient::Spiky => "Spiky",
         }
     }
 }
@@ -163,12 +196,16 @@ impl PressureMethod {
             PressureMethod::Muller2003 => format!("k = {gas_constant} m²/s²"),
             PressureMethod::Tait(t) => format!("c = {} m/s", t.speed_of_sound),
             PressureMethod::Dfsph(d) => format!(
-                "tolerance {} %, divergence {}",
+                "tolerance {} %, divergence {}{}",
                 d.density_tolerance_pct,
                 if d.divergence {
                     format!("{} %", d.divergence_tolerance_pct)
                 } else {
                     "off".into()
+                },
+                match d.gradient {
+                    DfsphGradient::Poly6 => "",
+                    DfsphGradient::Spiky => ", spiky gradient",
                 }
             ),
             PressureMethod::Pbf(b) => format!(
