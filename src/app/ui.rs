@@ -270,6 +270,21 @@ struct History {
 /// How many frames the plot keeps (about 10 s at 60 fps).
 const HISTORY_LEN: usize = 600;
 
+/// A labelled row of buttons choosing one of `options` for `value`.
+fn choice_row<T: PartialEq + Copy, const N: usize>(
+    ui: &mut egui::Ui,
+    label: &str,
+    value: &mut T,
+    options: [(&str, T); N],
+) {
+    ui.horizontal(|ui| {
+        ui.label(label);
+        for (text, option) in options {
+            ui.selectable_value(value, option, text);
+        }
+    });
+}
+
 /// The "Solver" window: the method and every parameter of the first fluid, edited live
 /// through its [`FluidSettings`] (a refused edit keeps the running parameters and is logged),
 /// model toggles, and a plot of step time and density error over the last seconds.
@@ -360,16 +375,16 @@ fn solver_panel(
                             .logarithmic(true)
                             .text("divergence tolerance %"),
                     );
-                    ui.horizontal(|ui| {
-                        use crate::sph::DfsphGradient;
-                        ui.label("pair gradient");
-                        for (label, g) in [
+                    use crate::sph::DfsphGradient;
+                    choice_row(
+                        ui,
+                        "pair gradient",
+                        &mut d.gradient,
+                        [
                             ("poly6 (calm, fewer iterations)", DfsphGradient::Poly6),
                             ("spiky (Müller 2003)", DfsphGradient::Spiky),
-                        ] {
-                            ui.selectable_value(&mut d.gradient, g, label);
-                        }
-                    });
+                        ],
+                    );
                 }
                 crate::sph::PressureMethod::Pbf(b) => {
                     ui.add(egui::Slider::new(&mut b.iterations, 1..=16).text("iterations"));
@@ -377,16 +392,16 @@ fn solver_panel(
             }
             ui.add(egui::Slider::new(&mut p.viscosity, 0.0..=20.0).text("μ Pa·s"));
             ui.add(egui::Slider::new(&mut p.surface_tension, 0.0..=5.0).text("σ N/m"));
-            ui.horizontal(|ui| {
-                use crate::sph::TensionModel;
-                ui.label("tension");
-                for (label, m) in [
+            use crate::sph::TensionModel;
+            choice_row(
+                ui,
+                "tension",
+                &mut p.tension_model,
+                [
                     ("Müller 2003 (colour field)", TensionModel::Muller2003),
                     ("Akinci 2013 (pairs)", TensionModel::Akinci2013),
-                ] {
-                    ui.selectable_value(&mut p.tension_model, m, label);
-                }
-            });
+                ],
+            );
             ui.add(egui::Slider::new(&mut p.surface_threshold, 0.1..=50.0).text("l 1/m"));
             let s = p.spacing;
             ui.add(egui::Slider::new(&mut p.smoothing_radius, 1.2 * s..=4.0 * s).text("h m"));

@@ -117,16 +117,6 @@ pub enum DfsphGradient {
     Spiky,
 }
 
-impl DfsphGradient {
-    /// The name used in scene files.
-    pub fn name(self) -> &'static str {
-        match self {
-            DfsphGradient::Poly6 => "Poly6",
-            DfsphGradient::Spiky => "Spiky",
-        }
-    }
-}
-
 /// Knobs of [`PressureMethod::Pbf`] (Macklin & Müller 2013, "Position based fluids", ACM
 /// TOG 32(4)). ε and k are relative to the rest state's constraint gradient (see [`pbf`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
