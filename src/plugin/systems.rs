@@ -5,7 +5,8 @@ use super::components::*;
 use super::diagnostic_paths as paths;
 use crate::sph::health::{self, HealthInput, HealthMonitor};
 use crate::sph::{
-    DtChoice, Fluid, FluidStats, ForceField, Solver, StageTimings, for_each_with_others, max_dt,
+    DtChoice, Fluid, FluidStats, ForceField, Solver, StageTimings, for_each_with_others,
+    max_dt_with,
 };
 use bevy::diagnostic::Diagnostics;
 use bevy::prelude::*;
@@ -196,8 +197,23 @@ pub(crate) fn apply_settings(
 fn world_dt(world: &mut World) -> (f32, Option<DtChoice>, bool, f32) {
     let (mut dt, mut choice, mut adaptive, mut dt_min) =
         (f32::INFINITY, None, false, f32::INFINITY);
+    let timed: Vec<_> = world
+        .query::<&FluidForceField>()
+        .iter(world)
+        .filter(|f| f.0.field.validate().is_ok())
+        .map(|f| f.0.clone())
+        .collect();
+    let mut fields = Vec::new();
     for s in world.query::<&FluidState>().iter(world) {
-        let c = max_dt(&s.0);
+        // The fields active at the fluid's time limit its step too (`max_dt_with`).
+        fields.clear();
+        fields.extend(
+            timed
+                .iter()
+                .filter(|f| f.active(s.0.time()))
+                .map(|f| f.field),
+        );
+        let c = max_dt_with(&s.0, &fields);
         if s.0.params().cfl.is_some() {
             adaptive = true;
             dt_min = dt_min.min(s.0.params().dt_min);

@@ -57,4 +57,4 @@ pub use step::{
     Solver, StageTimings, StepError, for_each_with_others, step_coupled, validate_inputs,
 };
 pub use tension::TensionModel;
-pub use timestep::{DtChoice, max_dt};
+pub use timestep::{DtChoice, max_dt, max_dt_with};

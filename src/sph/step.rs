@@ -141,7 +141,7 @@ impl Solver {
         fields: &[ForceField],
     ) -> Result<(), StepError> {
         validate_inputs(container, fields)?;
-        let dt = super::timestep::max_dt(fluid).dt;
+        let dt = super::timestep::max_dt_with(fluid, fields).dt;
         self.neighbours(fluid);
         self.density(fluid, container, &[]);
         self.forces(fluid, &[]);
@@ -317,6 +317,7 @@ impl Solver {
         others: &[FluidNeighbour],
     ) {
         self.last_solve = SolveStats::default();
+        fluid.driving_acceleration = None;
         let method = fluid.params.method;
         if !(method.is_implicit() && fluid.params.models.pressure && self.density_done) {
             return;
@@ -373,6 +374,8 @@ impl Solver {
             *vh = *v;
             *v += acc * dt;
         });
+        // What drove the step before the solve: the time-step controller's force criterion.
+        let driving = max_difference(&p.velocity, &p.velocity_half, params.parallel) / dt;
         // κ = p/ρ² per particle, of what the solve applied.
         let kappa: Box<dyn Fn(usize) -> f32 + '_> = match method {
             PressureMethod::Dfsph(knobs) => {
@@ -442,6 +445,7 @@ impl Solver {
             );
         }
         self.last_solve = stats;
+        fluid.driving_acceleration = Some(driving);
         self.last.pressure = t0.elapsed();
         self.total.pressure += self.last.pressure;
     }
@@ -543,6 +547,21 @@ impl Solver {
     }
 }
 
+/// The largest `|a_i − b_i|`.
+fn max_difference(a: &[Vec3], b: &[Vec3], parallel: bool) -> f32 {
+    let d = |(x, y): (&Vec3, &Vec3)| (*x - *y).length_squared();
+    if parallel {
+        a.par_iter()
+            .zip(b.par_iter())
+            .with_min_len(4096)
+            .map(d)
+            .reduce(|| 0.0, f32::max)
+            .sqrt()
+    } else {
+        a.iter().zip(b).map(d).fold(0.0, f32::max).sqrt()
+    }
+}
+
 /// Runs `f(x, v, v_half, a)` on every particle of `p`, on rayon's pool or on this thread.
 fn for_each_particle(
     p: &mut super::particles::ParticleSet,
@@ -600,7 +619,7 @@ pub fn step_coupled(
     validate_inputs(container, fields)?;
     let dt = slots
         .iter()
-        .map(|(f, _)| super::timestep::max_dt(f).dt)
+        .map(|(f, _)| super::timestep::max_dt_with(f, fields).dt)
         .fold(f32::INFINITY, f32::min);
     for (fluid, solver) in slots.iter_mut() {
         solver.neighbours(fluid);

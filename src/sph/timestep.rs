@@ -8,17 +8,23 @@
 //!   flow speed (Bender & Koschier 2017, section 4);
 //! - forces: `dt ≤ 0.25 √(h / a_max)` with the last step's largest acceleration (Monaghan
 //!   1992, "Smoothed particle hydrodynamics", ARAA 30, eq. 4.12; Becker & Teschner 2007,
-//!   eq. 9), for the implicit methods too (a force field of 10⁴ g otherwise throws particles
-//!   500 m/s in one 5 ms step);
+//!   eq. 9). For the implicit methods `a_max` is the largest acceleration their solve was
+//!   given (non-pressure forces, gravity, fields: a force field of 10⁴ g otherwise throws
+//!   particles 500 m/s in one 5 ms step), not the pressure's, which the solve makes
+//!   implicitly: that one peaks under a heavy floating body, and a step that shrank with it
+//!   and grew back (2-5 ms) pumped a 13 Hz bobbing of 40 cm bodies (140-825 mm/s rms; at a
+//!   fixed 5 ms step 2-4 mm/s, docs/benchmarks.md);
 //! - viscosity: `dt ≤ 0.04 h² ρ0 / μ`, the explicit diffusion limit of eq. 14: the viscosity
 //!   kernel's Laplacian (eq. 22) summed over a full neighbourhood is `15 ν / h²`, a pair's
 //!   stiffest mode decays at up to twice that, and explicit Euler needs `dt λ < 2` (measured:
 //!   0.125 h² ρ0/μ, Monaghan's usual constant, blows up at μ = 2000 Pa·s);
 //! - surface tension: `dt ≤ √(ρ0 h³ / (2π σ))` (Brackbill, Kothe & Zemach 1992, eq. 61).
 
+use super::fields::ForceField;
 use super::fluid::Fluid;
 use super::params::FluidParams;
 use super::pressure::eos::sound_speed;
+use glam::Vec3;
 use rayon::prelude::*;
 
 /// The step the controller chose, and why.
@@ -60,7 +66,50 @@ pub fn max_dt(fluid: &Fluid) -> DtChoice {
         };
     };
     let (v_max, a_max) = extremes(fluid);
-    choose(params, c, v_max, a_max)
+    // The implicit methods: what drove the step, not their own pressure.
+    choose(
+        params,
+        c,
+        v_max,
+        fluid.driving_acceleration.unwrap_or(a_max),
+    )
+}
+
+/// [`max_dt`] with `fields` acting on the step: their acceleration at the particles (and
+/// gravity) also limits it by the force criterion where the last step's acceleration does not
+/// include them yet (the first step, a field switched on; a 10⁴ g field otherwise takes a
+/// whole 5 ms step from rest and throws the water at 17 m/s into itself).
+pub fn max_dt_with(fluid: &Fluid, fields: &[ForceField]) -> DtChoice {
+    let params = fluid.params();
+    let Some(c) = params.cfl else {
+        return max_dt(fluid);
+    };
+    let (v_max, a_max) = extremes(fluid);
+    let mut a = fluid.driving_acceleration.unwrap_or(a_max);
+    if !fields.is_empty() {
+        let g = if params.models.gravity {
+            params.gravity
+        } else {
+            Vec3::ZERO
+        };
+        let at = |x: &Vec3| {
+            fields
+                .iter()
+                .fold(g, |acc, f| acc + f.acceleration(*x))
+                .length_squared()
+        };
+        let x = &fluid.particles.position;
+        let max2 = if fluid.threads() {
+            x.par_iter()
+                .with_min_len(4096)
+                .map(at)
+                .reduce(|| 0.0, f32::max)
+        } else {
+            x.iter().map(at).fold(0.0, f32::max)
+        };
+        a = a.max(max2.sqrt());
+    }
+    choose(params, c, v_max, a)
 }
 
 /// [`max_dt`] for given extremes (Courant number `c`, largest speed and acceleration).
@@ -160,5 +209,62 @@ mod tests {
         // A non-finite speed (a diverged state) gives the smallest step.
         let d = choose(&p, 0.4, f32::NAN, 9.81);
         assert_eq!(d.limit, "min");
+    }
+
+    #[test]
+    fn implicit_methods_limit_the_step_by_what_drove_it_not_by_their_pressure() {
+        use crate::sph::fields::{FieldKind, ForceField};
+        use crate::sph::pressure::PbfParams;
+        use crate::sph::scenario::resting_tank;
+        use crate::sph::step::Solver;
+        let g = 9.81;
+        for method in [
+            PressureMethod::Dfsph(DfsphParams::default()),
+            PressureMethod::Pbf(PbfParams::default()),
+        ] {
+            let params = FluidParams {
+                method,
+                cfl: Some(0.4),
+                dt: 0.005,
+                ..FluidParams::water()
+            };
+            let mut s = resting_tank(params.clone(), 1000, 1.0).unwrap();
+            let mut solver = Solver::new();
+            for _ in 0..10 {
+                solver.step(&mut s.fluid, &s.container, &[]).unwrap();
+            }
+            // Gravity, viscosity and tension drove the tank; its pressure did not count.
+            let driving = s.fluid.driving_acceleration.expect("the solve ran");
+            assert!(
+                (0.9 * g..3.0 * g).contains(&driving),
+                "{method:?}: driving acceleration {driving} m/s² in a tank at rest"
+            );
+            let (v_max, _) = extremes(&s.fluid);
+            assert_eq!(
+                max_dt(&s.fluid),
+                choose(&params, 0.4, v_max, driving),
+                "{method:?}: the step follows the driving acceleration"
+            );
+            // A field of 50 g across the tank drives it: the step shrinks to its criterion.
+            let centre = s.fluid.particles.position[0];
+            let field = ForceField::new(
+                FieldKind::Directional { direction: Vec3::X },
+                centre,
+                1.0,
+                50.0 * g,
+            )
+            .unwrap();
+            solver.step(&mut s.fluid, &s.container, &[field]).unwrap();
+            let driving = s.fluid.driving_acceleration.expect("the solve ran");
+            assert!(
+                driving > 45.0 * g,
+                "{method:?}: a 50 g field drove the step at only {driving} m/s²"
+            );
+            let d = max_dt(&s.fluid);
+            assert!(
+                d.dt <= 0.25 * (params.smoothing_radius / driving).sqrt() + 1e-7,
+                "{method:?}: {d:?} under a 50 g field"
+            );
+        }
     }
 }
