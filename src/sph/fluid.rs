@@ -43,10 +43,6 @@ pub struct Fluid {
     pub(crate) last_dt: f32,
     /// Whether `normal`/`surface` hold the colour field of the last step.
     pub(crate) colour_field_valid: bool,
-    /// The implicit methods' largest acceleration of the last step before their pressure
-    /// solve (non-pressure forces, gravity, fields), m/s²: what the time-step controller's
-    /// force criterion reads for them ([`super::timestep`]). `None` where no solve ran.
-    pub(crate) driving_acceleration: Option<f32>,
 }
 
 /// Why a fluid could not be made.
@@ -117,7 +113,6 @@ impl Fluid {
             primed: false,
             last_dt: 0.0,
             colour_field_valid: false,
-            driving_acceleration: None,
         })
     }
 

@@ -317,7 +317,6 @@ impl Solver {
         others: &[FluidNeighbour],
     ) {
         self.last_solve = SolveStats::default();
-        fluid.driving_acceleration = None;
         let method = fluid.params.method;
         if !(method.is_implicit() && fluid.params.models.pressure && self.density_done) {
             return;
@@ -374,8 +373,6 @@ impl Solver {
             *vh = *v;
             *v += acc * dt;
         });
-        // What drove the step before the solve: the time-step controller's force criterion.
-        let driving = max_difference(&p.velocity, &p.velocity_half, params.parallel) / dt;
         // κ = p/ρ² per particle, of what the solve applied.
         let kappa: Box<dyn Fn(usize) -> f32 + '_> = match method {
             PressureMethod::Dfsph(knobs) => {
@@ -445,7 +442,6 @@ impl Solver {
             );
         }
         self.last_solve = stats;
-        fluid.driving_acceleration = Some(driving);
         self.last.pressure = t0.elapsed();
         self.total.pressure += self.last.pressure;
     }
@@ -544,21 +540,6 @@ impl Solver {
         fluid.last_dt = dt;
         fluid.time += dt as f64;
         fluid.steps += 1;
-    }
-}
-
-/// The largest `|a_i − b_i|`.
-fn max_difference(a: &[Vec3], b: &[Vec3], parallel: bool) -> f32 {
-    let d = |(x, y): (&Vec3, &Vec3)| (*x - *y).length_squared();
-    if parallel {
-        a.par_iter()
-            .zip(b.par_iter())
-            .with_min_len(4096)
-            .map(d)
-            .reduce(|| 0.0, f32::max)
-            .sqrt()
-    } else {
-        a.iter().zip(b).map(d).fold(0.0, f32::max).sqrt()
     }
 }
 

@@ -8,12 +8,9 @@
 //!   flow speed (Bender & Koschier 2017, section 4);
 //! - forces: `dt ≤ 0.25 √(h / a_max)` with the last step's largest acceleration (Monaghan
 //!   1992, "Smoothed particle hydrodynamics", ARAA 30, eq. 4.12; Becker & Teschner 2007,
-//!   eq. 9). For the implicit methods `a_max` is the largest acceleration their solve was
-//!   given (non-pressure forces, gravity, fields: a force field of 10⁴ g otherwise throws
-//!   particles 500 m/s in one 5 ms step), not the pressure's, which the solve makes
-//!   implicitly: that one peaks under a heavy floating body, and a step that shrank with it
-//!   and grew back (2-5 ms) pumped a 13 Hz bobbing of 40 cm bodies (140-825 mm/s rms; at a
-//!   fixed 5 ms step 2-4 mm/s, docs/benchmarks.md);
+//!   eq. 9), for the implicit methods too (a force field of 10⁴ g otherwise throws particles
+//!   500 m/s in one 5 ms step), and of the force fields acting on the coming step
+//!   ([`max_dt_with`]: the first step from rest has no last acceleration);
 //! - viscosity: `dt ≤ 0.04 h² ρ0 / μ`, the explicit diffusion limit of eq. 14: the viscosity
 //!   kernel's Laplacian (eq. 22) summed over a full neighbourhood is `15 ν / h²`, a pair's
 //!   stiffest mode decays at up to twice that, and explicit Euler needs `dt λ < 2` (measured:
@@ -66,26 +63,18 @@ pub fn max_dt(fluid: &Fluid) -> DtChoice {
         };
     };
     let (v_max, a_max) = extremes(fluid);
-    // The implicit methods: what drove the step, not their own pressure.
-    choose(
-        params,
-        c,
-        v_max,
-        fluid.driving_acceleration.unwrap_or(a_max),
-    )
+    choose(params, c, v_max, a_max)
 }
 
-/// [`max_dt`] with `fields` acting on the step: their acceleration at the particles (and
-/// gravity) also limits it by the force criterion where the last step's acceleration does not
-/// include them yet (the first step, a field switched on; a 10⁴ g field otherwise takes a
-/// whole 5 ms step from rest and throws the water at 17 m/s into itself).
+/// [`max_dt`] with `fields` acting on the coming step: their acceleration at the particles
+/// (and gravity) also limits it by the force criterion, where the last step's acceleration
+/// does not include them yet (the first step, a field just switched on).
 pub fn max_dt_with(fluid: &Fluid, fields: &[ForceField]) -> DtChoice {
     let params = fluid.params();
     let Some(c) = params.cfl else {
         return max_dt(fluid);
     };
-    let (v_max, a_max) = extremes(fluid);
-    let mut a = fluid.driving_acceleration.unwrap_or(a_max);
+    let (v_max, mut a) = extremes(fluid);
     if !fields.is_empty() {
         let g = if params.models.gravity {
             params.gravity
@@ -212,59 +201,48 @@ mod tests {
     }
 
     #[test]
-    fn implicit_methods_limit_the_step_by_what_drove_it_not_by_their_pressure() {
+    fn a_field_switched_on_limits_the_coming_step() {
         use crate::sph::fields::{FieldKind, ForceField};
-        use crate::sph::pressure::PbfParams;
         use crate::sph::scenario::resting_tank;
-        use crate::sph::step::Solver;
+        let params = FluidParams {
+            method: PressureMethod::Dfsph(DfsphParams::default()),
+            cfl: Some(0.4),
+            dt: 0.005,
+            ..FluidParams::water()
+        };
+        // From rest: no last acceleration, so without the fields nothing but dt limits it.
+        let s = resting_tank(params.clone(), 1000, 1.0).unwrap();
+        assert_eq!(max_dt_with(&s.fluid, &[]), max_dt(&s.fluid));
+        assert_eq!(max_dt(&s.fluid).limit, "max");
+        // A field of 50 g across the tank: the force criterion at 50 g (its centre on a
+        // particle, where it is strongest).
         let g = 9.81;
-        for method in [
-            PressureMethod::Dfsph(DfsphParams::default()),
-            PressureMethod::Pbf(PbfParams::default()),
-        ] {
-            let params = FluidParams {
-                method,
-                cfl: Some(0.4),
-                dt: 0.005,
-                ..FluidParams::water()
-            };
-            let mut s = resting_tank(params.clone(), 1000, 1.0).unwrap();
-            let mut solver = Solver::new();
-            for _ in 0..10 {
-                solver.step(&mut s.fluid, &s.container, &[]).unwrap();
-            }
-            // Gravity, viscosity and tension drove the tank; its pressure did not count.
-            let driving = s.fluid.driving_acceleration.expect("the solve ran");
-            assert!(
-                (0.9 * g..3.0 * g).contains(&driving),
-                "{method:?}: driving acceleration {driving} m/s² in a tank at rest"
-            );
-            let (v_max, _) = extremes(&s.fluid);
-            assert_eq!(
-                max_dt(&s.fluid),
-                choose(&params, 0.4, v_max, driving),
-                "{method:?}: the step follows the driving acceleration"
-            );
-            // A field of 50 g across the tank drives it: the step shrinks to its criterion.
-            let centre = s.fluid.particles.position[0];
-            let field = ForceField::new(
-                FieldKind::Directional { direction: Vec3::X },
-                centre,
-                1.0,
-                50.0 * g,
-            )
-            .unwrap();
-            solver.step(&mut s.fluid, &s.container, &[field]).unwrap();
-            let driving = s.fluid.driving_acceleration.expect("the solve ran");
-            assert!(
-                driving > 45.0 * g,
-                "{method:?}: a 50 g field drove the step at only {driving} m/s²"
-            );
-            let d = max_dt(&s.fluid);
-            assert!(
-                d.dt <= 0.25 * (params.smoothing_radius / driving).sqrt() + 1e-7,
-                "{method:?}: {d:?} under a 50 g field"
-            );
-        }
+        let field = ForceField::new(
+            FieldKind::Directional { direction: Vec3::X },
+            s.fluid.particles.position[0],
+            1.0,
+            50.0 * g,
+        )
+        .unwrap();
+        let d = max_dt_with(&s.fluid, &[field]);
+        assert_eq!(d.limit, "forces", "{d:?}");
+        let a = (50.0 * g * Vec3::X + params.gravity).length();
+        assert!(
+            (d.dt - 0.25 * (params.smoothing_radius / a).sqrt()).abs() < 1e-6,
+            "{d:?} under a 50 g field"
+        );
+        // Out of reach of every particle, only gravity's acceleration is left of it.
+        let far = ForceField::new(
+            FieldKind::Directional { direction: Vec3::X },
+            Vec3::splat(50.0),
+            1.0,
+            50.0 * g,
+        )
+        .unwrap();
+        let d = max_dt_with(&s.fluid, &[far]);
+        assert!(
+            (d.wanted - 0.25 * (params.smoothing_radius / g).sqrt()).abs() < 1e-6,
+            "{d:?} with a field out of reach"
+        );
     }
 }

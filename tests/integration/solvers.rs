@@ -169,11 +169,8 @@ solver_tests! {
         dt: 0.005,
         ..FluidParams::water()
     },
-    // Four Jacobi iterations (the paper's real-time setting) leave about 2 % compression,
-    // and a pressure slope 4-6 % above ρ0 g: 1.041 and 1.055 in this 0.5 s window when only
-    // the first steps' dt differed (the force criterion with and without the pressure's
-    // acceleration), 1.038 and 1.046 over 1-3 s (a temporary example, 2026-12-18).
-    density_limit_pct: 4.0, hydrostatic_tolerance: 0.08;
+    // Four Jacobi iterations (the paper's real-time setting) leave about 2 % compression.
+    density_limit_pct: 4.0, hydrostatic_tolerance: 0.05;
 }
 
 fn resting_tank(name: &str, params: FluidParams, limit_pct: f64, tolerance: f64) {
