@@ -8,8 +8,8 @@ use super::BenchError;
 use super::svg::{Plot, Series};
 use crate::sph::health::{HealthInput, HealthMonitor, check};
 use crate::sph::{
-    DfsphParams, FluidParams, FluidStats, PbfParams, PressureMethod, Solver, TaitParams, max_dt,
-    scenario,
+    DfsphGradient, DfsphParams, FluidParams, FluidStats, PbfParams, PressureMethod, Solver,
+    TaitParams, max_dt, scenario,
 };
 use std::fmt::Write;
 
@@ -145,6 +145,18 @@ pub fn settings(config: &TradeConfig) -> Vec<Setting> {
             ..FluidParams::water()
         }
     }
+    // DFSPH at tolerance `t` (both solves; the divergence one within 0.1-0.5 %).
+    fn dfsph(t: f32, gradient: DfsphGradient) -> FluidParams {
+        adaptive(
+            PressureMethod::Dfsph(DfsphParams {
+                density_tolerance_pct: t,
+                divergence_tolerance_pct: t.clamp(0.1, 0.5),
+                gradient,
+                ..DfsphParams::default()
+            }),
+            0.005,
+        )
+    }
     let knobs: [Knob; 7] = [
         // Müller 2003 as the paper runs it: fixed 1 ms.
         ("dt", &[0.001], &[0.001], |dt| FluidParams {
@@ -170,32 +182,13 @@ pub fn settings(config: &TradeConfig) -> Vec<Setting> {
             "density_tolerance_pct",
             &[0.5, 0.05],
             &[0.5, 0.3, 0.1, 0.02],
-            |t| {
-                adaptive(
-                    PressureMethod::Dfsph(DfsphParams {
-                        density_tolerance_pct: t,
-                        divergence_tolerance_pct: t.clamp(0.1, 0.5),
-                        ..DfsphParams::default()
-                    }),
-                    0.005,
-                )
-            },
+            |t| dfsph(t, DfsphGradient::Poly6),
         ),
         (
             "spiky_density_tolerance_pct",
             &[0.05],
             &[0.3, 0.1, 0.02],
-            |t| {
-                adaptive(
-                    PressureMethod::Dfsph(DfsphParams {
-                        density_tolerance_pct: t,
-                        divergence_tolerance_pct: t.clamp(0.1, 0.5),
-                        gradient: crate::sph::DfsphGradient::Spiky,
-                        ..DfsphParams::default()
-                    }),
-                    0.005,
-                )
-            },
+            |t| dfsph(t, DfsphGradient::Spiky),
         ),
         ("iterations", &[4.0, 12.0], &[2.0, 4.0, 8.0, 16.0], |it| {
             adaptive(
