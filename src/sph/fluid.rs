@@ -43,6 +43,9 @@ pub struct Fluid {
     pub(crate) last_dt: f32,
     /// Whether `normal`/`surface` hold the colour field of the last step.
     pub(crate) colour_field_valid: bool,
+    /// What the implicit methods' last steps tell the time-step controller's force criterion
+    /// (set by their pressure stage; `None` where no solve ran).
+    pub(crate) implicit_acceleration: Option<super::timestep::ImplicitAcceleration>,
 }
 
 /// Why a fluid could not be made.
@@ -113,6 +116,7 @@ impl Fluid {
             primed: false,
             last_dt: 0.0,
             colour_field_valid: false,
+            implicit_acceleration: None,
         })
     }
 

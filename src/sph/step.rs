@@ -317,6 +317,7 @@ impl Solver {
         others: &[FluidNeighbour],
     ) {
         self.last_solve = SolveStats::default();
+        let previous = fluid.implicit_acceleration.take();
         let method = fluid.params.method;
         if !(method.is_implicit() && fluid.params.models.pressure && self.density_done) {
             return;
@@ -373,6 +374,8 @@ impl Solver {
             *vh = *v;
             *v += acc * dt;
         });
+        // What drove the step (the force criterion's first part).
+        let driving = max_difference(&p.velocity, &p.velocity_half, params.parallel) / dt;
         // κ = p/ρ² per particle, of what the solve applied.
         let kappa: Box<dyn Fn(usize) -> f32 + '_> = match method {
             PressureMethod::Dfsph(knobs) => {
@@ -410,6 +413,7 @@ impl Solver {
         // The step's acceleration, everything included (v(t) was kept in `velocity_half`),
         // and the physical pressure p = κ ρ² of what the solve applied.
         let inv_dt = 1.0 / dt;
+        let mut a_max2 = 0.0_f32;
         for ((a, v), v0) in p
             .acceleration
             .iter_mut()
@@ -417,6 +421,7 @@ impl Solver {
             .zip(&p.velocity_half)
         {
             *a = (*v - *v0) * inv_dt;
+            a_max2 = a_max2.max(a.length_squared());
         }
         for (i, (pr, rho)) in p.pressure.iter_mut().zip(&p.density).enumerate() {
             *pr = c * kappa(i) * rho * rho;
@@ -442,6 +447,12 @@ impl Solver {
             );
         }
         self.last_solve = stats;
+        fluid.implicit_acceleration = Some(super::timestep::ImplicitAcceleration::after(
+            previous,
+            driving,
+            a_max2.sqrt(),
+            super::timestep::acceleration_mean_weight(&method),
+        ));
         self.last.pressure = t0.elapsed();
         self.total.pressure += self.last.pressure;
     }
@@ -540,6 +551,21 @@ impl Solver {
         fluid.last_dt = dt;
         fluid.time += dt as f64;
         fluid.steps += 1;
+    }
+}
+
+/// The largest `|a_i − b_i|`.
+fn max_difference(a: &[Vec3], b: &[Vec3], parallel: bool) -> f32 {
+    let d = |(x, y): (&Vec3, &Vec3)| (*x - *y).length_squared();
+    if parallel {
+        a.par_iter()
+            .zip(b.par_iter())
+            .with_min_len(4096)
+            .map(d)
+            .reduce(|| 0.0, f32::max)
+            .sqrt()
+    } else {
+        a.iter().zip(b).map(d).fold(0.0, f32::max).sqrt()
     }
 }
 

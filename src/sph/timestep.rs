@@ -10,7 +10,13 @@
 //!   1992, "Smoothed particle hydrodynamics", ARAA 30, eq. 4.12; Becker & Teschner 2007,
 //!   eq. 9), for the implicit methods too (a force field of 10⁴ g otherwise throws particles
 //!   500 m/s in one 5 ms step), and of the force fields acting on the coming step
-//!   ([`max_dt_with`]: the first step from rest has no last acceleration);
+//!   ([`max_dt_with`]: the first step from rest has no last acceleration). For the implicit
+//!   methods `a_max` is what drove their last step (non-pressure forces, gravity, fields),
+//!   for DFSPH at least a running mean of its steps' largest acceleration, pressure included
+//!   ([`ImplicitAcceleration`]): DFSPH's pressure acceleration holds a deep tank at long
+//!   steps (without it a 40 cm tank at the play scenes' setting boiled at 0.9 m/s rms), but
+//!   a step that follows its peaks down and up pumps the water under a heavy floating body
+//!   (40 cm bodies bobbed at 140-825 mm/s rms; docs/benchmarks.md);
 //! - viscosity: `dt ≤ 0.04 h² ρ0 / μ`, the explicit diffusion limit of eq. 14: the viscosity
 //!   kernel's Laplacian (eq. 22) summed over a full neighbourhood is `15 ν / h²`, a pair's
 //!   stiffest mode decays at up to twice that, and explicit Euler needs `dt λ < 2` (measured:
@@ -20,9 +26,61 @@
 use super::fields::ForceField;
 use super::fluid::Fluid;
 use super::params::FluidParams;
+use super::pressure::PressureMethod;
 use super::pressure::eos::sound_speed;
 use glam::Vec3;
 use rayon::prelude::*;
+
+/// The weight of the newest step in DFSPH's [`ImplicitAcceleration::mean`] (a memory of
+/// about ten steps). Measured (docs/benchmarks.md, "Buoyancy"): the buoyancy study's 40 cm
+/// cube pair bobbed at 140 mm/s rms following the last step's acceleration and floats at
+/// 2.5 mm/s with this mean; a 40 cm deep tank at the play scenes' setting stays at 40 mm/s
+/// rms (52 before; 0.9 m/s on the driving acceleration alone); 0.05 moved PBF's and DFSPH's
+/// small bodies' rows by 2-6 points, 0.2 let the cube bob again (31 mm/s).
+pub const DFSPH_ACCELERATION_MEAN_WEIGHT: f32 = 0.1;
+
+/// The weight of the newest step in the running mean of `method`'s largest acceleration,
+/// `None` where the force criterion reads only what drove the step: PBF, whose position
+/// projection has no explicit stiffness to keep stable (a 40 cm deep tank at its setting is
+/// as calm either way, 15-16 mm/s rms, and its 40 cm pairs float still instead of bobbing
+/// at 456-825 mm/s rms). Explicit methods keep no mean (their criterion reads the last
+/// step's acceleration).
+pub fn acceleration_mean_weight(method: &PressureMethod) -> Option<f32> {
+    match method {
+        PressureMethod::Dfsph(_) => Some(DFSPH_ACCELERATION_MEAN_WEIGHT),
+        _ => None,
+    }
+}
+
+/// What the implicit methods' last steps tell the force criterion, m/s².
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ImplicitAcceleration {
+    /// The largest acceleration the last solve was given: non-pressure forces, gravity,
+    /// fields.
+    pub driving: f32,
+    /// A running mean of the steps' largest acceleration, pressure included (the newest
+    /// weighted by [`acceleration_mean_weight`]); 0 where the method keeps none.
+    pub mean: f32,
+}
+
+impl ImplicitAcceleration {
+    /// After a step whose solve was given `driving` and whose largest acceleration was
+    /// `largest`, following `previous` (none: the mean starts at `largest`), with the
+    /// mean's `weight` (none: no mean).
+    pub fn after(previous: Option<Self>, driving: f32, largest: f32, weight: Option<f32>) -> Self {
+        let mean = match (weight, previous) {
+            (None, _) => 0.0,
+            (Some(w), Some(p)) => w * largest + (1.0 - w) * p.mean,
+            (Some(_), None) => largest,
+        };
+        Self { driving, mean }
+    }
+
+    /// The acceleration the force criterion reads.
+    pub fn criterion(&self) -> f32 {
+        self.driving.max(self.mean)
+    }
+}
 
 /// The step the controller chose, and why.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -63,6 +121,7 @@ pub fn max_dt(fluid: &Fluid) -> DtChoice {
         };
     };
     let (v_max, a_max) = extremes(fluid);
+    let a_max = fluid.implicit_acceleration.map_or(a_max, |i| i.criterion());
     choose(params, c, v_max, a_max)
 }
 
@@ -74,7 +133,8 @@ pub fn max_dt_with(fluid: &Fluid, fields: &[ForceField]) -> DtChoice {
     let Some(c) = params.cfl else {
         return max_dt(fluid);
     };
-    let (v_max, mut a) = extremes(fluid);
+    let (v_max, a_max) = extremes(fluid);
+    let mut a = fluid.implicit_acceleration.map_or(a_max, |i| i.criterion());
     if !fields.is_empty() {
         let g = if params.models.gravity {
             params.gravity
@@ -198,6 +258,56 @@ mod tests {
         // A non-finite speed (a diverged state) gives the smallest step.
         let d = choose(&p, 0.4, f32::NAN, 9.81);
         assert_eq!(d.limit, "min");
+    }
+
+    #[test]
+    fn implicit_methods_step_by_what_drove_them_dfsph_by_a_mean_of_its_acceleration_too() {
+        use crate::sph::pressure::PbfParams;
+        use crate::sph::scenario::resting_tank;
+        use crate::sph::step::Solver;
+        let g = 9.81;
+        for method in [
+            PressureMethod::Dfsph(DfsphParams::default()),
+            PressureMethod::Pbf(PbfParams::default()),
+        ] {
+            let params = FluidParams {
+                method,
+                cfl: Some(0.4),
+                dt: 0.005,
+                ..FluidParams::water()
+            };
+            let mut s = resting_tank(params.clone(), 1000, 1.0).unwrap();
+            let mut solver = Solver::new();
+            let mut mean = None;
+            for k in 0..20 {
+                solver.step(&mut s.fluid, &s.container, &[]).unwrap();
+                let (v_max, largest) = extremes(&s.fluid);
+                let i = s.fluid.implicit_acceleration.expect("the solve ran");
+                // Gravity, viscosity and tension drove the tank.
+                assert!(
+                    (0.9 * g..3.0 * g).contains(&i.driving),
+                    "{method:?}, step {k}: driving acceleration {} m/s²",
+                    i.driving
+                );
+                match acceleration_mean_weight(&method) {
+                    Some(w) => {
+                        let expected = mean.map_or(largest, |m| w * largest + (1.0 - w) * m);
+                        assert!(
+                            (i.mean - expected).abs() <= 1e-5 * expected,
+                            "{method:?}, step {k}: mean {} against {expected}",
+                            i.mean
+                        );
+                        mean = Some(i.mean);
+                    }
+                    None => assert_eq!(i.mean, 0.0, "{method:?} keeps no mean"),
+                }
+                assert_eq!(
+                    max_dt(&s.fluid),
+                    choose(&params, 0.4, v_max, i.criterion()),
+                    "{method:?}, step {k}: the step follows the criterion's acceleration"
+                );
+            }
+        }
     }
 
     #[test]

@@ -41,8 +41,8 @@ fn check(name: &str, cases: &[(BodyKind, f32, f32)]) {
 
 // The goal is ≤ 10 % at 2.5 spacings and ≤ 5 % from 5 up. With the free bodies'
 // boundary pressure at BODY_PRESSURE_FACTOR every shape meets it at 2.5 spacings under every
-// solver (0.4-7.4 %), and at 5 spacings all but balls under Tait and DFSPH (5.1 and 5.2 %;
-// docs/benchmarks.md "Buoyancy"): those two cases are bounded at 6 %, the rest at the goal.
+// solver (0.4-9.4 %), and at 5 spacings all but balls under Tait (5.1 %; docs/benchmarks.md
+// "Buoyancy"): that case is bounded at 6 %, the rest at the goal.
 
 #[test]
 fn balls_and_cubes_float_by_archimedes_under_muller2003() {

@@ -60,12 +60,15 @@ fn run_with(
 }
 
 /// The least-squares slope of pressure against depth below the free surface, over the
-/// particles at least `margin` from the walls, the floor and the surface, in Pa/m.
-fn hydrostatic_slope(fluid: &Fluid, c: &BoxContainer, margin: f32) -> f64 {
+/// particles at least `margin` from the walls, the floor and the surface, in Pa/m, and
+/// those particles' mean density (kg/m³: at rest `dp/dd = ρ g` with the fluid's own
+/// density, which a solver that leaves some compression keeps above ρ0).
+fn hydrostatic_slope(fluid: &Fluid, c: &BoxContainer, margin: f32) -> (f64, f64) {
     let p = &fluid.particles;
     let top = p.position.iter().map(|x| x.y).fold(f32::MIN, f32::max);
     let (mut sx, mut sy, mut sxx, mut sxy, mut n) = (0.0, 0.0, 0.0, 0.0, 0.0);
-    for (x, pr) in p.position.iter().zip(&p.pressure) {
+    let mut rho = 0.0;
+    for ((x, pr), r) in p.position.iter().zip(&p.pressure).zip(&p.density) {
         let inside = x.x > c.min.x + margin
             && x.z > c.min.z + margin
             && x.x < c.max.x - margin
@@ -78,11 +81,12 @@ fn hydrostatic_slope(fluid: &Fluid, c: &BoxContainer, margin: f32) -> f64 {
             sy += pr;
             sxx += d * d;
             sxy += d * pr;
+            rho += *r as f64;
             n += 1.0;
         }
     }
     assert!(n > 50.0, "only {n} interior particles");
-    (n * sxy - sx * sy) / (n * sxx - sx * sx)
+    ((n * sxy - sx * sy) / (n * sxx - sx * sx), rho / n)
 }
 
 /// The checks every extreme case must pass, whatever its warnings.
@@ -174,7 +178,7 @@ solver_tests! {
 }
 
 fn resting_tank(name: &str, params: FluidParams, limit_pct: f64, tolerance: f64) {
-    // 3000 particles, 28 cm of water: settle for 1 s, then measure over 0.5 s.
+    // 3000 particles, 28 cm of water: settle for 1 s, then measure over 1.5 s.
     let mut s = scenario::resting_tank(params, 3000, 1.0).unwrap();
     let n0 = s.fluid.len();
     let mut monitor = HealthMonitor::default();
@@ -188,8 +192,11 @@ fn resting_tank(name: &str, params: FluidParams, limit_pct: f64, tolerance: f64)
         &mut monitor,
     );
     // The pressure at rest is a time mean: the weakly compressible methods keep ringing
-    // acoustically (Tait's instantaneous slope swings by ±10 % at 1-3 s).
-    let (mut slope, samples) = (0.0, 10);
+    // acoustically (Tait's instantaneous slope swings by ±10 % at 1-3 s), and PBF's λ is
+    // noisy (its instantaneous slope ±15 %; the mean over 0.5 s 1.047 ρ g, over 1.5 s 1.038,
+    // over 3 s 1.037). Measured over 1.5 s (2026-12-18): Müller 1.038, Tait 1.040, DFSPH
+    // 1.034 (spiky pair gradient 0.990), PBF 1.037.
+    let (mut slope, mut rho, samples) = (0.0, 0.0, 30);
     for k in 1..=samples {
         run_with(
             &mut solver,
@@ -199,7 +206,9 @@ fn resting_tank(name: &str, params: FluidParams, limit_pct: f64, tolerance: f64)
             1.0 + 0.05 * k as f64,
             &mut monitor,
         );
-        slope += hydrostatic_slope(&s.fluid, &s.container, 0.06) / samples as f64;
+        let (k, r) = hydrostatic_slope(&s.fluid, &s.container, 0.06);
+        slope += k / samples as f64;
+        rho += r / samples as f64;
     }
     assert_contained(name, "resting tank", &s.fluid, &s.container, n0);
     assert!(
@@ -219,12 +228,16 @@ fn resting_tank(name: &str, params: FluidParams, limit_pct: f64, tolerance: f64)
         "{name}: the tank still moves, rms {v_rms:.3} m/s, max {:.3} m/s",
         st.max_speed
     );
-    // The exported pressure is physical for every solver: dp/dd = ρ0 g.
-    let rho0_g = (s.fluid.params().rest_density * 9.81) as f64;
+    // The exported pressure is physical for every solver: dp/dd = ρ g, the fluid's own
+    // density (PBF's 4 iterations leave the interior 0.8 % dense).
+    let rho0 = s.fluid.params().rest_density as f64;
     assert!(
-        (slope / rho0_g - 1.0).abs() < tolerance,
-        "{name}: mean dp/dd = {slope:.0} Pa/m = {:.3} ρ0 g, expected ρ0 g within {:.0} %",
-        slope / rho0_g,
+        (slope / (rho * 9.81) - 1.0).abs() < tolerance,
+        "{name}: mean dp/dd = {slope:.0} Pa/m = {:.3} ρ g ({:.3} ρ0 g; interior ρ = {:.3} ρ0), \
+         expected ρ g within {:.0} %",
+        slope / (rho * 9.81),
+        slope / (rho0 * 9.81),
+        rho / rho0,
         tolerance * 100.0
     );
 }
@@ -536,5 +549,56 @@ fn too_long_fixed_step(name: &str, base: FluidParams) {
     assert!(
         !monitor.is_healthy(),
         "{name}: a dam break at ten times its stable dt raised no warning"
+    );
+}
+
+/// DFSPH at the play scenes' setting (0.3 %, Courant 0.6, steps up to 10 ms) in a tank 32 cm
+/// deep: the step controller's force criterion must keep reading DFSPH's pressure
+/// acceleration (its running mean, `timestep::acceleration_mean_weight`), which is what
+/// holds deep water at long steps. Measured: 30 mm/s rms and 0.43 % compression over the
+/// last second; on the driving acceleration alone 120 mm/s and 0.95 % (a 40 cm tank boiled
+/// at 0.9 m/s).
+#[test]
+fn a_deep_dfsph_tank_at_the_play_setting_stays_calm() {
+    let params = FluidParams {
+        method: PressureMethod::Dfsph(DfsphParams {
+            density_tolerance_pct: 0.3,
+            divergence_tolerance_pct: 0.3,
+            ..DfsphParams::default()
+        }),
+        cfl: Some(0.6),
+        dt: 0.01,
+        ..FluidParams::water()
+    };
+    let mut s = scenario::resting_tank(params, 4000, 1.0).unwrap();
+    let n0 = s.fluid.len();
+    let mut monitor = HealthMonitor::default();
+    let mut solver = run(&mut s.fluid, &s.container, &[], 2.0, &mut monitor);
+    let (mut rms, mut compression, samples) = (0.0, 0.0, 20);
+    for k in 1..=samples {
+        run_with(
+            &mut solver,
+            &mut s.fluid,
+            &s.container,
+            &[],
+            2.0 + 0.05 * k as f64,
+            &mut monitor,
+        );
+        let st = FluidStats::measure(&s.fluid, &s.container);
+        rms += (2.0 * st.kinetic_energy / (s.fluid.particle_mass() as f64 * n0 as f64)).sqrt()
+            / samples as f64;
+        compression += st.compression_mean_pct / samples as f64;
+    }
+    assert_contained("dfsph", "deep tank", &s.fluid, &s.container, n0);
+    assert!(
+        monitor.is_healthy(),
+        "the deep tank raised {:?}",
+        monitor.warnings()
+    );
+    assert!(
+        rms < 0.06 && compression < 0.7,
+        "a 32 cm DFSPH tank at the play setting boils: rms {:.1} mm/s, compression {compression:.2} % \
+         over its third second (calm: 30 mm/s, 0.43 %)",
+        rms * 1e3
     );
 }

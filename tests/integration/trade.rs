@@ -6,8 +6,11 @@ use tidepool::bench::trade::{self, TradeConfig, TradeScene};
 
 #[test]
 fn the_trade_sweep_orders_each_solvers_settings_by_accuracy() {
+    // 1000 particles, as `--quick`: a tank of 400 (7 particles wide, mostly within h of a
+    // wall) did not resolve DFSPH's tolerance (0.05 % compressed 0.15-0.18 %, 0.5 %
+    // 0.21-0.26 %, moving with the step controller's history); 1000 separate them 3 ×.
     let config = TradeConfig {
-        particles: 400,
+        particles: 1000,
         tank_seconds: 0.4,
         dam_seconds: 0.2,
         spacing_sweep: false,
