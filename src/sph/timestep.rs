@@ -59,26 +59,24 @@ pub struct ImplicitAcceleration {
     /// fields.
     pub driving: f32,
     /// A running mean of the steps' largest acceleration, pressure included (the newest
-    /// weighted by [`acceleration_mean_weight`]); 0 where the method keeps none.
-    pub mean: f32,
+    /// weighted by [`acceleration_mean_weight`]); `None` where the method keeps none.
+    pub mean: Option<f32>,
 }
 
 impl ImplicitAcceleration {
     /// After a step whose solve was given `driving` and whose largest acceleration was
-    /// `largest`, following `previous` (none: the mean starts at `largest`), with the
-    /// mean's `weight` (none: no mean).
+    /// `largest`, following `previous`, with the mean's `weight` (none: no mean). The mean
+    /// starts at `largest` where the last step kept none (the first step, or a switch from
+    /// PBF).
     pub fn after(previous: Option<Self>, driving: f32, largest: f32, weight: Option<f32>) -> Self {
-        let mean = match (weight, previous) {
-            (None, _) => 0.0,
-            (Some(w), Some(p)) => w * largest + (1.0 - w) * p.mean,
-            (Some(_), None) => largest,
-        };
+        let last = previous.and_then(|p| p.mean);
+        let mean = weight.map(|w| last.map_or(largest, |m| w * largest + (1.0 - w) * m));
         Self { driving, mean }
     }
 
     /// The acceleration the force criterion reads.
     pub fn criterion(&self) -> f32 {
-        self.driving.max(self.mean)
+        self.mean.map_or(self.driving, |m| self.driving.max(m))
     }
 }
 
@@ -292,14 +290,14 @@ mod tests {
                 match acceleration_mean_weight(&method) {
                     Some(w) => {
                         let expected = mean.map_or(largest, |m| w * largest + (1.0 - w) * m);
+                        let got = i.mean.expect("DFSPH keeps a mean");
                         assert!(
-                            (i.mean - expected).abs() <= 1e-5 * expected,
-                            "{method:?}, step {k}: mean {} against {expected}",
-                            i.mean
+                            (got - expected).abs() <= 1e-5 * expected,
+                            "{method:?}, step {k}: mean {got} against {expected}"
                         );
-                        mean = Some(i.mean);
+                        mean = Some(got);
                     }
-                    None => assert_eq!(i.mean, 0.0, "{method:?} keeps no mean"),
+                    None => assert_eq!(i.mean, None, "{method:?} keeps no mean"),
                 }
                 assert_eq!(
                     max_dt(&s.fluid),
@@ -308,6 +306,25 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn the_mean_starts_at_the_step_where_none_was_kept_and_pbf_keeps_none() {
+        let a = |driving, mean| ImplicitAcceleration { driving, mean };
+        // First step, and the first DFSPH step after PBF: the mean starts at the step's own.
+        for previous in [None, Some(a(10.0, None))] {
+            let i = ImplicitAcceleration::after(previous, 10.0, 50.0, Some(0.1));
+            assert_eq!(i.mean, Some(50.0), "after {previous:?}");
+            assert_eq!(i.criterion(), 50.0);
+        }
+        // A peak moves the mean by its weight only; a driving acceleration above it wins.
+        let i = ImplicitAcceleration::after(Some(a(10.0, Some(100.0))), 10.0, 200.0, Some(0.1));
+        assert!((i.mean.unwrap() - 110.0).abs() < 1e-4, "{i:?}");
+        let i = ImplicitAcceleration::after(Some(a(10.0, Some(100.0))), 300.0, 200.0, Some(0.1));
+        assert_eq!(i.criterion(), 300.0);
+        // PBF: the driving acceleration alone, whatever its pressure did.
+        let i = ImplicitAcceleration::after(Some(a(10.0, Some(100.0))), 12.0, 900.0, None);
+        assert_eq!((i.mean, i.criterion()), (None, 12.0));
     }
 
     #[test]
