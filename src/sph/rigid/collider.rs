@@ -4,7 +4,7 @@
 use super::SAMPLES_PER_SPACING;
 use super::body::BodyMotion;
 use super::map::BoundaryMap;
-use super::mesh::MeshQuery;
+use super::mesh::{MeshQuery, NearestCache};
 use super::shape::{Shape, ShapeError};
 use crate::sph::grid::NeighbourGrid;
 use crate::sph::kernel::Kernels;
@@ -118,7 +118,7 @@ impl RigidBoundary {
     /// posed by `motion`: the nearest surface point and the outward normal there. Exact for
     /// primitives; meshes judged from `from`'s side (see [`MeshQuery::closest`]).
     pub fn penetration(&self, motion: &BodyMotion, x: Vec3, from: Vec3) -> Option<(Vec3, Vec3)> {
-        penetration(&self.shape, self.mesh.as_deref(), motion, x, from)
+        penetration(&self.shape, self.mesh.as_deref(), motion, x, from, None)
     }
 
     /// The world-space bounds of the samples when posed by `motion`, widened by `pad`.
@@ -159,7 +159,8 @@ impl RigidBoundary {
 
 /// If the world point `x` (at `from` a moment before) is inside `shape` posed by `motion`: the
 /// nearest surface point and the outward normal, in world coordinates. Primitives exactly;
-/// meshes through their `mesh` query, judged from `from`'s side (none without one).
+/// meshes through their `mesh` query, judged from `from`'s side (none without one), through
+/// `cache` if given ([`MeshQuery::closest_cached`]: the same answer).
 #[inline]
 pub(super) fn penetration(
     shape: &Shape,
@@ -167,6 +168,7 @@ pub(super) fn penetration(
     motion: &BodyMotion,
     x: Vec3,
     from: Vec3,
+    cache: Option<&mut NearestCache>,
 ) -> Option<(Vec3, Vec3)> {
     let inv = motion.rotation.inverse();
     let local = inv * (x - motion.translation);
@@ -175,8 +177,11 @@ pub(super) fn penetration(
             let from = inv * (from - motion.translation);
             // A moving mesh forgives `from` a little behind a face (see `closest_within`).
             let slack = if motion.is_still() { 1e-4 } else { 0.01 };
-            mesh.closest_within(local, from, slack)
-                .filter(|(q, n)| (local - *q).dot(*n) < 0.0)
+            match cache {
+                Some(cache) => mesh.closest_cached(local, from, slack, cache),
+                None => mesh.closest_within(local, from, slack),
+            }
+            .filter(|(q, n)| (local - *q).dot(*n) < 0.0)
         }
         (Shape::TriMesh { .. }, None) => None,
         (shape, _) => shape.penetration(local),

@@ -2,13 +2,17 @@
 
 use glam::Vec3;
 use std::collections::HashMap;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Exact closest-point queries on a closed triangle mesh, for the safety net: triangles
 /// bucketed in a uniform grid, and the angle-weighted pseudo-normals of faces, edges and
 /// vertices, whose sign tells inside from outside at any closest feature (Bærentzen & Aanæs
 /// 2005, "Signed distance computation using the angle weighted pseudonormal").
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub struct MeshQuery {
+    /// Which mesh this is, for the [`NearestCache`]s of its queries (unique per
+    /// construction; a clone is the same mesh). Not part of equality.
+    id: u64,
     vertices: Vec<Vec3>,
     triangles: Vec<[u32; 3]>,
     face_normal: Vec<Vec3>,
@@ -25,6 +29,43 @@ pub struct MeshQuery {
     /// so large that they would number more than [`FINE_CELLS_MAX`].
     fine: Option<Buckets>,
 }
+
+impl PartialEq for MeshQuery {
+    fn eq(&self, other: &Self) -> bool {
+        self.vertices == other.vertices
+            && self.triangles == other.triangles
+            && self.face_normal == other.face_normal
+            && self.edge_normal == other.edge_normal
+            && self.vertex_normal == other.vertex_normal
+            && self.bound == other.bound
+            && self.cells == other.cells
+            && self.fine == other.fine
+    }
+}
+
+/// The next [`MeshQuery::id`].
+static NEXT_MESH_ID: AtomicU64 = AtomicU64::new(1);
+
+/// What a [`MeshQuery::closest_cached`] query leaves for the next one near it: the point it
+/// was asked at, the triangle it found, and a lower bound of the distance from that point to
+/// every other triangle of the mesh. A later query at a point `moved` from there whose
+/// distance to that triangle is less than `clear − moved` has it as its unique nearest of all
+/// triangles (every other is at least that far: a distance to a set changes no faster than
+/// the point), so the answer is that triangle's closest point and pseudo-normal, exactly what
+/// the full query gives, without the cells' lookup (the safety net's queries of the layer
+/// that rests on a glass each step missed the caches on the cells' table and lists).
+/// It is a fact of the mesh's space, not of a particle: an entry found at a particle's index
+/// after the cell sort moved the particles is only less likely to hold.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct NearestCache {
+    mesh: u64,
+    point: Vec3,
+    clear: f32,
+    triangle: u32,
+}
+
+/// A query's answer: squared distance, closest point, pseudo-normal, triangle.
+type Nearest = (f32, Vec3, Vec3, u32);
 
 /// The most fine cells a [`MeshQuery`] builds (about 16 for each coarse one; 40 MB at most):
 /// a larger mesh (a terrain, a pool of many square metres) answers from its coarse cells.
@@ -134,6 +175,7 @@ impl MeshQuery {
             }
         }
         Self {
+            id: NEXT_MESH_ID.fetch_add(1, Ordering::Relaxed),
             vertices: vertices.to_vec(),
             triangles: triangles.to_vec(),
             face_normal,
@@ -161,6 +203,73 @@ impl MeshQuery {
     /// into its cavity and the hull blew up (`tidepool bench buoyancy`). 1 % of h forgives it
     /// and still tells apart the two faces of any wall thicker than that.
     pub fn closest_within(&self, p: Vec3, from: Vec3, slack: f32) -> Option<(Vec3, Vec3)> {
+        self.nearest_within(p, from, slack)
+            .map(|(_, q, n, _)| (q, n))
+    }
+
+    /// [`MeshQuery::closest_within`] that first tries what `cache` holds from an earlier query
+    /// near `p` and leaves this one's there (see [`NearestCache`]); the same answer.
+    pub fn closest_cached(
+        &self,
+        p: Vec3,
+        from: Vec3,
+        slack: f32,
+        cache: &mut NearestCache,
+    ) -> Option<(Vec3, Vec3)> {
+        let tolerance = slack * self.cells.cell;
+        if cache.mesh == self.id {
+            let t = cache.triangle;
+            let tri = self.triangles[t as usize];
+            let [a, b, c] = tri.map(|i| self.vertices[i as usize]);
+            let n = self.face_normal[t as usize];
+            let reach = cache.clear - (p - cache.point).length();
+            // The triangle must also qualify from `from`, as in `nearest_in`.
+            if reach > 0.0 && (from - a).dot(n) >= -tolerance {
+                let (q, feature) = closest_on_triangle(p, a, b, c);
+                if (p - q).length_squared() < reach * reach {
+                    return Some((q, self.pseudo_normal(t, feature)));
+                }
+            }
+        }
+        let found = self.nearest_within(p, from, slack);
+        *cache = match found {
+            Some((_, _, _, t)) => NearestCache {
+                mesh: self.id,
+                point: p,
+                clear: self.others_at_least(p, t),
+                triangle: t,
+            },
+            None => NearestCache::default(),
+        };
+        found.map(|(_, q, n, _)| (q, n))
+    }
+
+    /// A lower bound of the distance from `p` to every triangle but `t`: the nearest of the
+    /// others in the finest cell of `p` (which lists every triangle within its size), at
+    /// most that size.
+    fn others_at_least(&self, p: Vec3, t: u32) -> f32 {
+        let buckets = self.fine.as_ref().unwrap_or(&self.cells);
+        let Some(list) = buckets.near(p) else {
+            return buckets.cell;
+        };
+        let mut best = buckets.cell * buckets.cell;
+        for &u in list {
+            if u == t {
+                continue;
+            }
+            let tri = self.triangles[u as usize];
+            let a = self.vertices[tri[0] as usize];
+            if best <= self.lower_bound2(u, p, a, self.face_normal[u as usize]) {
+                continue;
+            }
+            let [b, c] = [tri[1], tri[2]].map(|i| self.vertices[i as usize]);
+            best = best.min((p - closest_on_triangle(p, a, b, c).0).length_squared());
+        }
+        best.sqrt()
+    }
+
+    /// [`MeshQuery::closest_within`] with the squared distance and the triangle.
+    fn nearest_within(&self, p: Vec3, from: Vec3, slack: f32) -> Option<Nearest> {
         let tolerance = slack * self.cells.cell;
         // A fine cell lists every triangle within its size of `p`: a nearest one within
         // that is the nearest of all.
@@ -168,7 +277,7 @@ impl MeshQuery {
             let list = fine.near(p)?;
             Some((fine.cell, self.nearest_in(list, p, from, tolerance, None)?))
         });
-        let best = match fine {
+        match fine {
             Some((cell, found)) if found.0 <= cell * cell => Some(found),
             _ => self.nearest_in(
                 self.cells.near(p)?,
@@ -177,8 +286,7 @@ impl MeshQuery {
                 tolerance,
                 fine.map(|(_, found)| found),
             ),
-        };
-        best.map(|(_, q, n)| (q, n))
+        }
     }
 
     /// The nearest of the triangles `list` whose plane `from` is at most `tolerance` behind,
@@ -190,8 +298,8 @@ impl MeshQuery {
         p: Vec3,
         from: Vec3,
         tolerance: f32,
-        mut best: Option<(f32, Vec3, Vec3)>,
-    ) -> Option<(f32, Vec3, Vec3)> {
+        mut best: Option<Nearest>,
+    ) -> Option<Nearest> {
         for &t in list {
             let tri = self.triangles[t as usize];
             let [a, b, c] = tri.map(|i| self.vertices[i as usize]);
@@ -199,15 +307,15 @@ impl MeshQuery {
             if n == Vec3::ZERO || (from - a).dot(n) < -tolerance {
                 continue;
             }
-            if best.is_some_and(|(b2, _, _)| b2 <= self.lower_bound2(t, p, a, n)) {
+            if best.is_some_and(|(b2, ..)| b2 <= self.lower_bound2(t, p, a, n)) {
                 continue;
             }
             let (q, feature) = closest_on_triangle(p, a, b, c);
             let d2 = (p - q).length_squared();
-            if best.is_some_and(|(b2, _, _)| b2 <= d2) {
+            if best.is_some_and(|(b2, ..)| b2 <= d2) {
                 continue;
             }
-            best = Some((d2, q, self.pseudo_normal(t, feature)));
+            best = Some((d2, q, self.pseudo_normal(t, feature), t));
         }
         best
     }
@@ -459,6 +567,50 @@ mod tests {
         assert!(
             apart * 100 <= found,
             "{apart} of {found} points or normals differ (more than ties can explain)"
+        );
+    }
+
+    /// The cached query gives the full query's answer, bit for bit: 400 points near the
+    /// glass's faces, each walking 100 steps of up to 0.1 mm (a resting layer moves ~0.02 mm a
+    /// step), judged from where they were, each with its own cache and a shared one (what a
+    /// particle finds at its index after the cell sort); most answers come from the cache.
+    #[test]
+    fn the_cached_query_answers_as_the_full_query_does() {
+        let (query, _, _) = glass_query(H);
+        let other = glass_query(H).0;
+        let mut rand = uniform(17);
+        let (mut asked, mut hits) = (0, 0);
+        let mut shared = NearestCache::default();
+        for walk in 0..400 {
+            let t =
+                ((rand() * query.triangles.len() as f32) as usize).min(query.triangles.len() - 1);
+            let [a, b, c] = query.triangles[t].map(|i| query.vertices[i as usize]);
+            let (mut u, mut v) = (rand(), rand());
+            if u + v > 1.0 {
+                (u, v) = (1.0 - u, 1.0 - v);
+            }
+            let mut p = a + (b - a) * u + (c - a) * v;
+            let mut own = NearestCache::default();
+            // Another mesh's entry is never taken for this one's.
+            if walk % 50 == 0 {
+                other.closest_cached(p, p, 0.01, &mut own);
+            }
+            for _ in 0..100 {
+                let from = p;
+                p += (Vec3::new(rand(), rand(), rand()) - 0.5) * 0.0002;
+                let full = query.closest_within(p, from, 0.01);
+                let before = own;
+                let cached = query.closest_cached(p, from, 0.01, &mut own);
+                assert_eq!(cached, full, "at {p} from {from} (its own cache)");
+                hits += usize::from(before.mesh == query.id && own == before);
+                let cached = query.closest_cached(p, from, 0.01, &mut shared);
+                assert_eq!(cached, full, "at {p} from {from} (the shared cache)");
+                asked += 1;
+            }
+        }
+        assert!(
+            hits * 3 > asked * 2,
+            "{hits} of {asked} answers from the cache"
         );
     }
 

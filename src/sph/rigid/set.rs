@@ -6,7 +6,7 @@ use super::BODY_PRESSURE_FACTOR;
 use super::body::{BodyForce, BodyMotion};
 use super::collider::{RigidBoundary, penetration};
 use super::map::BoundaryMap;
-use super::mesh::MeshQuery;
+use super::mesh::{MeshQuery, NearestCache};
 use super::shape::Shape;
 use crate::sph::boundary::{BoxContainer, WallTerms};
 use crate::sph::grid::NeighbourGrid;
@@ -72,7 +72,8 @@ pub struct BoundarySet {
     /// particle's samples).
     pub reference_gather: bool,
     /// The safety net reads each particle's distance from a still mapped body's map again
-    /// (the slow reference of the clearance the density stage keeps for it).
+    /// and asks every mesh query in full (the slow reference of the clearance the density
+    /// stage keeps for it and of the queries' [`NearestCache`]).
     pub reference_net: bool,
     /// The (particle, free sample) pairs within h the density stage found, per chunk of
     /// [`PAIR_CHUNK`] particles, in particle order.
@@ -90,6 +91,10 @@ pub struct BoundarySet {
     /// Whether `clearance` is for the bodies in the set (set by the density stage when a
     /// body is mapped, cleared with the bodies).
     clearance_valid: bool,
+    /// Per particle, what its last mesh query in the safety net leaves for the next (see
+    /// [`NearestCache`]): the layer of water resting on a glass is queried in every step,
+    /// from nearly the same place.
+    nearest: Vec<NearestCache>,
 }
 
 /// Particles per chunk of the density stage's pair recording.
@@ -101,8 +106,12 @@ type PairChunk = Vec<(u32, u32)>;
 /// One chunk of the density stage's outputs: wall terms, pairs, clearances.
 type WallChunk<'a> = ((&'a mut [WallTerms], &'a mut PairChunk), &'a mut [Vec4]);
 
-/// One particle of the safety net: position, velocity, half-step velocity, what it did.
-type NetParticle<'a> = (((&'a mut Vec3, &'a mut Vec3), &'a mut Vec3), &'a mut Hit);
+/// One particle of the safety net: position, velocity, half-step velocity, what it did, its
+/// mesh queries' cache.
+type NetParticle<'a> = (
+    (((&'a mut Vec3, &'a mut Vec3), &'a mut Vec3), &'a mut Hit),
+    &'a mut NearestCache,
+);
 
 impl BoundarySet {
     /// An empty set.
@@ -529,11 +538,15 @@ impl BoundarySet {
         // The density stage's clearances, where they are for these bodies and particles.
         let clearance = &self.clearance[..];
         let recorded = !self.reference_net && self.clearance_valid && clearance.len() == x.len();
+        let mut nearest = std::mem::take(&mut self.nearest);
+        nearest.resize(x.len(), NearestCache::default());
+        let cached = !self.reference_net;
         let this = &*self;
-        let per_particle = |(i, (((x, v), vh), hit)): (usize, NetParticle)| {
+        let per_particle = |(i, ((((x, v), vh), hit), near)): (usize, NetParticle)| {
             let before = *vh;
             let clear = recorded.then(|| clearance[i]);
-            *hit = this.resolve(x, v, vh, dt, clear).map(|(k, point)| {
+            let near = cached.then_some(near);
+            *hit = this.resolve(x, v, vh, dt, clear, near).map(|(k, point)| {
                 // A body may have pushed it out through a container wall.
                 container.resolve(x, v, vh);
                 (k as u32, point, (*vh - before) * mass)
@@ -544,6 +557,7 @@ impl BoundarySet {
                 .zip(v.par_iter_mut())
                 .zip(v_half.par_iter_mut())
                 .zip(hits.par_iter_mut())
+                .zip(nearest.par_iter_mut())
                 .enumerate()
                 .with_min_len(1024)
                 .for_each(per_particle);
@@ -552,9 +566,11 @@ impl BoundarySet {
                 .zip(v.iter_mut())
                 .zip(v_half.iter_mut())
                 .zip(hits.iter_mut())
+                .zip(nearest.iter_mut())
                 .enumerate()
                 .for_each(per_particle);
         }
+        self.nearest = nearest;
         // The opposite impulses, summed in particle order (deterministic).
         let inv_dt = 1.0 / dt;
         for (k, point, impulse) in hits.iter().flatten() {
@@ -578,6 +594,7 @@ impl BoundarySet {
         v_half: &mut Vec3,
         dt: f32,
         clear: Option<Vec4>,
+        mut cache: Option<&mut NearestCache>,
     ) -> Option<(usize, Vec3)> {
         if !self.near(*x) {
             return None;
@@ -612,7 +629,14 @@ impl BoundarySet {
             // wall that moved onto a particle at rest (a sinking hull) is seen from the side
             // the particle came from, not from behind it.
             let before = before + m.velocity_at(*x) * dt;
-            let hit = penetration(&body.shape, body.mesh.as_deref(), m, *x, before);
+            let hit = penetration(
+                &body.shape,
+                body.mesh.as_deref(),
+                m,
+                *x,
+                before,
+                cache.as_deref_mut(),
+            );
             if let Some((surface, n)) = hit {
                 *x = surface;
                 let vb = m.velocity_at(surface);
@@ -640,9 +664,10 @@ mod tests {
     use glam::{Quat, Vec3};
 
     /// Water poured into a fixed mesh glass (through its map) settles on its floor and
-    /// walls: the safety net that skips the particles by the density stage's clearance puts
-    /// back the same particles to the same places, bit for bit, as the net that reads the
-    /// map again at each particle (its reference), under both solvers.
+    /// walls: the safety net that skips the particles by the density stage's clearance and
+    /// answers its mesh queries through their cache puts back the same particles to the same
+    /// places, bit for bit, as the net that reads the map again at each particle and asks
+    /// every query in full (its reference), under both solvers.
     #[test]
     fn the_net_by_the_density_stage_clearance_matches_its_reference() {
         for method in [
