@@ -6,7 +6,7 @@ use bevy_egui::{EguiContexts, EguiPlugin, EguiPrimaryContextPass, egui};
 use bevy_rapier3d::prelude::{Collider, RigidBody, Sensor};
 use tidepool::app::{FluidViewPlugin, StagePlugin};
 use tidepool::plugin::prelude::*;
-use tidepool::sph::{DfsphParams, Emitter, Shape};
+use tidepool::sph::{Emitter, Shape};
 
 /// The bucket: a glass of 10 cm radius, 18 cm tall, 1 cm walls, standing on the floor.
 const BUCKET: Vec3 = Vec3::new(0.3, 0.09, 0.2);
@@ -25,13 +25,7 @@ fn main() {
 
 fn setup(mut commands: Commands) {
     // No water yet: a tap pours it (2.5 cm particles, the play scenes' solver setting).
-    let mut params = FluidParams::water_with_spacing(0.025);
-    params.method = PressureMethod::Dfsph(DfsphParams {
-        density_tolerance_pct: 0.3,
-        divergence_tolerance_pct: 0.3,
-        ..Default::default()
-    });
-    (params.cfl, params.dt) = (Some(0.6), 0.01);
+    let params = FluidParams::water_with_spacing(0.025).with_play_solver();
     let spacing = params.spacing;
     let container =
         BoxContainer::new(Vec3::ZERO, Vec3::new(0.6, 0.5, 0.4), 0.0).expect("a valid box");

@@ -6,7 +6,6 @@ use bevy::prelude::*;
 use bevy_rapier3d::prelude::*;
 use tidepool::app::{FluidViewPlugin, StagePlugin};
 use tidepool::plugin::prelude::*;
-use tidepool::sph::{DfsphParams, PressureMethod};
 
 fn main() {
     App::new()
@@ -21,13 +20,7 @@ fn main() {
 
 fn setup(mut commands: Commands) {
     // A 3 cm water block in a 0.6 m box, with the play scenes' real-time solver setting.
-    let mut params = FluidParams::water_with_spacing(0.03);
-    params.method = PressureMethod::Dfsph(DfsphParams {
-        density_tolerance_pct: 0.3,
-        divergence_tolerance_pct: 0.3,
-        ..Default::default()
-    });
-    (params.cfl, params.dt) = (Some(0.6), 0.01);
+    let params = FluidParams::water_with_spacing(0.03).with_play_solver();
     let (min, max) = (Vec3::ZERO, Vec3::new(0.6, 0.5, 0.4));
     let water =
         Fluid::block(params, min, Vec3::new(0.6, 0.12, 0.4), Vec3::ZERO).expect("a valid block");

@@ -103,16 +103,7 @@ impl Warmup {
 /// Runs every configuration on about `n` particles: the `warmup`'s untimed steps, then
 /// `steps` timed ones, three times each, keeping the fastest.
 pub fn run(n: usize, warmup: Warmup, steps: usize) -> Result<Vec<ColliderRow>, BenchError> {
-    let dfsph = FluidParams {
-        method: crate::sph::PressureMethod::Dfsph(crate::sph::DfsphParams {
-            density_tolerance_pct: 0.3,
-            divergence_tolerance_pct: 0.3,
-            ..Default::default()
-        }),
-        cfl: Some(0.6),
-        dt: 0.01,
-        ..FluidParams::water()
-    };
+    let dfsph = FluidParams::water().with_play_solver();
     let mut rows = Vec::new();
     for (solver, params) in [
         ("Muller2003 (dt 1 ms)", FluidParams::water()),

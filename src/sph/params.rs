@@ -169,6 +169,22 @@ impl FluidParams {
         }
     }
 
+    /// These parameters with the play scenes' real-time solver setting (`assets/scenes/*.ron`):
+    /// DFSPH at 0.3 % density and divergence error, Courant number 0.6, steps of at most
+    /// 10 ms (docs/benchmarks.md, "Particles in real time").
+    pub fn with_play_solver(self) -> Self {
+        Self {
+            method: PressureMethod::Dfsph(super::pressure::DfsphParams {
+                density_tolerance_pct: 0.3,
+                divergence_tolerance_pct: 0.3,
+                ..Default::default()
+            }),
+            cfl: Some(0.6),
+            dt: 0.01,
+            ..self
+        }
+    }
+
     /// Checks every field; the first invalid one is returned.
     pub fn validate(&self) -> Result<(), ParamError> {
         positive("rest_density", self.rest_density, "kg/m³")?;

@@ -366,16 +366,18 @@ impl Solver {
             }
         }
         // v* = v + dt (a_non-pressure + g + fields); `velocity_half` keeps v(t) meanwhile.
-        for_each_particle(p, params.parallel, |x, v, vh, a| {
+        // What drove the step (the force criterion's first part): the largest |v* − v| / dt.
+        let driving = max_over_particles(p, params.parallel, |x, v, vh, a| {
             let mut acc = *a + gravity;
             for f in fields {
                 acc += f.acceleration(*x);
             }
             *vh = *v;
             *v += acc * dt;
-        });
-        // What drove the step (the force criterion's first part).
-        let driving = max_difference(&p.velocity, &p.velocity_half, params.parallel) / dt;
+            (*v - *vh).length_squared()
+        })
+        .sqrt()
+            / dt;
         // κ = p/ρ² per particle, of what the solve applied.
         let kappa: Box<dyn Fn(usize) -> f32 + '_> = match method {
             PressureMethod::Dfsph(knobs) => {
@@ -554,27 +556,24 @@ impl Solver {
     }
 }
 
-/// The largest `|a_i − b_i|`.
-fn max_difference(a: &[Vec3], b: &[Vec3], parallel: bool) -> f32 {
-    let d = |(x, y): (&Vec3, &Vec3)| (*x - *y).length_squared();
-    if parallel {
-        a.par_iter()
-            .zip(b.par_iter())
-            .with_min_len(4096)
-            .map(d)
-            .reduce(|| 0.0, f32::max)
-            .sqrt()
-    } else {
-        a.iter().zip(b).map(d).fold(0.0, f32::max).sqrt()
-    }
-}
-
 /// Runs `f(x, v, v_half, a)` on every particle of `p`, on rayon's pool or on this thread.
 fn for_each_particle(
     p: &mut super::particles::ParticleSet,
     parallel: bool,
     f: impl Fn(&mut Vec3, &mut Vec3, &mut Vec3, &mut Vec3) + Sync + Send,
 ) {
+    max_over_particles(p, parallel, |x, v, vh, a| {
+        f(x, v, vh, a);
+        0.0
+    });
+}
+
+/// [`for_each_particle`] with an `f` that returns a number: the largest of them (0 for none).
+fn max_over_particles(
+    p: &mut super::particles::ParticleSet,
+    parallel: bool,
+    f: impl Fn(&mut Vec3, &mut Vec3, &mut Vec3, &mut Vec3) -> f32 + Sync + Send,
+) -> f32 {
     let run = |(((x, v), vh), a): (((&mut Vec3, &mut Vec3), &mut Vec3), &mut Vec3)| f(x, v, vh, a);
     if parallel {
         p.position
@@ -583,14 +582,16 @@ fn for_each_particle(
             .zip(p.velocity_half.par_iter_mut())
             .zip(p.acceleration.par_iter_mut())
             .with_min_len(1024)
-            .for_each(run);
+            .map(run)
+            .reduce(|| 0.0, f32::max)
     } else {
         p.position
             .iter_mut()
             .zip(p.velocity.iter_mut())
             .zip(p.velocity_half.iter_mut())
             .zip(p.acceleration.iter_mut())
-            .for_each(run);
+            .map(run)
+            .fold(0.0, f32::max)
     }
 }
 

@@ -23,6 +23,26 @@ fn run(
     solver
 }
 
+/// The means of `measure` over `samples` moments 0.05 s apart after `start` (s), stepping the
+/// scenario on to each (no fields).
+fn time_mean<const N: usize>(
+    solver: &mut Solver,
+    s: &mut scenario::Scenario,
+    monitor: &mut HealthMonitor,
+    (start, samples): (f64, usize),
+    mut measure: impl FnMut(&Fluid, &BoxContainer) -> [f64; N],
+) -> [f64; N] {
+    let mut mean = [0.0; N];
+    for k in 1..=samples {
+        let until = start + 0.05 * k as f64;
+        run_with(solver, &mut s.fluid, &s.container, &[], until, monitor);
+        for (m, v) in mean.iter_mut().zip(measure(&s.fluid, &s.container)) {
+            *m += v / samples as f64;
+        }
+    }
+    mean
+}
+
 /// [`run`] with a given workspace (kept across calls, with its warm start).
 fn run_with(
     solver: &mut Solver,
@@ -196,20 +216,16 @@ fn resting_tank(name: &str, params: FluidParams, limit_pct: f64, tolerance: f64)
     // noisy (its instantaneous slope ±15 %; the mean over 0.5 s 1.047 ρ g, over 1.5 s 1.038,
     // over 3 s 1.037). Measured over 1.5 s (2026-12-18): Müller 1.038, Tait 1.040, DFSPH
     // 1.034 (spiky pair gradient 0.990), PBF 1.037.
-    let (mut slope, mut rho, samples) = (0.0, 0.0, 30);
-    for k in 1..=samples {
-        run_with(
-            &mut solver,
-            &mut s.fluid,
-            &s.container,
-            &[],
-            1.0 + 0.05 * k as f64,
-            &mut monitor,
-        );
-        let (k, r) = hydrostatic_slope(&s.fluid, &s.container, 0.06);
-        slope += k / samples as f64;
-        rho += r / samples as f64;
-    }
+    let [slope, rho] = time_mean(
+        &mut solver,
+        &mut s,
+        &mut monitor,
+        (1.0, 30),
+        |fluid, container| {
+            let (k, r) = hydrostatic_slope(fluid, container, 0.06);
+            [k, r]
+        },
+    );
     assert_contained(name, "resting tank", &s.fluid, &s.container, n0);
     assert!(
         monitor.is_healthy(),
@@ -560,35 +576,22 @@ fn too_long_fixed_step(name: &str, base: FluidParams) {
 /// at 0.9 m/s).
 #[test]
 fn a_deep_dfsph_tank_at_the_play_setting_stays_calm() {
-    let params = FluidParams {
-        method: PressureMethod::Dfsph(DfsphParams {
-            density_tolerance_pct: 0.3,
-            divergence_tolerance_pct: 0.3,
-            ..DfsphParams::default()
-        }),
-        cfl: Some(0.6),
-        dt: 0.01,
-        ..FluidParams::water()
-    };
+    let params = FluidParams::water().with_play_solver();
     let mut s = scenario::resting_tank(params, 4000, 1.0).unwrap();
     let n0 = s.fluid.len();
     let mut monitor = HealthMonitor::default();
     let mut solver = run(&mut s.fluid, &s.container, &[], 2.0, &mut monitor);
-    let (mut rms, mut compression, samples) = (0.0, 0.0, 20);
-    for k in 1..=samples {
-        run_with(
-            &mut solver,
-            &mut s.fluid,
-            &s.container,
-            &[],
-            2.0 + 0.05 * k as f64,
-            &mut monitor,
-        );
-        let st = FluidStats::measure(&s.fluid, &s.container);
-        rms += (2.0 * st.kinetic_energy / (s.fluid.particle_mass() as f64 * n0 as f64)).sqrt()
-            / samples as f64;
-        compression += st.compression_mean_pct / samples as f64;
-    }
+    let [rms, compression] = time_mean(
+        &mut solver,
+        &mut s,
+        &mut monitor,
+        (2.0, 20),
+        |fluid, container| {
+            let st = FluidStats::measure(fluid, container);
+            let rms = (2.0 * st.kinetic_energy / (fluid.particle_mass() as f64 * n0 as f64)).sqrt();
+            [rms, st.compression_mean_pct]
+        },
+    );
     assert_contained("dfsph", "deep tank", &s.fluid, &s.container, n0);
     assert!(
         monitor.is_healthy(),
