@@ -530,6 +530,17 @@ mod tests {
         );
     }
 
+    /// A uniformly random point on a uniformly random triangle of `query`, and the triangle.
+    fn point_on_a_face(query: &MeshQuery, rand: &mut impl FnMut() -> f32) -> (Vec3, usize) {
+        let t = ((rand() * query.triangles.len() as f32) as usize).min(query.triangles.len() - 1);
+        let [a, b, c] = query.triangles[t].map(|i| query.vertices[i as usize]);
+        let (mut u, mut v) = (rand(), rand());
+        if u + v > 1.0 {
+            (u, v) = (1.0 - u, 1.0 - v);
+        }
+        (a + (b - a) * u + (c - a) * v, t)
+    }
+
     /// Where the safety net asks (a particle on or just behind a face, answered from the
     /// fine cells): the query finds what testing every triangle finds, at 20 000 points
     /// within 2 mm of the glass's faces, each judged from a point just in front of its face.
@@ -539,15 +550,8 @@ mod tests {
         let mut rand = uniform(13);
         let (mut found, mut apart) = (0, 0);
         for _ in 0..20_000 {
-            let t =
-                ((rand() * query.triangles.len() as f32) as usize).min(query.triangles.len() - 1);
-            let [a, b, c] = query.triangles[t].map(|i| query.vertices[i as usize]);
-            let (mut u, mut v) = (rand(), rand());
-            if u + v > 1.0 {
-                (u, v) = (1.0 - u, 1.0 - v);
-            }
+            let (on, t) = point_on_a_face(&query, &mut rand);
             let n = query.face_normal[t];
-            let on = a + (b - a) * u + (c - a) * v;
             let p = on - n * (0.002 * rand() - 0.0005);
             let from = on + n * 0.001;
             let slow = query.closest_within_brute_force(p, from, 0.01);
@@ -573,7 +577,8 @@ mod tests {
     /// The cached query gives the full query's answer, bit for bit: 400 points near the
     /// glass's faces, each walking 100 steps of up to 0.1 mm (a resting layer moves ~0.02 mm a
     /// step), judged from where they were, each with its own cache and a shared one (what a
-    /// particle finds at its index after the cell sort); most answers come from the cache.
+    /// particle finds at its index after the cell sort); half the walks start from an entry
+    /// of another mesh, which must not be taken; most answers come from the cache.
     #[test]
     fn the_cached_query_answers_as_the_full_query_does() {
         let (query, _, _) = glass_query(H);
@@ -582,19 +587,19 @@ mod tests {
         let (mut asked, mut hits) = (0, 0);
         let mut shared = NearestCache::default();
         for walk in 0..400 {
-            let t =
-                ((rand() * query.triangles.len() as f32) as usize).min(query.triangles.len() - 1);
-            let [a, b, c] = query.triangles[t].map(|i| query.vertices[i as usize]);
-            let (mut u, mut v) = (rand(), rand());
-            if u + v > 1.0 {
-                (u, v) = (1.0 - u, 1.0 - v);
-            }
-            let mut p = a + (b - a) * u + (c - a) * v;
-            let mut own = NearestCache::default();
-            // Another mesh's entry is never taken for this one's.
-            if walk % 50 == 0 {
-                other.closest_cached(p, p, 0.01, &mut own);
-            }
+            let (mut p, _) = point_on_a_face(&query, &mut rand);
+            // Another mesh's entry is never taken for this one's (its triangle 0, claimed
+            // nearest within a metre, would be the wrong answer almost everywhere).
+            let mut own = if walk % 2 == 0 {
+                NearestCache {
+                    mesh: other.id,
+                    point: p,
+                    clear: 1.0,
+                    triangle: 0,
+                }
+            } else {
+                NearestCache::default()
+            };
             for _ in 0..100 {
                 let from = p;
                 p += (Vec3::new(rand(), rand(), rand()) - 0.5) * 0.0002;
