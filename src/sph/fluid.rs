@@ -7,13 +7,15 @@ use glam::Vec3;
 use std::fmt;
 
 /// Below this many particles a fluid steps on one thread whatever
-/// [`FluidParams::parallel`] says: a parallel pass costs ~15-20 µs of dispatch and wake-up on
-/// this 2-core machine (measured: 23 µs for 2744 trivial writes against 5 µs serial), and a
-/// step has 10-50 of them. Measured on a resting tank (Müller, dt 1 ms): one thread is as
-/// fast or faster at 216 and 512 particles, even at 1000, and 10-40 % slower at 1728. The
-/// solver counts rigid-body boundary samples with the particles (a pool of 780 particles with
-/// four floating bodies ran 1.2 × real time on one thread).
-pub const PARALLEL_MIN_PARTICLES: usize = 1000;
+/// [`FluidParams::parallel`] says: a parallel pass costs a few µs of dispatch and wake-up on
+/// this 2-core machine, and a step has 10-50 of them. Measured on resting tanks (release, a
+/// step run on rayon's pool, see `Solver::step`; one thread against two): Müller's method
+/// (dt 1 ms) 0.129 against 0.145 ms a step at 343 particles, 0.214 against 0.163 at 512,
+/// 0.416 against 0.249 at 1000; DFSPH at the play scenes' setting 0.287 against 0.330 ms at
+/// 343, 0.473 against 0.433 at 512. (Before the steps ran on the pool, each pass waking it
+/// from outside, one thread was as fast up to 1000 particles.) The solver counts rigid-body
+/// boundary samples with the particles.
+pub const PARALLEL_MIN_PARTICLES: usize = 500;
 
 /// Whether rayon has more than one thread to give: not in the browser (wasm32 without
 /// threads: rayon would run every pass on the calling thread through its job machinery) nor

@@ -68,7 +68,9 @@ impl std::error::Error for StepError {}
 /// stage starts; fluids that share a world then see each other through [`Solver::neighbour`]:
 /// stage by stage, for each fluid, [`Solver::neighbours`], [`Solver::density`] (reads the
 /// other fluids' grids), [`Solver::forces`] (reads their densities and pressures),
-/// [`Solver::integrate`].
+/// [`Solver::integrate`]. When a step runs in parallel, each stage (and [`Solver::step`]
+/// as a whole) runs on a thread of rayon's pool, so that a calling thread outside it waits
+/// once a stage instead of once a pass.
 #[derive(Clone, Debug, Default)]
 pub struct Solver {
     grid: NeighbourGrid,
@@ -141,13 +143,25 @@ impl Solver {
         fields: &[ForceField],
     ) -> Result<(), StepError> {
         validate_inputs(container, fields)?;
-        let dt = super::timestep::max_dt_with(fluid, fields).dt;
-        self.neighbours(fluid);
-        self.density(fluid, container, &[]);
-        self.forces(fluid, &[]);
-        self.pressure(fluid, fields, dt, &[]);
-        self.integrate(fluid, container, fields, dt);
+        on_pool(self.wants_threads(fluid), || {
+            let dt = super::timestep::max_dt_with(fluid, fields).dt;
+            self.neighbours(fluid);
+            self.density(fluid, container, &[]);
+            self.forces(fluid, &[]);
+            self.pressure(fluid, fields, dt, &[]);
+            self.integrate(fluid, container, fields, dt);
+        });
         Ok(())
+    }
+
+    /// Whether a step of `fluid` runs its passes on rayon's pool ([`Fluid::threads`]; the
+    /// bodies' boundary samples count with the particles: they cost a pass about what
+    /// particles do, in their own neighbour loops in the reaction gather and in those of the
+    /// particles near them).
+    fn wants_threads(&self, fluid: &Fluid) -> bool {
+        fluid.params().parallel
+            && fluid.len() + self.bodies.sample_count() >= super::fluid::PARALLEL_MIN_PARTICLES
+            && super::fluid::threads_available()
     }
 
     /// What this solver's fluid lends to the other fluids of its world: valid for
@@ -171,11 +185,12 @@ impl Solver {
     pub fn neighbours(&mut self, fluid: &mut Fluid) {
         self.last = StageTimings::default();
         self.density_done = false;
-        // Boundary samples cost a pass about what particles do (their own neighbour loops in
-        // the reaction gather, and the particles near them loop over them): they count.
-        self.threads = fluid.params().parallel
-            && fluid.len() + self.bodies.sample_count() >= super::fluid::PARALLEL_MIN_PARTICLES
-            && super::fluid::threads_available();
+        self.threads = self.wants_threads(fluid);
+        on_pool(self.threads, || self.neighbours_here(fluid));
+    }
+
+    /// [`Solver::neighbours`] on the calling thread.
+    fn neighbours_here(&mut self, fluid: &mut Fluid) {
         let params = fluid.params();
         if !params.models.needs_density() {
             return;
@@ -208,6 +223,16 @@ impl Solver {
         container: &BoxContainer,
         others: &[FluidNeighbour],
     ) {
+        on_pool(self.threads, || self.density_here(fluid, container, others));
+    }
+
+    /// [`Solver::density`] on the calling thread.
+    fn density_here(
+        &mut self,
+        fluid: &mut Fluid,
+        container: &BoxContainer,
+        others: &[FluidNeighbour],
+    ) {
         if !fluid.params().models.needs_density() {
             return;
         }
@@ -235,6 +260,11 @@ impl Solver {
     /// other fluids' particles and of the rigid bodies' samples, and the opposite forces on
     /// the bodies ([`BoundarySet::forces`]).
     pub fn forces(&mut self, fluid: &mut Fluid, others: &[FluidNeighbour]) {
+        on_pool(self.threads, || self.forces_here(fluid, others));
+    }
+
+    /// [`Solver::forces`] on the calling thread.
+    fn forces_here(&mut self, fluid: &mut Fluid, others: &[FluidNeighbour]) {
         let models = fluid.params().models;
         let runs_forces = models.pressure || models.viscosity || models.needs_colour_field();
         if runs_forces && self.density_done {
@@ -310,6 +340,19 @@ impl Solver {
     /// forces on the rigid bodies. Does nothing for the explicit methods (their pressure acted
     /// in stage 3).
     pub fn pressure(
+        &mut self,
+        fluid: &mut Fluid,
+        fields: &[ForceField],
+        dt: f32,
+        others: &[FluidNeighbour],
+    ) {
+        on_pool(self.threads, || {
+            self.pressure_here(fluid, fields, dt, others)
+        });
+    }
+
+    /// [`Solver::pressure`] on the calling thread.
+    fn pressure_here(
         &mut self,
         fluid: &mut Fluid,
         fields: &[ForceField],
@@ -472,6 +515,19 @@ impl Solver {
         fields: &[ForceField],
         dt: f32,
     ) {
+        on_pool(self.threads, || {
+            self.integrate_here(fluid, container, fields, dt)
+        });
+    }
+
+    /// [`Solver::integrate`] on the calling thread.
+    fn integrate_here(
+        &mut self,
+        fluid: &mut Fluid,
+        container: &BoxContainer,
+        fields: &[ForceField],
+        dt: f32,
+    ) {
         if fluid.params.method.is_implicit() && fluid.params.models.pressure && self.density_done {
             self.drift(fluid, container, dt);
             return;
@@ -625,18 +681,36 @@ pub fn step_coupled(
     fields: &[ForceField],
 ) -> Result<(), StepError> {
     validate_inputs(container, fields)?;
-    let dt = slots
-        .iter()
-        .map(|(f, _)| super::timestep::max_dt_with(f, fields).dt)
-        .fold(f32::INFINITY, f32::min);
-    for (fluid, solver) in slots.iter_mut() {
-        solver.neighbours(fluid);
-    }
-    for_each_with_others(slots, |f, s, o| s.density(f, container, o));
-    for_each_with_others(slots, |f, s, o| s.forces(f, o));
-    for_each_with_others(slots, |f, s, o| s.pressure(f, fields, dt, o));
-    for (fluid, solver) in slots.iter_mut() {
-        solver.integrate(fluid, container, fields, dt);
-    }
+    let parallel = slots.iter().any(|(f, s)| s.wants_threads(f));
+    on_pool(parallel, || {
+        let dt = slots
+            .iter()
+            .map(|(f, _)| super::timestep::max_dt_with(f, fields).dt)
+            .fold(f32::INFINITY, f32::min);
+        for (fluid, solver) in slots.iter_mut() {
+            solver.neighbours(fluid);
+        }
+        for_each_with_others(slots, |f, s, o| s.density(f, container, o));
+        for_each_with_others(slots, |f, s, o| s.forces(f, o));
+        for_each_with_others(slots, |f, s, o| s.pressure(f, fields, dt, o));
+        for (fluid, solver) in slots.iter_mut() {
+            solver.integrate(fluid, container, fields, dt);
+        }
+    });
     Ok(())
+}
+
+/// Runs `f` on a thread of rayon's pool when `parallel` and the calling thread is not one
+/// of its (the main thread, a Bevy system's): a pass started from outside the pool hands
+/// all its work to the pool and sleeps until it is done, so every pass costs a wake-up of
+/// a pool thread and one back, and the serial code between passes leaves the pool idle;
+/// started on a pool thread, the pass runs there too and only the other threads need
+/// waking. Measured (a resting tank at the play scenes' setting, 2 threads): the step
+/// 7-16 % faster with the same results (docs/benchmarks.md).
+fn on_pool<R: Send>(parallel: bool, f: impl FnOnce() -> R + Send) -> R {
+    if parallel && rayon::current_thread_index().is_none() {
+        rayon::scope(|_| f())
+    } else {
+        f()
+    }
 }
