@@ -706,11 +706,48 @@ pub fn step_coupled(
 /// a pool thread and one back, and the serial code between passes leaves the pool idle;
 /// started on a pool thread, the pass runs there too and only the other threads need
 /// waking. Measured (a resting tank at the play scenes' setting, 2 threads): the step
-/// 7-16 % faster with the same results (docs/benchmarks.md).
+/// 7-20 % faster with the same results (docs/benchmarks.md).
 fn on_pool<R: Send>(parallel: bool, f: impl FnOnce() -> R + Send) -> R {
     if parallel && rayon::current_thread_index().is_none() {
         rayon::scope(|_| f())
     } else {
         f()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A parallel stage started outside rayon's pool runs on one of its threads (its passes
+    /// then wake no thread outside the pool); a serial one, or one started inside the pool,
+    /// stays on the calling thread.
+    #[test]
+    fn parallel_stages_run_on_the_pool_and_serial_ones_where_called() {
+        assert_eq!(
+            rayon::current_thread_index(),
+            None,
+            "the test's thread is not one of the pool's"
+        );
+        assert!(
+            on_pool(true, rayon::current_thread_index).is_some(),
+            "a parallel stage from outside the pool must run on it"
+        );
+        assert_eq!(
+            on_pool(false, rayon::current_thread_index),
+            None,
+            "a serial stage must stay on the calling thread"
+        );
+        let (outer, inner) = rayon::scope(|_| {
+            (
+                rayon::current_thread_index(),
+                on_pool(true, rayon::current_thread_index),
+            )
+        });
+        assert!(outer.is_some());
+        assert_eq!(
+            outer, inner,
+            "inside the pool a stage runs where it was called"
+        );
     }
 }
