@@ -95,17 +95,23 @@ pub struct DtChoice {
 /// The largest speed and acceleration of `fluid`'s particles (the last step's acceleration).
 pub fn extremes(fluid: &Fluid) -> (f32, f32) {
     let p = &fluid.particles;
-    let max2 = |v: &[glam::Vec3]| -> f32 {
-        if fluid.threads() {
-            v.par_iter()
-                .with_min_len(4096)
-                .map(|x| x.length_squared())
-                .reduce(|| 0.0, f32::max)
-        } else {
-            v.iter().map(|x| x.length_squared()).fold(0.0, f32::max)
-        }
-    };
+    let max2 = |v: &[Vec3]| largest(v, fluid.threads(), |x| x.length_squared());
     (max2(&p.velocity).sqrt(), max2(&p.acceleration).sqrt())
+}
+
+/// The largest `f(x)` over `xs` (0 for none), on rayon's pool if `parallel` and there are
+/// enough to split: a pass of one piece would only pay the pool's wake-up (a few µs inside
+/// it, ~30 µs from a thread outside it, where the plugin's clock asks for the step).
+fn largest<T: Sync>(xs: &[T], parallel: bool, f: impl Fn(&T) -> f32 + Sync + Send) -> f32 {
+    const PIECE: usize = 4096;
+    if parallel && xs.len() >= 2 * PIECE {
+        xs.par_iter()
+            .with_min_len(PIECE)
+            .map(f)
+            .reduce(|| 0.0, f32::max)
+    } else {
+        xs.iter().map(f).fold(0.0, f32::max)
+    }
 }
 
 /// The step `fluid` may take next (see the module documentation).
@@ -145,15 +151,7 @@ pub fn max_dt_with(fluid: &Fluid, fields: &[ForceField]) -> DtChoice {
                 .fold(g, |acc, f| acc + f.acceleration(*x))
                 .length_squared()
         };
-        let x = &fluid.particles.position;
-        let max2 = if fluid.threads() {
-            x.par_iter()
-                .with_min_len(4096)
-                .map(at)
-                .reduce(|| 0.0, f32::max)
-        } else {
-            x.iter().map(at).fold(0.0, f32::max)
-        };
+        let max2 = largest(&fluid.particles.position, fluid.threads(), at);
         a = a.max(max2.sqrt());
     }
     choose(params, c, v_max, a)
