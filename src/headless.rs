@@ -5,6 +5,7 @@
 
 use crate::plugin::{FluidClock, FluidReport, FluidState, SceneBody, SpawnError, spawn_scene};
 use crate::scene::Scene;
+use bevy::ecs::schedule::SingleThreadedExecutor;
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use serde::Serialize;
@@ -78,6 +79,14 @@ pub fn app(scene: &Scene, tick: f64) -> Result<App, SpawnError> {
         .insert_resource(Time::<Fixed>::from_duration(tick));
     app.finish();
     app.cleanup();
+    // One thread runs the systems: the fluid's stages are chained and take rayon's threads
+    // while they run, and the multi-threaded executor's hand-offs between systems only
+    // competed with them (measured on 2 cores: `tidepool run` of the play scenes 10-30 %
+    // faster, the same steps; docs/benchmarks.md).
+    let mut schedules = app.world_mut().resource_mut::<Schedules>();
+    for (_, schedule) in schedules.iter_mut() {
+        schedule.set_executor(SingleThreadedExecutor::new());
+    }
     spawn_scene(app.world_mut(), scene)?;
     Ok(app)
 }
