@@ -81,7 +81,7 @@ pub fn app(scene: &Scene, tick: f64) -> Result<App, SpawnError> {
     app.cleanup();
     // One thread runs the systems: the fluid's stages are chained and take rayon's threads
     // while they run, and the multi-threaded executor's hand-offs between systems only
-    // competed with them (measured on 2 cores: `tidepool run` of the play scenes 10-30 %
+    // competed with them (measured on 2 cores: `tidepool run` of the play scenes 14-47 %
     // faster, the same steps; docs/benchmarks.md).
     let mut schedules = app.world_mut().resource_mut::<Schedules>();
     for (_, schedule) in schedules.iter_mut() {
