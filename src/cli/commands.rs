@@ -338,6 +338,7 @@ pub fn sandbox_app(
     };
     app.add_plugins(DefaultPlugins.set(assets).set(window))
         .add_plugins((SandboxPlugins, SandboxAppPlugin::default()));
+    tidepool::plugin::fixed_schedules_on_one_thread(&mut app);
     match source {
         Some((dir, name)) => {
             // The panel's scene picker: the scene files beside this one.

@@ -254,6 +254,12 @@ impl Plugin for FluidPlugin {
         );
 
         app.init_schedule(FluidSubstep);
+        // Its sets are chained and the stages spread their passes over rayon's pool: the
+        // multi-threaded executor's hand-offs between them only competed with rayon's threads
+        // (see `fixed_schedules_on_one_thread`).
+        app.edit_schedule(FluidSubstep, |s| {
+            s.set_executor(bevy::ecs::schedule::SingleThreadedExecutor::new());
+        });
         app.configure_sets(
             FluidSubstep,
             (
@@ -302,6 +308,28 @@ impl Plugin for FluidPlugin {
             ),
         );
     }
+}
+
+/// Puts the fixed-timestep schedules (`FixedFirst` to `FixedLast`, where the plugin's tick
+/// and rapier's step run) on Bevy's single-threaded executor, as [`FluidPlugin`] does for
+/// its own [`FluidSubstep`] schedule. Their systems are chained, and the fluid's stages
+/// spread their passes over rayon's pool themselves; on a machine of few cores the
+/// multi-threaded executor's hand-offs between systems only compete with rayon's threads.
+/// Measured on 2 cores (headless, the play scenes, docs/benchmarks.md, real time ×): the
+/// substep schedule on one thread +3-14 %, with these +7-36 %, every schedule on one thread
+/// (which the headless app does) +7-39 %. `tidepool play` calls it; an app whose other
+/// fixed-timestep systems are heavy and independent may prefer not to.
+pub fn fixed_schedules_on_one_thread(app: &mut App) {
+    fn one_thread(app: &mut App, label: impl ScheduleLabel) {
+        app.edit_schedule(label, |s| {
+            s.set_executor(bevy::ecs::schedule::SingleThreadedExecutor::new());
+        });
+    }
+    one_thread(app, FixedFirst);
+    one_thread(app, FixedPreUpdate);
+    one_thread(app, FixedUpdate);
+    one_thread(app, FixedPostUpdate);
+    one_thread(app, FixedLast);
 }
 
 /// The plugins the sandbox uses with or without a window: rapier (stepped in `FixedUpdate`),
