@@ -5,7 +5,6 @@
 
 use crate::plugin::{FluidClock, FluidReport, FluidState, SceneBody, SpawnError, spawn_scene};
 use crate::scene::Scene;
-use bevy::ecs::schedule::SingleThreadedExecutor;
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use serde::Serialize;
@@ -87,7 +86,7 @@ pub fn app(scene: &Scene, tick: f64) -> Result<App, SpawnError> {
     // its substep schedule in every app.
     let mut schedules = app.world_mut().resource_mut::<Schedules>();
     for (_, schedule) in schedules.iter_mut() {
-        schedule.set_executor(SingleThreadedExecutor::new());
+        crate::plugin::on_one_thread(schedule);
     }
     spawn_scene(app.world_mut(), scene)?;
     Ok(app)

@@ -257,9 +257,7 @@ impl Plugin for FluidPlugin {
         // Its sets are chained and the stages spread their passes over rayon's pool: the
         // multi-threaded executor's hand-offs between them only competed with rayon's threads
         // (see `fixed_schedules_on_one_thread`).
-        app.edit_schedule(FluidSubstep, |s| {
-            s.set_executor(bevy::ecs::schedule::SingleThreadedExecutor::new());
-        });
+        app.edit_schedule(FluidSubstep, on_one_thread);
         app.configure_sets(
             FluidSubstep,
             (
@@ -321,16 +319,17 @@ impl Plugin for FluidPlugin {
 /// (which the headless app does) +7-39 %. `tidepool play` calls it; an app whose other
 /// fixed-timestep systems are heavy and independent may prefer not to.
 pub fn fixed_schedules_on_one_thread(app: &mut App) {
-    fn one_thread(app: &mut App, label: impl ScheduleLabel) {
-        app.edit_schedule(label, |s| {
-            s.set_executor(bevy::ecs::schedule::SingleThreadedExecutor::new());
-        });
-    }
-    one_thread(app, FixedFirst);
-    one_thread(app, FixedPreUpdate);
-    one_thread(app, FixedUpdate);
-    one_thread(app, FixedPostUpdate);
-    one_thread(app, FixedLast);
+    app.edit_schedule(FixedFirst, on_one_thread)
+        .edit_schedule(FixedPreUpdate, on_one_thread)
+        .edit_schedule(FixedUpdate, on_one_thread)
+        .edit_schedule(FixedPostUpdate, on_one_thread)
+        .edit_schedule(FixedLast, on_one_thread);
+}
+
+/// Puts `schedule` on Bevy's single-threaded executor (see
+/// [`fixed_schedules_on_one_thread`]).
+pub(crate) fn on_one_thread(schedule: &mut Schedule) {
+    schedule.set_executor(bevy::ecs::schedule::SingleThreadedExecutor::new());
 }
 
 /// The plugins the sandbox uses with or without a window: rapier (stepped in `FixedUpdate`),

@@ -228,7 +228,15 @@ impl Fluid {
     /// Whether this step runs its passes on rayon's pool: [`FluidParams::parallel`], at
     /// least [`PARALLEL_MIN_PARTICLES`] particles and [`threads_available`].
     pub fn threads(&self) -> bool {
-        self.params.parallel && self.len() >= PARALLEL_MIN_PARTICLES && threads_available()
+        self.threads_with(0)
+    }
+
+    /// [`Fluid::threads`] with `samples` rigid-body boundary samples counted with the
+    /// particles (they cost a pass about what particles do).
+    pub fn threads_with(&self, samples: usize) -> bool {
+        self.params.parallel
+            && self.len() + samples >= PARALLEL_MIN_PARTICLES
+            && threads_available()
     }
 
     /// Number of particles.

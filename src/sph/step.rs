@@ -154,14 +154,11 @@ impl Solver {
         Ok(())
     }
 
-    /// Whether a step of `fluid` runs its passes on rayon's pool ([`Fluid::threads`]; the
-    /// bodies' boundary samples count with the particles: they cost a pass about what
-    /// particles do, in their own neighbour loops in the reaction gather and in those of the
-    /// particles near them).
+    /// Whether a step of `fluid` runs its passes on rayon's pool: [`Fluid::threads_with`] the
+    /// bodies' boundary samples (their own neighbour loops in the reaction gather, and those
+    /// of the particles near them).
     fn wants_threads(&self, fluid: &Fluid) -> bool {
-        fluid.params().parallel
-            && fluid.len() + self.bodies.sample_count() >= super::fluid::PARALLEL_MIN_PARTICLES
-            && super::fluid::threads_available()
+        fluid.threads_with(self.bodies.sample_count())
     }
 
     /// What this solver's fluid lends to the other fluids of its world: valid for
