@@ -1,8 +1,8 @@
 //! The core's benchmarks of `tidepool bench trade` and `tidepool bench models`, without
 //! building Bevy: `cargo run --release --no-default-features --example bench -- trade
 //! [--quick] [--out DIR] [--realtime]`, `... -- models [--particles N] [--steps K]`,
-//! `... -- buoyancy [--size S] [--solver M] [--shape K]` or `... -- colliders [--particles N]
-//! [--steps K] [--settle S]`.
+//! `... -- buoyancy [--size S] [--solver M] [--shape K] [--float S] [--average S]` or
+//! `... -- colliders [--particles N] [--steps K] [--settle S]`.
 
 #[path = "../src/cli/bench_args.rs"]
 mod bench_args;

@@ -187,6 +187,10 @@ pub struct BuoyancyRow {
     pub measured: f32,
     /// Each body's vertical velocity's rms over the averaging window, m/s (how still they are).
     pub rms_velocity: f32,
+    /// How fast Δz still changed over the averaging window (its least-squares slope), m/s:
+    /// a pair that has not come to rest yet (the heavy body of a pair still sinking) reads
+    /// a few tenths of a mm/s, and its Δz is not the converged one (`--float` longer).
+    pub drift: f32,
     /// Wall seconds of the run.
     pub wall_seconds: f64,
 }
@@ -218,6 +222,20 @@ impl Default for BuoyancyTimes {
             float: 2.5,
             damped: 1.0,
             average: 1.0,
+        }
+    }
+}
+
+impl BuoyancyTimes {
+    /// Long enough for the pairs to have come to rest: afloat 6 s, Δz averaged over the last
+    /// 2. The default's window (1.5-2.5 s) comes before that: the heavy bodies still sink by
+    /// 0.3-0.6 mm/s there and settle over the next 2-3 s (a 5-spacing ball pair under Tait:
+    /// 5.3 % at 2.5 s, 6.3 % from 4 s on, unchanged to 12 s; docs/benchmarks.md).
+    pub fn converged() -> Self {
+        Self {
+            float: 6.0,
+            average: 2.0,
+            ..Self::default()
         }
     }
 }
@@ -309,7 +327,7 @@ pub fn float_pair(
     // The new fluid's clock starts at 0 with the bodies in.
     let end = times.float;
     let from = end - times.average;
-    let (mut sum, mut sum_v2, mut samples) = (0.0_f64, 0.0_f64, 0usize);
+    let (mut dz, mut sum_v2, mut samples) = (LineFit::default(), 0.0_f64, 0usize);
     while fluid.time() < end as f64 {
         let dt = max_dt(&fluid).dt;
         let set = solver.bodies_mut();
@@ -349,7 +367,7 @@ pub fn float_pair(
         }
         if fluid.time() >= from as f64 {
             let dy = bodies[0].motion.translation.y - bodies[1].motion.translation.y;
-            sum += dy as f64;
+            dz.add(fluid.time(), dy as f64);
             sum_v2 += bodies
                 .iter()
                 .map(|b| (b.motion.linear_velocity.y as f64).powi(2))
@@ -365,10 +383,46 @@ pub fn float_pair(
         size_spacings: size,
         particles: fluid.len(),
         expected,
-        measured: (sum / samples.max(1) as f64) as f32,
+        measured: dz.mean() as f32,
         rms_velocity: (sum_v2 / samples.max(1) as f64).sqrt() as f32,
+        drift: dz.slope() as f32,
         wall_seconds: start.elapsed().as_secs_f64(),
     })
+}
+
+/// A least-squares line through samples `(t, y)`: their mean and slope (0 for fewer than two
+/// distinct times).
+#[derive(Clone, Copy, Debug, Default)]
+struct LineFit {
+    n: f64,
+    t: f64,
+    tt: f64,
+    y: f64,
+    ty: f64,
+}
+
+impl LineFit {
+    fn add(&mut self, t: f64, y: f64) {
+        self.n += 1.0;
+        self.t += t;
+        self.tt += t * t;
+        self.y += y;
+        self.ty += t * y;
+    }
+
+    fn mean(&self) -> f64 {
+        self.y / self.n.max(1.0)
+    }
+
+    fn slope(&self) -> f64 {
+        let n = self.n.max(1.0);
+        let spread = self.tt - self.t * self.t / n;
+        if spread > 1e-12 * self.tt.max(1e-300) {
+            (self.ty - self.t * self.y / n) / spread
+        } else {
+            0.0
+        }
+    }
 }
 
 /// `solid` grown by `by` (primitives only: what [`BodyKind::shapes`] gives as displacement).
@@ -401,12 +455,12 @@ fn inflated(solid: &Shape, by: f32) -> Shape {
 /// The study's table as Markdown: one row per solver, shape and size.
 pub fn markdown(rows: &[BuoyancyRow]) -> String {
     let mut out = String::from(
-        "| solver | shape | size (spacings) | particles | Δz Archimedes mm | Δz measured mm | error % | rms v_y mm/s | wall s |\n|---|---|---:|---:|---:|---:|---:|---:|---:|\n",
+        "| solver | shape | size (spacings) | particles | Δz Archimedes mm | Δz measured mm | error % | rms v_y mm/s | Δz drift mm/s | wall s |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n",
     );
     for r in rows {
         let _ = writeln!(
             out,
-            "| {} | {} | {} | {} | {:.2} | {:.2} | {:.1} | {:.1} | {:.1} |",
+            "| {} | {} | {} | {} | {:.2} | {:.2} | {:.1} | {:.1} | {:+.2} | {:.1} |",
             r.solver,
             r.kind.name(),
             r.size_spacings,
@@ -415,15 +469,21 @@ pub fn markdown(rows: &[BuoyancyRow]) -> String {
             r.measured * 1e3,
             r.error_pct(),
             r.rms_velocity * 1e3,
+            r.drift * 1e3,
             r.wall_seconds
         );
     }
     out
 }
 
-/// Runs the study (every solver, shape and size in `sizes`) and prints the table row by row;
-/// a case that goes unstable is a row saying so.
-pub fn report(sizes: &[f32], kinds: &[BodyKind], solver: Option<&str>) -> Result<(), BenchError> {
+/// Runs the study (every solver, shape and size in `sizes`, the pairs floating for `times`)
+/// and prints the table row by row; a case that goes unstable is a row saying so.
+pub fn report(
+    sizes: &[f32],
+    kinds: &[BodyKind],
+    solver: Option<&str>,
+    times: BuoyancyTimes,
+) -> Result<(), BenchError> {
     println!("{}", markdown(&[]).trim_end());
     for (name, params) in solvers() {
         if solver.is_some_and(|s| !s.eq_ignore_ascii_case(name)) {
@@ -431,14 +491,14 @@ pub fn report(sizes: &[f32], kinds: &[BodyKind], solver: Option<&str>) -> Result
         }
         for &kind in kinds {
             for &size in sizes {
-                match float_pair(name, &params, kind, size, BuoyancyTimes::default()) {
+                match float_pair(name, &params, kind, size, times) {
                     Ok(row) => {
                         let line = markdown(std::slice::from_ref(&row));
                         println!("{}", line.lines().last().unwrap_or_default());
                     }
                     // A failed case is a row of the table, not the end of the study.
                     Err(BenchError::Unstable(why)) => {
-                        println!("| {name} | {} | {size} | | | | {why} | | |", kind.name());
+                        println!("| {name} | {} | {size} | | | | {why} | | | |", kind.name());
                     }
                     Err(e) => return Err(e),
                 }
@@ -451,6 +511,32 @@ pub fn report(sizes: &[f32], kinds: &[BodyKind], solver: Option<&str>) -> Result
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_drift_is_the_least_squares_slope() {
+        let mut fit = LineFit::default();
+        for k in 0..200 {
+            let t = 1.5 + k as f64 * 0.005;
+            // A pair drifting at 0.4 mm/s about Δz = 73 mm (a zigzag of ±0.1 mm on it would
+            // tilt the fit by 3 µm/s).
+            fit.add(t, 0.073 + 4e-4 * (t - 2.0));
+        }
+        assert!(
+            (fit.slope() - 4e-4).abs() < 1e-9,
+            "slope {} m/s, want 4e-4",
+            fit.slope()
+        );
+        assert!(
+            (fit.mean() - (0.073 + 4e-4 * (1.9975 - 2.0))).abs() < 1e-9,
+            "mean {}",
+            fit.mean()
+        );
+        let mut one = LineFit::default();
+        one.add(2.0, 0.07);
+        assert_eq!(one.slope(), 0.0, "one sample has no slope");
+        assert_eq!(one.mean(), 0.07);
+        assert_eq!(LineFit::default().mean(), 0.0, "no samples: 0, not NaN");
+    }
 
     #[test]
     fn archimedes_waterlines_match_closed_forms() {

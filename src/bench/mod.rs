@@ -45,6 +45,9 @@ pub enum BenchError {
     /// A run went unstable (a body or the fluid diverged).
     #[error("unstable: {0}")]
     Unstable(String),
+    /// The benchmark's own options do not fit together.
+    #[error("{0}")]
+    Options(String),
     /// An output file.
     #[error("cannot write {}: {source}", path.display())]
     Write {

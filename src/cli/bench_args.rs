@@ -55,6 +55,26 @@ pub struct BuoyancyArgs {
     /// Only these shapes, repeatable (default: all four).
     #[arg(long = "shape", value_enum)]
     pub shapes: Vec<ShapeArg>,
+    /// Seconds the bodies float (the first second damped); Δz is averaged over the last
+    /// `--average` seconds of it. The default lets the pairs come to rest (the table's
+    /// "drift" column says whether a pair still sinks or rises in the window).
+    #[arg(long, value_name = "S", default_value_t = 6.0, value_parser = float_seconds)]
+    pub float: f32,
+    /// Seconds at the end of `--float` over which Δz is averaged.
+    #[arg(long, value_name = "S", default_value_t = 2.0, value_parser = float_seconds)]
+    pub average: f32,
+}
+
+/// `--float`, `--average`: a finite number of seconds, above 0 and at most 600.
+fn float_seconds(s: &str) -> Result<f32, String> {
+    let v: f32 = s
+        .parse()
+        .map_err(|_| format!("expected seconds (a number), got {s:?}"))?;
+    if v.is_finite() && v > 0.0 && v <= 600.0 {
+        Ok(v)
+    } else {
+        Err(format!("expected seconds above 0 and at most 600, got {v}"))
+    }
 }
 
 /// The solvers of `bench buoyancy --solver`.
@@ -90,7 +110,17 @@ pub enum ShapeArg {
 impl BuoyancyArgs {
     /// Runs the study with these flags.
     pub fn run(&self) -> Result<(), tidepool::bench::BenchError> {
-        use tidepool::bench::buoyancy::{BodyKind, report};
+        use tidepool::bench::buoyancy::{BodyKind, BuoyancyTimes, report};
+        let mut times = BuoyancyTimes::converged();
+        // The damped first part and the averaged last part must not overlap.
+        if self.average + times.damped > self.float {
+            return Err(tidepool::bench::BenchError::Options(format!(
+                "--average {} s and the damped first {} s do not fit in --float {} s",
+                self.average, times.damped, self.float
+            )));
+        }
+        times.float = self.float;
+        times.average = self.average;
         let kinds: Vec<BodyKind> = if self.shapes.is_empty() {
             BodyKind::ALL.to_vec()
         } else {
@@ -105,7 +135,7 @@ impl BuoyancyArgs {
                 .collect()
         };
         let solver = self.solver.map(|s| format!("{s:?}"));
-        report(&self.sizes, &kinds, solver.as_deref())
+        report(&self.sizes, &kinds, solver.as_deref(), times)
     }
 }
 
