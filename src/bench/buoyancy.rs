@@ -327,7 +327,7 @@ pub fn float_pair(
     // The new fluid's clock starts at 0 with the bodies in.
     let end = times.float;
     let from = end - times.average;
-    let (mut dz, mut sum_v2, mut samples) = (LineFit::default(), 0.0_f64, 0usize);
+    let (mut dz, mut sum_v2) = (LineFit::default(), 0.0_f64);
     while fluid.time() < end as f64 {
         let dt = max_dt(&fluid).dt;
         let set = solver.bodies_mut();
@@ -373,7 +373,6 @@ pub fn float_pair(
                 .map(|b| (b.motion.linear_velocity.y as f64).powi(2))
                 .sum::<f64>()
                 / 2.0;
-            samples += 1;
         }
     }
     let expected = waterline(&heights, fractions[1]) - waterline(&heights, fractions[0]);
@@ -384,7 +383,7 @@ pub fn float_pair(
         particles: fluid.len(),
         expected,
         measured: dz.mean() as f32,
-        rms_velocity: (sum_v2 / samples.max(1) as f64).sqrt() as f32,
+        rms_velocity: (sum_v2 / dz.n.max(1.0)).sqrt() as f32,
         drift: dz.slope() as f32,
         wall_seconds: start.elapsed().as_secs_f64(),
     })

@@ -65,15 +65,19 @@ pub struct BuoyancyArgs {
     pub average: f32,
 }
 
-/// `--float`, `--average`: a finite number of seconds, above 0 and at most 600.
+/// `--float`, `--average`: a finite number of simulated seconds, above 0 and at most 600.
 fn float_seconds(s: &str) -> Result<f32, String> {
-    let v: f32 = s
-        .parse()
-        .map_err(|_| format!("expected seconds (a number), got {s:?}"))?;
-    if v.is_finite() && v > 0.0 && v <= 600.0 {
+    seconds_within(s, f64::MIN_POSITIVE, 600.0, "above 0 and at most 600").map(|v| v as f32)
+}
+
+/// A finite number of simulated seconds in `min..=max` (`range` says so in the message).
+fn seconds_within(s: &str, min: f64, max: f64, range: &str) -> Result<f64, String> {
+    let wrong = || format!("expected seconds of simulated time ({range}), got `{s}`");
+    let v: f64 = s.parse().map_err(|_| wrong())?;
+    if v.is_finite() && (min..=max).contains(&v) {
         Ok(v)
     } else {
-        Err(format!("expected seconds above 0 and at most 600, got {v}"))
+        Err(wrong())
     }
 }
 
@@ -156,14 +160,5 @@ pub struct CollidersArgs {
 
 /// `--settle`: a finite number of seconds, 0 to 60.
 fn settle_seconds(s: &str) -> Result<f64, String> {
-    let v: f64 = s
-        .parse()
-        .map_err(|_| format!("expected seconds of simulated time (0 to 60), got `{s}`"))?;
-    if v.is_finite() && (0.0..=60.0).contains(&v) {
-        Ok(v)
-    } else {
-        Err(format!(
-            "expected seconds of simulated time (0 to 60), got `{s}`"
-        ))
-    }
+    seconds_within(s, 0.0, 60.0, "0 to 60")
 }
