@@ -50,12 +50,13 @@ fn check(name: &str, cases: &[(BodyKind, f32, f32)]) {
     }
 }
 
-// The goal is ≤ 10 % at 2.5 spacings and ≤ 5 % from 5 up. Settled (6 s afloat,
-// docs/benchmarks.md "Buoyancy: settled pairs"), 22 of the study's 32 rows at 2.5 and 5
-// spacings meet it; the cases below that do not are bounded a point above their settled
-// error, so that they cannot get worse unseen: Müller's and Tait's balls of 5 spacings
-// (5.4 %, 6.3 %), DFSPH's ball of 2.5 (10.1 %) and hull of 5 (5.4 %), PBF's ball of 2.5
-// (12.8 %).
+// The goal is ≤ 10 % at 2.5 spacings and ≤ 5 % from 5 up. Settled (6 s afloat),
+// with the curved bodies' solid maps (docs/benchmarks.md "Buoyancy: solid maps"), 28 of
+// the study's 32 rows at 2.5 and 5 spacings meet it; the four that do not are DFSPH's (its
+// bodies keep their samples), and those below are bounded a point above their settled
+// error, so that they cannot get worse unseen: DFSPH's ball of 2.5 (10.1 %) and hull of 5
+// (5.4 %). The balls here are on their solid maps under Müller's, Tait's and PBF's methods
+// (on samples they were 4.0-12.8 % off), the cubes and hulls on their samples.
 
 #[test]
 fn balls_and_cubes_float_by_archimedes_under_muller2003() {
@@ -64,8 +65,7 @@ fn balls_and_cubes_float_by_archimedes_under_muller2003() {
         &[
             (BodyKind::Ball, 2.5, 10.0),
             (BodyKind::Cube, 2.5, 10.0),
-            // Not within the goal: 5.4 % settled.
-            (BodyKind::Ball, 5.0, 6.5),
+            (BodyKind::Ball, 5.0, 5.0),
         ],
     );
 }
@@ -77,8 +77,7 @@ fn balls_and_capsules_float_by_archimedes_under_tait() {
         &[
             (BodyKind::Ball, 2.5, 10.0),
             (BodyKind::Capsule, 2.5, 10.0),
-            // Not within the goal: 6.3 % settled.
-            (BodyKind::Ball, 5.0, 7.5),
+            (BodyKind::Ball, 5.0, 5.0),
         ],
     );
 }
@@ -102,8 +101,7 @@ fn balls_cubes_and_hulls_float_by_archimedes_under_pbf() {
     check(
         "Pbf",
         &[
-            // Not within the goal: 12.8 % settled.
-            (BodyKind::Ball, 2.5, 14.0),
+            (BodyKind::Ball, 2.5, 10.0),
             (BodyKind::Cube, 2.5, 10.0),
             // Until the safety net forgave a moving mesh a particle just behind its face,
             // this hull's particles went into its cavity and it left the pool in 0.1 s.

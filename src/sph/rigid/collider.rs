@@ -31,6 +31,11 @@ pub struct RigidBoundary {
     pub(super) local_bounds: (Vec3, Vec3),
     /// The samples' terms tabulated for a still collider, made on first use ([`Self::map`]).
     map: OnceLock<Option<Arc<BoundaryMap>>>,
+    /// The body's solid terms tabulated, made on first use ([`Self::solid_map`]).
+    solid_map: OnceLock<Option<Arc<BoundaryMap>>>,
+    /// Whether a free body gives the fluid its solid ([`Self::solid_map`]): a primitive, for
+    /// a fluid not solved by DFSPH.
+    solid: bool,
 }
 
 impl RigidBoundary {
@@ -66,6 +71,7 @@ impl RigidBoundary {
             (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
             |(lo, hi), p| (lo.min(*p), hi.max(*p)),
         );
+        let solid = solid_for(&shape, params);
         Ok(Self {
             shape: Arc::new(shape),
             mesh,
@@ -76,15 +82,18 @@ impl RigidBoundary {
             smoothing_radius: params.smoothing_radius,
             local_bounds,
             map: OnceLock::new(),
+            solid_map: OnceLock::new(),
+            solid,
         })
     }
 
     /// Whether these samples were made for a fluid with `params`: the same spacing (the
-    /// samples') and smoothing radius (their volumes). A fluid whose spacing or h changed
-    /// needs new ones.
+    /// samples') and smoothing radius (their volumes), and the same boundary model (a solid
+    /// for DFSPH's samples). A fluid whose spacing, h or solver changed needs new ones.
     pub fn fits(&self, params: &FluidParams) -> bool {
         self.spacing == params.spacing / SAMPLES_PER_SPACING
             && self.smoothing_radius == params.smoothing_radius
+            && self.solid == solid_for(&self.shape, params)
     }
 
     /// The samples' terms tabulated on a grid in the collider's frame, for the fluid's kernel
@@ -105,6 +114,37 @@ impl RigidBoundary {
                     None => map.with_sample_spacing(self.spacing),
                 };
                 Some(Arc::new(map))
+            })
+            .as_ref()
+    }
+
+    /// The body's solid terms on a grid in its frame ([`BoundaryMap::solid`]): what a free
+    /// body gives the fluid in place of its samples' sums. Built on the first call (about
+    /// 0.1 s for a ball of 2.5 spacings, 0.5-1 s for larger bodies, release, 2 cores) and
+    /// shared by the bodies of the same shape; `None` for boxes and meshes, for a DFSPH
+    /// fluid (see [`super`]) and if it would take more than [`super::map::MAX_NODES`] nodes.
+    pub fn solid_map(&self) -> Option<&Arc<BoundaryMap>> {
+        if !self.solid {
+            return None;
+        }
+        self.solid_map
+            .get_or_init(|| {
+                // Bodies of one shape for one fluid (every ball a player throws) share one.
+                let key = (self.spacing, self.smoothing_radius);
+                let mut cache = SOLID_MAPS.lock().unwrap_or_else(|e| e.into_inner());
+                cache.retain(|(_, _, map)| map.strong_count() > 0);
+                if let Some(map) = cache
+                    .iter()
+                    .find(|(shape, k, _)| *k == key && **shape == *self.shape)
+                    .and_then(|(_, _, map)| map.upgrade())
+                {
+                    return Some(map);
+                }
+                let kernels = Kernels::new(self.smoothing_radius);
+                let map = BoundaryMap::solid(&self.points, &self.volumes, &kernels, &self.shape)?;
+                let map = Arc::new(map.with_sample_spacing(self.spacing));
+                cache.push((self.shape.clone(), key, Arc::downgrade(&map)));
+                Some(map)
             })
             .as_ref()
     }
@@ -192,4 +232,21 @@ pub(super) fn penetration(
             motion.rotation * n,
         )
     })
+}
+
+/// The solid maps in use, by shape and (sample spacing, h): a map lives as long as a body
+/// holds it.
+type SolidMaps = Vec<(Arc<Shape>, (f32, f32), std::sync::Weak<BoundaryMap>)>;
+static SOLID_MAPS: std::sync::Mutex<SolidMaps> = std::sync::Mutex::new(Vec::new());
+
+/// Whether a free body of `shape` gives a fluid with `params` its solid (see [`super`]): a
+/// curved primitive, for a fluid not solved by DFSPH.
+fn solid_for(shape: &Shape, params: &FluidParams) -> bool {
+    matches!(
+        shape,
+        Shape::Ball { .. } | Shape::Capsule { .. } | Shape::Cylinder { .. }
+    ) && !matches!(
+        params.method,
+        crate::sph::pressure::PressureMethod::Dfsph(_)
+    )
 }

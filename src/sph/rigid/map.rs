@@ -12,6 +12,7 @@
 //! corners' first-order Taylor expansions: their quadratic errors are equal and opposite, so
 //! the mean is exact for any quadratic); the other terms trilinearly.
 
+use super::shape::Shape;
 use crate::sph::grid::NeighbourGrid;
 use crate::sph::kernel::Kernels;
 use glam::Vec3;
@@ -96,6 +97,24 @@ pub fn sampled_terms(
     t
 }
 
+/// The solid terms of `shape` at `p` (collider frame) by the map's quadrature with `rays`
+/// rays: the reference [`BoundaryMap::solid`] tabulates (`D`, `∇D`, `∇²D`; the viscosity
+/// weight is left zero).
+pub fn solid_terms(shape: &Shape, kernels: &Kernels, p: Vec3, rays: usize) -> MapTerms {
+    let [d, gx, gy, gz, lap] = SolidQuadrature::new(kernels, rays).integrate(
+        p,
+        &|p, u, reach, emit: &mut dyn FnMut(f32, f32)| {
+            shape.chords(p, u, reach, emit);
+        },
+    );
+    MapTerms {
+        density_fraction: d,
+        density_gradient: Vec3::new(gx, gy, gz),
+        density_laplacian: lap,
+        viscous_weight: 0.0,
+    }
+}
+
 impl BoundaryMap {
     /// The map of the samples `points` (collider frame) with volumes `volumes` for
     /// `kernels`, over their bounds widened by h, nodes h / [`NODES_PER_H`] apart (or coarser, to
@@ -110,6 +129,17 @@ impl BoundaryMap {
         volumes: &[f32],
         kernels: &Kernels,
         per_h: f32,
+    ) -> Option<Self> {
+        Self::within(points, volumes, kernels, per_h, MAX_NODES)
+    }
+
+    /// [`BoundaryMap::with_resolution`] with at most `max_nodes` nodes.
+    fn within(
+        points: &[Vec3],
+        volumes: &[f32],
+        kernels: &Kernels,
+        per_h: f32,
+        max_nodes: usize,
     ) -> Option<Self> {
         let h = kernels.h;
         let (lo, hi) = points.iter().fold(
@@ -133,15 +163,15 @@ impl BoundaryMap {
         };
         let mut cell = h / per_h;
         let (mut origin, mut dims, mut count) = layout(cell);
-        while count.is_none_or(|c| c > MAX_NODES) {
+        while count.is_none_or(|c| c > max_nodes) {
             let c = count.unwrap_or(usize::MAX) as f32;
-            cell *= (c / MAX_NODES as f32).cbrt().max(1.01);
+            cell *= (c / max_nodes as f32).cbrt().max(1.01);
             if cell > h / MIN_NODES_PER_H {
                 return None;
             }
             (origin, dims, count) = layout(cell);
         }
-        let count = count.filter(|c| *c <= MAX_NODES)?;
+        let count = count.filter(|c| *c <= max_nodes)?;
         let mut grid = NeighbourGrid::new();
         grid.build_cells(points, h, true);
         let mut nodes = vec![[0.0; 6]; count];
@@ -179,6 +209,51 @@ impl BoundaryMap {
             distance_step,
             surface_gap: 0.0,
         })
+    }
+
+    /// The map of a solid body (the density map of Koschier & Bender 2017 over the body's
+    /// material; Bender et al. 2019's volume maps likewise): `D`, `∇D` and `∇²D` are the
+    /// kernel's integrals over the material, `∫_B W(x − y) dy` and its derivatives, as the box walls' are over the half-space (so a flat face gives
+    /// the walls' continuum `Φ(d)`, and `∇D` keeps pointing into the body inside its face),
+    /// instead of the sampled layer's sums; the viscosity weight stays the samples'. `shape`
+    /// is the collider's ([`Shape::chords`]); `None` where it has no chords (a mesh) or the
+    /// map would be too large. Nodes where no sample is within h keep zero terms (farther
+    /// than h outside, or deep inside).
+    pub fn solid(
+        points: &[Vec3],
+        volumes: &[f32],
+        kernels: &Kernels,
+        shape: &Shape,
+    ) -> Option<Self> {
+        if !shape.chords(Vec3::ZERO, Vec3::Y, kernels.h, |_, _| {}) {
+            return None;
+        }
+        // Nodes h/8 apart, coarser (down to h/5) where that takes more than
+        // SOLID_MAX_NODES, and within MAX_NODES at h/5 beyond.
+        let mut map = Self::within(points, volumes, kernels, NODES_PER_H, SOLID_MAX_NODES)
+            .or_else(|| Self::with_resolution(points, volumes, kernels, MIN_NODES_PER_H))?;
+        let quad = SolidQuadrature::new(kernels, SOLID_RAYS);
+        let [nx, ny, _] = map.dims;
+        let (origin, cell) = (map.origin, map.cell);
+        map.nodes
+            .par_chunks_mut(nx)
+            .zip(map.distance.par_chunks(nx))
+            .enumerate()
+            .for_each(|(row, (out, dist))| {
+                let (j, k) = (row % ny, row / ny);
+                for (i, (node, d)) in out.iter_mut().zip(dist).enumerate() {
+                    if *d == FAR {
+                        continue;
+                    }
+                    let p = origin + Vec3::new(i as f32, j as f32, k as f32) * cell;
+                    let [dd, gx, gy, gz, lap] =
+                        quad.integrate(p, &|p, u, reach, emit: &mut dyn FnMut(f32, f32)| {
+                            shape.chords(p, u, reach, emit);
+                        });
+                    node[..5].copy_from_slice(&[dd, gx, gy, gz, lap]);
+                }
+            });
+        Some(map)
     }
 
     /// The same map with the surface's own distance at the nodes, `distance(p)` (capped at h;
@@ -337,6 +412,112 @@ impl BoundaryMap {
     }
 }
 
+/// The quadrature of [`BoundaryMap::solid`]: the kernel's support around a point in rays of
+/// even solid angle (a Fibonacci sphere), each cut where the shape's chords end, and the
+/// radial integrals of `W r²`, `W' r²` and `∇²W r²` over the chords read from cumulative
+/// tables (`∫_B f = Σ_rays (4π / rays) ∫_chord f(r) r² dr`).
+struct SolidQuadrature {
+    h: f32,
+    directions: Vec<Vec3>,
+    /// Cumulative `∫_0^r (W, W', ∇²W) s² ds` at `r = h k / (len − 1)`.
+    table: Vec<[f64; 3]>,
+}
+
+/// Rays of the solid quadrature.
+pub const SOLID_RAYS: usize = 256;
+
+/// The most nodes a solid map has at the samples' [`NODES_PER_H`] before it takes coarser
+/// ones (down to [`MIN_NODES_PER_H`]): its quadrature costs 256 rays a node, so a large body
+/// gets h/5 (the unit test holds `D` within 0.3 % of ρ0 and `∇D` within 5 % there, 2 % at
+/// h/8) and a small one, whose floating height the node spacing sets most (a cube of 2.5
+/// spacings on its solid under Müller's method: 7.1 % off Archimedes at h/8, 9.0 % at h/5),
+/// h/8.
+pub const SOLID_MAX_NODES: usize = 150_000;
+
+impl SolidQuadrature {
+    fn new(kernels: &Kernels, rays: usize) -> Self {
+        let h = kernels.h;
+        let golden = std::f32::consts::PI * (3.0 - 5f32.sqrt());
+        let directions = (0..rays)
+            .map(|k| {
+                let y = 1.0 - (k as f32 + 0.5) * 2.0 / rays as f32;
+                let r = (1.0 - y * y).max(0.0).sqrt();
+                let phi = golden * k as f32;
+                Vec3::new(r * phi.cos(), y, r * phi.sin())
+            })
+            .collect();
+        let n = 4097;
+        let sub = 8;
+        let dr = h as f64 / ((n - 1) * sub) as f64;
+        let mut table = vec![[0.0f64; 3]; n];
+        let mut acc = [0.0f64; 3];
+        for (k, entry) in table.iter_mut().enumerate().skip(1) {
+            for q in 0..sub {
+                let r = ((k - 1) * sub + q) as f64 * dr + 0.5 * dr;
+                let r2 = (r * r) as f32;
+                let w = kernels.poly6_inside(r2) as f64;
+                let dw = kernels.poly6_grad_factor(r2) as f64 * r;
+                let lap = kernels.poly6_laplacian(r2) as f64;
+                acc[0] += w * r * r * dr;
+                acc[1] += dw * r * r * dr;
+                acc[2] += lap * r * r * dr;
+            }
+            *entry = acc;
+        }
+        Self {
+            h,
+            directions,
+            table,
+        }
+    }
+
+    /// The cumulative integrals at radius `r` (linear between the table's entries).
+    fn cumulative(&self, r: f32) -> [f64; 3] {
+        let f = (r / self.h).clamp(0.0, 1.0) as f64 * (self.table.len() - 1) as f64;
+        let k = (f as usize).min(self.table.len() - 2);
+        let t = f - k as f64;
+        let (a, b) = (self.table[k], self.table[k + 1]);
+        [
+            a[0] + t * (b[0] - a[0]),
+            a[1] + t * (b[1] - a[1]),
+            a[2] + t * (b[2] - a[2]),
+        ]
+    }
+
+    /// `[D, ∇D, ∇²D]` at `p` of the material, whose pieces of each ray `chords(p, u, h, emit)`
+    /// emits.
+    fn integrate(
+        &self,
+        p: Vec3,
+        chords: &impl Fn(Vec3, Vec3, f32, &mut dyn FnMut(f32, f32)),
+    ) -> [f32; 5] {
+        let weight = 4.0 * std::f64::consts::PI / self.directions.len() as f64;
+        let (mut d, mut g, mut lap) = (0.0f64, [0.0f64; 3], 0.0f64);
+        for &u in &self.directions {
+            let (mut sum_w, mut sum_dw, mut sum_lap) = (0.0, 0.0, 0.0);
+            chords(p, u, self.h, &mut |a, b| {
+                let (ca, cb) = (self.cumulative(a), self.cumulative(b));
+                sum_w += cb[0] - ca[0];
+                sum_dw += cb[1] - ca[1];
+                sum_lap += cb[2] - ca[2];
+            });
+            d += sum_w;
+            // ∇_x W(x − y) at y = x + r u is −W'(r) u.
+            for (gq, uq) in g.iter_mut().zip([u.x, u.y, u.z]) {
+                *gq -= sum_dw * uq as f64;
+            }
+            lap += sum_lap;
+        }
+        [
+            (d * weight) as f32,
+            (g[0] * weight) as f32,
+            (g[1] * weight) as f32,
+            (g[2] * weight) as f32,
+            (lap * weight) as f32,
+        ]
+    }
+}
+
 /// The trilinear weight of a cell's corner c (= di + 2 dj + 4 dk) at fraction `t` across it.
 #[inline(always)]
 fn corner_weight(c: usize, t: Vec3) -> f32 {
@@ -489,6 +670,107 @@ mod tests {
                     "{shape:?}: the distance bound is {slack} loose"
                 );
             }
+        }
+    }
+
+    /// A solid map against what it tabulates: beside a large box's face (outside, and inside
+    /// the face, where the safety net puts particles) `D` is the walls' half-space integral
+    /// `Φ(d)` within 0.3 % of ρ0 and `∇D` is `Ψ(d)` along the face's inward normal within 4 %
+    /// of Ψ(0); for every primitive the map is within 0.3 % of ρ0 and 5 % of the largest
+    /// gradient of the quadrature at 4096 rays; beside a ball of radius h/2 `D` is
+    /// within 0.3 % of ρ0 of a midpoint lattice sum over the ball (h/64 cells).
+    #[test]
+    fn a_solid_map_gives_the_kernel_integrals_over_the_body() {
+        let params = FluidParams::water();
+        let kernels = Kernels::new(params.smoothing_radius);
+        let h = kernels.h;
+        let half = Vec3::new(0.1, 0.06, 0.08);
+        let cube = Shape::Cuboid { half_extents: half };
+        let rb = RigidBoundary::new(cube.clone(), &params).unwrap();
+        let map = BoundaryMap::solid(rb.points(), rb.volumes(), &kernels, &cube).expect("a map");
+        for k in 0..24 {
+            // From 0.3 h inside the top face to 0.9 h above it, near its centre.
+            let d = -0.3 * h + 1.2 * h * k as f32 / 23.0;
+            let p = Vec3::new(0.01, half.y + d, -0.02);
+            let t = map.terms(p);
+            let (want, push) = if d >= 0.0 {
+                (kernels.poly6_half_space(d), kernels.poly6_plane(d))
+            } else {
+                (1.0 - kernels.poly6_half_space(-d), kernels.poly6_plane(-d))
+            };
+            assert!(
+                (t.density_fraction - want).abs() < 3e-3,
+                "{d:.4} m from the face: D {} against Φ {want}",
+                t.density_fraction
+            );
+            let g = t.density_gradient;
+            assert!(
+                (g - Vec3::new(0.0, -push, 0.0)).length() < 0.04 * kernels.poly6_plane(0.0),
+                "{d:.4} m from the face: ∇D {g} against {}",
+                -push
+            );
+        }
+        // Every shape against the quadrature at 4096 rays, at points outside it within h.
+        for shape in Shape::one_of_each()
+            .into_iter()
+            .filter(|s| !matches!(s, Shape::TriMesh { .. }))
+        {
+            let rb = RigidBoundary::new(shape.clone(), &params).unwrap();
+            // The map directly: free boxes keep their samples (see `super`).
+            let map = BoundaryMap::solid(rb.points(), rb.volumes(), &kernels, &shape)
+                .expect("a small map");
+            let (lo, hi) = rb.local_bounds;
+            let (mut err_d, mut err_g, mut max_g) = (0.0f32, 0.0f32, 0.0f32);
+            for k in 0..400 {
+                let p = lo - Vec3::splat(h) + spread(k) * (hi - lo + Vec3::splat(2.0 * h));
+                if shape.contains(p) {
+                    continue;
+                }
+                let (got, want) = (map.terms(p), solid_terms(&shape, &kernels, p, 4096));
+                err_d = err_d.max((got.density_fraction - want.density_fraction).abs());
+                err_g = err_g.max((got.density_gradient - want.density_gradient).length());
+                max_g = max_g.max(want.density_gradient.length());
+            }
+            eprintln!(
+                "{shape:?}: {} nodes, |ΔD| ≤ {err_d:.5}, |Δ∇D| ≤ {:.2} %",
+                map.node_count(),
+                100.0 * err_g / max_g
+            );
+            assert!(
+                err_d < 3e-3 && err_g < 0.05 * max_g,
+                "{shape:?}: map against the quadrature: |ΔD| {err_d}, |Δ∇D| {err_g} of {max_g}"
+            );
+        }
+        let radius = 0.5 * h;
+        let ball = RigidBoundary::new(Shape::Ball { radius }, &params).unwrap();
+        let map = ball.solid_map().expect("a small map");
+        let n = 64;
+        let cell = h / n as f32;
+        let oracle = |p: Vec3| {
+            let mut sum = 0.0f64;
+            let m = (radius / cell).ceil() as i32;
+            for i in -m..m {
+                for j in -m..m {
+                    for l in -m..m {
+                        let y = (Vec3::new(i as f32, j as f32, l as f32) + 0.5) * cell;
+                        let r2 = (p - y).length_squared();
+                        if y.length() < radius && r2 < h * h {
+                            sum += kernels.poly6_inside(r2) as f64;
+                        }
+                    }
+                }
+            }
+            (sum * (cell as f64).powi(3)) as f32
+        };
+        for k in 0..12 {
+            let u = spread(k) * 2.0 - Vec3::ONE;
+            let p = u.normalize() * (radius + 0.1 * h + 0.8 * h * k as f32 / 11.0);
+            let (got, want) = (map.terms(p).density_fraction, oracle(p));
+            assert!(
+                (got - want).abs() < 3e-3,
+                "{:.4} m from the ball's centre: D {got} against the lattice's {want}",
+                p.length()
+            );
         }
     }
 

@@ -30,7 +30,21 @@
 //! continuum's (h = 2s) and the fluid keeps a gap of about a spacing from every body, which
 //! inflates the displaced volume (a floating cube rides high).
 //!
-//! One file a concern: [`shape`] (collider shapes, their checks, inside tests and
+//! **Solid maps** (Koschier & Bender 2017; Bender et al. 2019): a free curved body (ball,
+//! capsule, cylinder) gives the fluid `D = ∫_body W_poly6(x − y) dy` and its derivatives
+//! instead of its samples' sums, tabulated once on a grid in its frame
+//! ([`map::BoundaryMap::solid`]), with the walls' pressure factor ½ ([`SOLID_PRESSURE_FACTOR`]). On one sample layer `∇D` has no normal
+//! component at the layer, so the first water layer sits on the safety net and a curved body
+//! loses effective volume under load (balls 5-13 % off Archimedes); the solid's `∇D` keeps
+//! pushing inside the face, as the box walls' does. Flat faces keep their samples, whose
+//! layer is calibrated there (γ, [`BODY_PRESSURE_FACTOR`]): boxes float closer to Archimedes
+//! on samples (0.9-3.7 % at 2.5 spacings) than on the solid, whose rounded `D` at the edges
+//! widens a small box's bottom (7-11 %), and a mesh's map would take every ray through every
+//! triangle (20 s for the study's hull of 5 spacings, against 0.1-1 s for a primitive); so
+//! does every body of a DFSPH fluid (its pairs came out no closer on the solid, and
+//! restless; docs/benchmarks.md).
+//!
+//! One file a concern: [`shape`] (collider shapes, their checks, inside tests, chords and
 //! penetration), [`sampling`] (boundary samples on a shape's surface), [`mesh`] (the signed
 //! closest-point query of triangle meshes), [`collider`] (one collider's samples and volumes
 //! for one fluid), [`map`] (a still collider's terms tabulated on a grid), [`set`] (the
@@ -65,6 +79,15 @@ pub use shape::{Shape, ShapeError};
 /// and the same factor on the box walls keeps a resting tank restless (rms velocities of a
 /// floating pair 10-100 mm/s), so fixed colliders keep ½.
 pub const BODY_PRESSURE_FACTOR: f32 = 0.75;
+
+/// The factor `c` of a free body's pressure force where the body gives the fluid its solid
+/// ([`RigidBoundary::solid_map`]): the walls' ½. The solid's `D` is the kernel's integral
+/// over the body, as the box walls' is over the half-space, so it takes the walls' pair
+/// average too; measured (docs/benchmarks.md, "Buoyancy: solid maps"): the ball and capsule
+/// pairs of the buoyancy study under Müller's, Tait's and PBF's methods float within 0.6-2.4 %
+/// of Archimedes at 2.5 and 5 spacings with it, and ¾ on the solid made DFSPH's ball pairs'
+/// Δz 5-8 % too small and 1.0 PBF's 15 %.
+pub const SOLID_PRESSURE_FACTOR: f32 = 0.5;
 
 /// What the implicit solvers add to a particle's boundary gradient `B_i` for the push `κ_i P_i`
 /// (DFSPH) or `λ_i P_i` (PBF): `(2c − 1) ρ0 ∇D_i^free`, since their `κ_i B_i` alone is eq.

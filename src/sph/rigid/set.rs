@@ -2,12 +2,12 @@
 //! grid to find them, their share of each particle's wall terms, the forces on them, and the
 //! safety net that pushes a particle found inside a body back out.
 
-use super::BODY_PRESSURE_FACTOR;
 use super::body::{BodyForce, BodyMotion};
 use super::collider::{RigidBoundary, penetration};
 use super::map::BoundaryMap;
 use super::mesh::{MeshQuery, NearestCache};
 use super::shape::Shape;
+use super::{BODY_PRESSURE_FACTOR, SOLID_PRESSURE_FACTOR};
 use crate::sph::boundary::{BoxContainer, WallTerms};
 use crate::sph::grid::NeighbourGrid;
 use crate::sph::kernel::Kernels;
@@ -33,8 +33,11 @@ struct BodySlot {
     hi: Vec3,
     min: Vec3,
     max: Vec3,
-    /// A still driven body's tabulated terms, in place of its samples (`start == end`).
+    /// A still driven body's tabulated terms, or a free body's solid ones
+    /// ([`RigidBoundary::solid_map`]), in place of its samples (`start == end`).
     map: Option<Arc<BoundaryMap>>,
+    /// Whether the fluid's force on it is gathered (a free body, [`BoundarySet::add`]).
+    react: bool,
 }
 
 /// The rigid bodies a fluid sees in one step: their samples in world coordinates, with a grid
@@ -75,6 +78,13 @@ pub struct BoundarySet {
     /// and asks every mesh query in full (the slow reference of the clearance the density
     /// stage keeps for it and of the queries' [`NearestCache`]).
     pub reference_net: bool,
+    /// Every free body through its samples' sums, none through its solid map
+    /// ([`RigidBoundary::solid_map`]): the boundary model before the solid maps, kept to
+    /// compare against (docs/benchmarks.md, "Buoyancy").
+    pub sampled_free_bodies: bool,
+    /// The (particle, free mapped body, ∇D, viscosity weight) the density stage found, per
+    /// chunk of [`PAIR_CHUNK`] particles, in particle order.
+    map_pair_chunks: Vec<Vec<MapPair>>,
     /// The (particle, free sample) pairs within h the density stage found, per chunk of
     /// [`PAIR_CHUNK`] particles, in particle order.
     pair_chunks: Vec<PairChunk>,
@@ -102,6 +112,10 @@ const PAIR_CHUNK: usize = 256;
 
 /// One chunk's (particle, sample) pairs.
 type PairChunk = Vec<(u32, u32)>;
+
+/// A particle near a free mapped body: its index, the body's, the body's `∇D` there (world
+/// frame) and its viscosity weight.
+type MapPair = (u32, u32, Vec3, f32);
 
 /// One chunk of the density stage's outputs: wall terms, pairs, clearances.
 type WallChunk<'a> = ((&'a mut [WallTerms], &'a mut PairChunk), &'a mut [Vec4]);
@@ -131,6 +145,7 @@ impl BoundarySet {
         self.grid_h = 0.0;
         self.pairs_valid = false;
         self.clearance_valid = false;
+        self.map_pair_chunks.iter_mut().for_each(Vec::clear);
     }
 
     /// Number of bodies.
@@ -177,9 +192,15 @@ impl BoundarySet {
     fn add_body(&mut self, boundary: &RigidBoundary, motion: BodyMotion, react: bool) -> usize {
         self.clearance_valid = false;
         let start = self.position.len();
-        let map = (!react && motion.is_still() && !self.sampled_only)
-            .then(|| boundary.map().cloned())
-            .flatten();
+        let map = if react {
+            (!self.sampled_free_bodies)
+                .then(|| boundary.solid_map().cloned())
+                .flatten()
+        } else {
+            (motion.is_still() && !self.sampled_only)
+                .then(|| boundary.map().cloned())
+                .flatten()
+        };
         let (lo, hi) = if map.is_some() {
             // Its terms come from the map: no samples in the set.
             boundary.bounds(&motion, 0.0)
@@ -213,6 +234,7 @@ impl BoundarySet {
             min: lo,
             max: hi,
             map,
+            react,
         });
         self.forces.push(BodyForce::default());
         self.grid_h = 0.0;
@@ -299,45 +321,61 @@ impl BoundarySet {
                 .bodies
                 .iter()
                 .any(|b| b.start < b.end && self.free[b.start] != 0.0);
-        let mapped = self.bodies.iter().any(|b| b.map.is_some());
+        let mapped = self.bodies.iter().any(|b| b.map.is_some() && !b.react);
         let chunks = out.len().div_ceil(PAIR_CHUNK);
         let mut pool = std::mem::take(&mut self.pair_chunks);
         if pool.len() < chunks {
             pool.resize_with(chunks, Vec::new);
         }
+        let mut map_pool = std::mem::take(&mut self.map_pair_chunks);
+        if map_pool.len() < chunks {
+            map_pool.resize_with(chunks, Vec::new);
+        }
         let mut clearance = std::mem::take(&mut self.clearance);
         clearance.resize(out.len(), Vec4::ZERO);
         let this = &*self;
-        let run = |(c, ((walls, pairs), clear)): (usize, WallChunk)| {
-            pairs.clear();
-            for (k, w) in walls.iter_mut().enumerate() {
-                let i = c * PAIR_CHUNK + k;
-                let x = position[i].into();
-                let mut terms = container.wall_terms(x, kernels).unwrap_or_default();
-                let d = this.add_terms(x, kernels, &mut terms, |b| {
-                    if record && this.free[b] != 0.0 {
-                        pairs.push((i as u32, b as u32));
+        let run =
+            |(c, (((walls, pairs), clear), map_pairs)): (usize, (WallChunk, &mut Vec<MapPair>))| {
+                pairs.clear();
+                map_pairs.clear();
+                for (k, w) in walls.iter_mut().enumerate() {
+                    let i = c * PAIR_CHUNK + k;
+                    let x = position[i].into();
+                    let mut terms = container.wall_terms(x, kernels).unwrap_or_default();
+                    let d = this.add_terms(
+                        x,
+                        kernels,
+                        &mut terms,
+                        |b| {
+                            if record && this.free[b] != 0.0 {
+                                pairs.push((i as u32, b as u32));
+                            }
+                        },
+                        |body, g, w| map_pairs.push((i as u32, body as u32, g, w)),
+                    );
+                    if mapped {
+                        clear[k] = x.extend(d);
                     }
-                });
-                if mapped {
-                    clear[k] = x.extend(d);
+                    *w = terms;
                 }
-                *w = terms;
-            }
-        };
+            };
         if parallel {
             out.par_chunks_mut(PAIR_CHUNK)
                 .zip(pool[..chunks].par_iter_mut())
                 .zip(clearance.par_chunks_mut(PAIR_CHUNK))
+                .zip(map_pool[..chunks].par_iter_mut())
                 .enumerate()
                 .for_each(run);
         } else {
             out.chunks_mut(PAIR_CHUNK)
                 .zip(pool[..chunks].iter_mut())
                 .zip(clearance.chunks_mut(PAIR_CHUNK))
+                .zip(map_pool[..chunks].iter_mut())
                 .enumerate()
                 .for_each(run);
         }
+        map_pool[chunks..].iter_mut().for_each(Vec::clear);
+        self.map_pair_chunks = map_pool;
         self.clearance = clearance;
         self.clearance_valid = mapped;
         self.pairs_valid = record;
@@ -380,23 +418,37 @@ impl BoundarySet {
         kernels: &Kernels,
         terms: &mut WallTerms,
         mut on_pair: impl FnMut(usize),
+        mut on_map_pair: impl FnMut(usize, Vec3, f32),
     ) -> f32 {
         let mut clearance = f32::INFINITY;
         if !self.touches(p, kernels.h) {
             return clearance;
         }
-        for b in &self.bodies {
+        for (k, b) in self.bodies.iter().enumerate() {
             if let Some(map) = &b.map
                 && p.cmpge(b.min).all()
                 && p.cmple(b.max).all()
             {
                 let m = &b.motion;
                 let (t, d) = map.terms_and_clearance(m.rotation.inverse() * (p - m.translation));
-                clearance = clearance.min(d);
+                let g = m.rotation * t.density_gradient;
                 terms.density_fraction += t.density_fraction;
-                terms.density_gradient += m.rotation * t.density_gradient;
+                terms.density_gradient += g;
                 terms.density_laplacian += t.density_laplacian;
                 terms.viscous_weight += t.viscous_weight;
+                if b.react {
+                    // A free body's solid: it moves, and the fluid's force on it is gathered.
+                    // Its pressure factor is the walls' ½ (SOLID_PRESSURE_FACTOR), so its
+                    // gradient adds nothing to `free_body_gradient`.
+                    let v = m.velocity_at(p);
+                    terms.viscous_velocity += v * t.viscous_weight;
+                    terms.boundary_flux += v.dot(g);
+                    if t.density_fraction > 0.0 || t.viscous_weight > 0.0 {
+                        on_map_pair(k, g, t.viscous_weight);
+                    }
+                } else {
+                    clearance = clearance.min(d);
+                }
             }
         }
         if self.position.is_empty() {
@@ -502,6 +554,25 @@ impl BoundarySet {
                 total.torque += (self.position[b] - c).cross(f);
             }
             *out = total;
+        }
+        // The free mapped bodies: the opposite of each nearby particle's force from them,
+        // applied where the particle is, in particle order.
+        for &(i, k, g, w) in self.map_pair_chunks.iter().flatten() {
+            let (xi, vi) = (position_pw[i as usize], velocity_w[i as usize]);
+            let x = xi.truncate();
+            let slot = &self.bodies[k as usize];
+            let inv_rho = vi.w;
+            let mut f = Vec3::ZERO;
+            if pressure_on {
+                f += g * (SOLID_PRESSURE_FACTOR * rho0 * xi.w * inv_rho);
+            }
+            if viscosity_on {
+                f -= (slot.motion.velocity_at(x) - vi.truncate()) * (mu * inv_rho * w);
+            }
+            let f = f * mass;
+            let out = &mut self.forces[k as usize];
+            out.force += f;
+            out.torque += (x - slot.motion.center_of_mass).cross(f);
         }
     }
 
@@ -611,7 +682,7 @@ impl BoundarySet {
             // A still mapped body: a particle farther from its surface than it moved in this
             // step cannot have crossed it (it was outside before: the net put it there), so
             // it needs no mesh query (the glass's safety net cost 235 ns a particle-step).
-            if let Some(map) = &body.map {
+            if let Some(map) = body.map.as_ref().filter(|_| !body.react) {
                 // The same from where the density stage saw it (outside: the net put it
                 // there), whose clearance it kept: nothing to read but that.
                 let far = match clear {
@@ -759,6 +830,10 @@ mod tests {
         ];
         let mut runs = [(fluid.clone(), Solver::new()), (fluid, Solver::new())];
         runs[1].1.bodies_mut().reference_gather = true;
+        // The pairs are the samples' (a solid map's reaction is gathered per particle).
+        for (_, solver) in &mut runs {
+            solver.bodies_mut().sampled_free_bodies = true;
+        }
         for step in 0..4 {
             let mut forces = Vec::new();
             for (fluid, solver) in &mut runs {
@@ -811,6 +886,8 @@ mod tests {
             },
         ];
         let mut set = super::BoundarySet::new();
+        // Their samples (the solid maps' terms are the map's own, see map.rs).
+        set.sampled_free_bodies = true;
         for (k, shape) in shapes.iter().enumerate() {
             let b = RigidBoundary::new(shape.clone(), &params).unwrap();
             let at = Vec3::new(0.3 * k as f32, 0.0, 0.0);
@@ -827,7 +904,7 @@ mod tests {
             let p = Vec3::new(-0.1, -0.1, -0.1)
                 + Vec3::new(1.1, 0.2, 0.2) * Vec3::new(next(), next(), next());
             let mut terms = WallTerms::default();
-            set.add_terms(p, &kernels, &mut terms, |_| {});
+            set.add_terms(p, &kernels, &mut terms, |_| {}, |_, _, _| {});
             let (mut d, mut g) = (0.0_f32, Vec3::ZERO);
             for (x, v) in set.position.iter().zip(&set.volume) {
                 let r = p - *x;

@@ -443,38 +443,227 @@ impl Shape {
     }
 }
 
-/// How many triangles the ray from `p` along `dir` crosses (Möller & Trumbore 1997).
-fn crossings(vertices: &[Vec3], triangles: &[[u32; 3]], p: Vec3, dir: Vec3) -> usize {
-    let mut n = 0;
-    for t in triangles {
-        let [a, b, c] = t.map(|i| vertices[i as usize]);
-        let (e1, e2) = (b - a, c - a);
-        let q = dir.cross(e2);
-        let det = e1.dot(q);
-        if det.abs() < 1e-12 {
-            continue;
+#[cfg(test)]
+impl Shape {
+    /// One shape of each kind, a few centimetres across (a hull for the meshes): the unit
+    /// tests' set.
+    pub(crate) fn one_of_each() -> [Shape; 5] {
+        [
+            Shape::Ball { radius: 0.05 },
+            Shape::Cuboid {
+                half_extents: Vec3::new(0.05, 0.03, 0.04),
+            },
+            Shape::Capsule {
+                half_height: 0.04,
+                radius: 0.03,
+            },
+            Shape::Cylinder {
+                half_height: 0.03,
+                radius: 0.05,
+            },
+            Shape::hull(Vec3::new(0.05, 0.03, 0.04), 0.01).expect("a valid hull"),
+        ]
+    }
+}
+
+impl Shape {
+    /// The piece of the ray `p + t u` (`u` a unit vector), `0 ≤ t ≤ reach`, that lies in the
+    /// material, through `emit(t0, t1)`: closed forms for the primitives (one interval: they
+    /// are convex). `false` (and nothing emitted) for a mesh.
+    pub fn chords(&self, p: Vec3, u: Vec3, reach: f32, mut emit: impl FnMut(f32, f32)) -> bool {
+        let mut clip = |t0: f32, t1: f32| {
+            let (a, b) = (t0.max(0.0), t1.min(reach));
+            if a < b {
+                emit(a, b);
+            }
+        };
+        match self {
+            Shape::Ball { radius } => {
+                if let Some((t0, t1)) = sphere_chord(p, u, *radius) {
+                    clip(t0, t1);
+                }
+            }
+            Shape::Cuboid { half_extents } => {
+                if let Some((t0, t1)) = slab_chord(p, u, -*half_extents, *half_extents) {
+                    clip(t0, t1);
+                }
+            }
+            Shape::Capsule {
+                half_height,
+                radius,
+            } => {
+                // The union of the side's cylinder and the two end balls, one interval (convex).
+                let mut span: Option<(f32, f32)> = None;
+                let mut join = |c: Option<(f32, f32)>| {
+                    if let Some((a, b)) = c {
+                        span = Some(span.map_or((a, b), |(x, y)| (x.min(a), y.max(b))));
+                    }
+                };
+                join(cylinder_chord(p, u, *half_height, *radius));
+                join(sphere_chord(p - Vec3::Y * *half_height, u, *radius));
+                join(sphere_chord(p + Vec3::Y * *half_height, u, *radius));
+                if let Some((t0, t1)) = span {
+                    clip(t0, t1);
+                }
+            }
+            Shape::Cylinder {
+                half_height,
+                radius,
+            } => {
+                if let Some((t0, t1)) = cylinder_chord(p, u, *half_height, *radius) {
+                    clip(t0, t1);
+                }
+            }
+            // None for meshes: a free mesh keeps its samples (its map would take every ray
+            // through every triangle, see `super`).
+            Shape::TriMesh { .. } => return false,
         }
-        let inv = 1.0 / det;
-        let s = p - a;
-        let u = s.dot(q) * inv;
-        if !(0.0..=1.0).contains(&u) {
-            continue;
-        }
-        let r = s.cross(e1);
-        let v = dir.dot(r) * inv;
-        if v < 0.0 || u + v > 1.0 {
-            continue;
-        }
-        if e2.dot(r) * inv > 0.0 {
-            n += 1;
+        true
+    }
+}
+
+/// The ray `p + t u` inside a ball of `radius` about the origin: `(t0, t1)`, or `None`.
+fn sphere_chord(p: Vec3, u: Vec3, radius: f32) -> Option<(f32, f32)> {
+    // |p + t u|² = r²: t² + 2 b t + c = 0.
+    let b = p.dot(u);
+    let c = p.length_squared() - radius * radius;
+    let disc = b * b - c;
+    (disc > 0.0).then(|| {
+        let q = disc.sqrt();
+        (-b - q, -b + q)
+    })
+}
+
+/// The ray `p + t u` inside the box `lo..hi` (the slab method): `(t0, t1)`, or `None`.
+fn slab_chord(p: Vec3, u: Vec3, lo: Vec3, hi: Vec3) -> Option<(f32, f32)> {
+    let (mut t0, mut t1) = (f32::NEG_INFINITY, f32::INFINITY);
+    for k in 0..3 {
+        if u[k].abs() < 1e-12 {
+            if p[k] < lo[k] || p[k] > hi[k] {
+                return None;
+            }
+        } else {
+            let (a, b) = ((lo[k] - p[k]) / u[k], (hi[k] - p[k]) / u[k]);
+            t0 = t0.max(a.min(b));
+            t1 = t1.min(a.max(b));
         }
     }
-    n
+    (t0 < t1).then_some((t0, t1))
+}
+
+/// The ray `p + t u` inside the cylinder of axis y, `|y| ≤ half_height`, of `radius`.
+fn cylinder_chord(p: Vec3, u: Vec3, half_height: f32, radius: f32) -> Option<(f32, f32)> {
+    let (mut t0, mut t1) = if u.y.abs() < 1e-12 {
+        if p.y.abs() > half_height {
+            return None;
+        }
+        (f32::NEG_INFINITY, f32::INFINITY)
+    } else {
+        let (a, b) = ((-half_height - p.y) / u.y, (half_height - p.y) / u.y);
+        (a.min(b), a.max(b))
+    };
+    // The radial part: |(p + t u)_xz|² = r².
+    let (px, ux) = (glam::Vec2::new(p.x, p.z), glam::Vec2::new(u.x, u.z));
+    let a = ux.length_squared();
+    let c = px.length_squared() - radius * radius;
+    if a < 1e-12 {
+        if c > 0.0 {
+            return None;
+        }
+    } else {
+        let b = px.dot(ux);
+        let disc = b * b - a * c;
+        if disc <= 0.0 {
+            return None;
+        }
+        let q = disc.sqrt();
+        t0 = t0.max((-b - q) / a);
+        t1 = t1.min((-b + q) / a);
+    }
+    (t0 < t1).then_some((t0, t1))
+}
+
+/// Where the ray `p + t u` crosses the triangle (Möller & Trumbore 1997): `t`, or `None`.
+fn ray_triangle(vertices: &[Vec3], t: &[u32; 3], p: Vec3, dir: Vec3) -> Option<f32> {
+    let [a, b, c] = t.map(|i| vertices[i as usize]);
+    let (e1, e2) = (b - a, c - a);
+    let q = dir.cross(e2);
+    let det = e1.dot(q);
+    if det.abs() < 1e-12 {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let s = p - a;
+    let u = s.dot(q) * inv;
+    if !(0.0..=1.0).contains(&u) {
+        return None;
+    }
+    let r = s.cross(e1);
+    let v = dir.dot(r) * inv;
+    if v < 0.0 || u + v > 1.0 {
+        return None;
+    }
+    Some(e2.dot(r) * inv)
+}
+
+/// How many triangles the ray from `p` along `dir` crosses (Möller & Trumbore 1997).
+fn crossings(vertices: &[Vec3], triangles: &[[u32; 3]], p: Vec3, dir: Vec3) -> usize {
+    triangles
+        .iter()
+        .filter_map(|t| ray_triangle(vertices, t, p, dir))
+        .filter(|&t| t > 0.0)
+        .count()
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The chords of every primitive against its inside test, at 200 points along each of 300
+    /// rays (points within 10 µm of a chord's end not judged); a mesh has none.
+    #[test]
+    fn chords_are_where_the_inside_test_holds() {
+        let shapes = Shape::one_of_each();
+        let mut seed = 7_u64;
+        let mut next = || crate::sph::grid::lcg(&mut seed);
+        for shape in &shapes {
+            if matches!(shape, Shape::TriMesh { .. }) {
+                assert!(
+                    !shape.chords(Vec3::ZERO, Vec3::Y, 0.1, |_, _| {}),
+                    "no mesh chords"
+                );
+                continue;
+            }
+            let mut inside_points = 0;
+            for _ in 0..300 {
+                let p = Vec3::new(next(), next(), next()) * 0.16 - Vec3::splat(0.08);
+                let u = (Vec3::new(next(), next(), next()) * 2.0 - Vec3::ONE).normalize();
+                let reach = 0.08;
+                let mut pieces = Vec::new();
+                assert!(shape.chords(p, u, reach, |a, b| pieces.push((a, b))));
+                for k in 0..200 {
+                    let t = reach * (k as f32 + 0.5) / 200.0;
+                    if pieces
+                        .iter()
+                        .any(|&(a, b)| (t - a).abs() < 1e-5 || (t - b).abs() < 1e-5)
+                    {
+                        continue;
+                    }
+                    let chord = pieces.iter().any(|&(a, b)| a < t && t < b);
+                    inside_points += usize::from(chord);
+                    assert_eq!(
+                        chord,
+                        shape.contains(p + u * t),
+                        "{shape:?}: ray from {p} along {u} at t = {t}: chords {pieces:?}"
+                    );
+                }
+            }
+            assert!(
+                inside_points > 1000,
+                "{shape:?}: {inside_points} points inside"
+            );
+        }
+    }
 
     #[test]
     fn outside_distance_never_exceeds_the_distance_to_a_sample() {
