@@ -15,8 +15,8 @@
 use super::BenchError;
 use crate::sph::rigid::ShapeError;
 use crate::sph::{
-    BodyForce, BodyMotion, BoxContainer, DfsphParams, Fluid, FluidParams, FreeBody, PbfParams,
-    PressureMethod, RigidBoundary, Shape, Solver, TaitParams, max_dt,
+    BodyForce, BodyMotion, BoxContainer, DfsphGradient, DfsphParams, Fluid, FluidParams, FreeBody,
+    PbfParams, PressureMethod, RigidBoundary, Shape, Solver, TaitParams, max_dt,
 };
 use glam::{Quat, Vec3};
 use std::fmt::Write;
@@ -162,6 +162,19 @@ pub fn solvers() -> Vec<(&'static str, FluidParams)> {
         (
             "Dfsph",
             adaptive(PressureMethod::Dfsph(DfsphParams::default()), 0.005),
+        ),
+        // DFSPH with the spiky pair gradient, on which curved bodies give the fluid their
+        // solid (with the default poly6 gradient they keep their samples; see
+        // `crate::sph::rigid`).
+        (
+            "DfsphSpiky",
+            adaptive(
+                PressureMethod::Dfsph(DfsphParams {
+                    gradient: DfsphGradient::Spiky,
+                    ..DfsphParams::default()
+                }),
+                0.005,
+            ),
         ),
         (
             "Pbf",

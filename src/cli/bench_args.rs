@@ -93,6 +93,10 @@ pub enum SolverArg {
     /// Bender & Koschier 2015.
     #[value(name = "Dfsph")]
     Dfsph,
+    /// Bender & Koschier 2015 with the spiky gradient (Müller et al. 2003, eq. 21) for its
+    /// pairs, on which curved bodies give their solid.
+    #[value(name = "DfsphSpiky")]
+    DfsphSpiky,
     /// Macklin & Müller 2013.
     #[value(name = "Pbf")]
     Pbf,

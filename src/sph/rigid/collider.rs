@@ -9,6 +9,7 @@ use super::shape::{Shape, ShapeError};
 use crate::sph::grid::NeighbourGrid;
 use crate::sph::kernel::Kernels;
 use crate::sph::params::FluidParams;
+use crate::sph::pressure::{DfsphGradient, DfsphParams, PressureMethod};
 use glam::Vec3;
 use std::sync::{Arc, OnceLock};
 
@@ -240,13 +241,16 @@ type SolidMaps = Vec<(Arc<Shape>, (f32, f32), std::sync::Weak<BoundaryMap>)>;
 static SOLID_MAPS: std::sync::Mutex<SolidMaps> = std::sync::Mutex::new(Vec::new());
 
 /// Whether a free body of `shape` gives a fluid with `params` its solid (see [`super`]): a
-/// curved primitive, for a fluid not solved by DFSPH.
+/// curved primitive, for a fluid not solved by DFSPH with its default poly6 pair gradient.
 fn solid_for(shape: &Shape, params: &FluidParams) -> bool {
     matches!(
         shape,
         Shape::Ball { .. } | Shape::Capsule { .. } | Shape::Cylinder { .. }
     ) && !matches!(
         params.method,
-        crate::sph::pressure::PressureMethod::Dfsph(_)
+        PressureMethod::Dfsph(DfsphParams {
+            gradient: DfsphGradient::Poly6,
+            ..
+        })
     )
 }

@@ -41,8 +41,10 @@
 //! on samples (0.9-3.7 % at 2.5 spacings) than on the solid, whose rounded `D` at the edges
 //! widens a small box's bottom (7-11 %), and a mesh's map would take every ray through every
 //! triangle (20 s for the study's hull of 5 spacings, against 0.1-1 s for a primitive); so
-//! does every body of a DFSPH fluid (its pairs came out no closer on the solid, and
-//! restless; docs/benchmarks.md).
+//! does every body of a DFSPH fluid with its default poly6 pair gradient (its pairs came out
+//! no closer on the solid, and restless), while with the spiky gradient, as the other three
+//! solvers' pairs, DFSPH's balls and capsules float within 0.5-1.8 % on the solid
+//! (docs/benchmarks.md).
 //!
 //! One file a concern: [`shape`] (collider shapes, their checks, inside tests, chords and
 //! penetration), [`sampling`] (boundary samples on a shape's surface), [`mesh`] (the signed
@@ -85,8 +87,9 @@ pub const BODY_PRESSURE_FACTOR: f32 = 0.75;
 /// over the body, as the box walls' is over the half-space, so it takes the walls' pair
 /// average too; measured (docs/benchmarks.md, "Buoyancy: solid maps"): the ball and capsule
 /// pairs of the buoyancy study under Müller's, Tait's and PBF's methods float within 0.6-2.4 %
-/// of Archimedes at 2.5 and 5 spacings with it, and ¾ on the solid made DFSPH's ball pairs'
-/// Δz 5-8 % too small and 1.0 PBF's 15 %.
+/// of Archimedes at 2.5 and 5 spacings with it (DFSPH's with the spiky gradient 0.5-1.8 %),
+/// and ¾ on the solid made the Δz of DFSPH's ball pairs (poly6 gradient) 5-8 % too small
+/// and 1.0 15 %.
 pub const SOLID_PRESSURE_FACTOR: f32 = 0.5;
 
 /// What the implicit solvers add to a particle's boundary gradient `B_i` for the push `κ_i P_i`
