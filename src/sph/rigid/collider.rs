@@ -34,8 +34,8 @@ pub struct RigidBoundary {
     map: OnceLock<Option<Arc<BoundaryMap>>>,
     /// The body's solid terms tabulated, made on first use ([`Self::solid_map`]).
     solid_map: OnceLock<Option<Arc<BoundaryMap>>>,
-    /// Whether a free body gives the fluid its solid ([`Self::solid_map`]): a primitive, for
-    /// a fluid not solved by DFSPH.
+    /// Whether a free body gives the fluid its solid ([`Self::solid_map`]): a curved
+    /// primitive, for a fluid not solved by DFSPH with its default poly6 pair gradient.
     solid: bool,
 }
 
@@ -89,8 +89,9 @@ impl RigidBoundary {
     }
 
     /// Whether these samples were made for a fluid with `params`: the same spacing (the
-    /// samples') and smoothing radius (their volumes), and the same boundary model (a solid
-    /// for DFSPH's samples). A fluid whose spacing, h or solver changed needs new ones.
+    /// samples') and smoothing radius (their volumes), and the same boundary model (a curved
+    /// body's solid or its samples, which the solver decides). A fluid whose spacing, h or
+    /// solver changed needs new ones.
     pub fn fits(&self, params: &FluidParams) -> bool {
         self.spacing == params.spacing / SAMPLES_PER_SPACING
             && self.smoothing_radius == params.smoothing_radius
@@ -122,8 +123,9 @@ impl RigidBoundary {
     /// The body's solid terms on a grid in its frame ([`BoundaryMap::solid`]): what a free
     /// body gives the fluid in place of its samples' sums. Built on the first call (about
     /// 0.1 s for a ball of 2.5 spacings, 0.5-1 s for larger bodies, release, 2 cores) and
-    /// shared by the bodies of the same shape; `None` for boxes and meshes, for a DFSPH
-    /// fluid (see [`super`]) and if it would take more than [`super::map::MAX_NODES`] nodes.
+    /// shared by the bodies of the same shape; `None` for boxes and meshes, for DFSPH with
+    /// its default poly6 gradient (see [`super`]) and if it would take more than
+    /// [`super::map::MAX_NODES`] nodes.
     pub fn solid_map(&self) -> Option<&Arc<BoundaryMap>> {
         if !self.solid {
             return None;
