@@ -101,12 +101,7 @@ pub fn sampled_terms(
 /// rays: the reference [`BoundaryMap::solid`] tabulates (`D`, `∇D`, `∇²D`; the viscosity
 /// weight is left zero).
 pub fn solid_terms(shape: &Shape, kernels: &Kernels, p: Vec3, rays: usize) -> MapTerms {
-    let [d, gx, gy, gz, lap] = SolidQuadrature::new(kernels, rays).integrate(
-        p,
-        &|p, u, reach, emit: &mut dyn FnMut(f32, f32)| {
-            shape.chords(p, u, reach, emit);
-        },
-    );
+    let [d, gx, gy, gz, lap] = SolidQuadrature::new(kernels, rays).integrate(p, shape);
     MapTerms {
         density_fraction: d,
         density_gradient: Vec3::new(gx, gy, gz),
@@ -225,7 +220,7 @@ impl BoundaryMap {
         kernels: &Kernels,
         shape: &Shape,
     ) -> Option<Self> {
-        if !shape.chords(Vec3::ZERO, Vec3::Y, kernels.h, |_, _| {}) {
+        if !shape.has_chords() {
             return None;
         }
         // Nodes h/8 apart, coarser (down to h/5) where that takes more than
@@ -246,10 +241,7 @@ impl BoundaryMap {
                         continue;
                     }
                     let p = origin + Vec3::new(i as f32, j as f32, k as f32) * cell;
-                    let [dd, gx, gy, gz, lap] =
-                        quad.integrate(p, &|p, u, reach, emit: &mut dyn FnMut(f32, f32)| {
-                            shape.chords(p, u, reach, emit);
-                        });
+                    let [dd, gx, gy, gz, lap] = quad.integrate(p, shape);
                     node[..5].copy_from_slice(&[dd, gx, gy, gz, lap]);
                 }
             });
@@ -484,18 +476,13 @@ impl SolidQuadrature {
         ]
     }
 
-    /// `[D, ∇D, ∇²D]` at `p` of the material, whose pieces of each ray `chords(p, u, h, emit)`
-    /// emits.
-    fn integrate(
-        &self,
-        p: Vec3,
-        chords: &impl Fn(Vec3, Vec3, f32, &mut dyn FnMut(f32, f32)),
-    ) -> [f32; 5] {
+    /// `[D, ∇D, ∇²D]` at `p` of `shape`'s material (collider frame).
+    fn integrate(&self, p: Vec3, shape: &Shape) -> [f32; 5] {
         let weight = 4.0 * std::f64::consts::PI / self.directions.len() as f64;
         let (mut d, mut g, mut lap) = (0.0f64, [0.0f64; 3], 0.0f64);
         for &u in &self.directions {
             let (mut sum_w, mut sum_dw, mut sum_lap) = (0.0, 0.0, 0.0);
-            chords(p, u, self.h, &mut |a, b| {
+            shape.chords(p, u, self.h, |a, b| {
                 let (ca, cb) = (self.cumulative(a), self.cumulative(b));
                 sum_w += cb[0] - ca[0];
                 sum_dw += cb[1] - ca[1];

@@ -33,8 +33,9 @@
 //! **Solid maps** (Koschier & Bender 2017; Bender et al. 2019): a free curved body (ball,
 //! capsule, cylinder) gives the fluid `D = ∫_body W_poly6(x − y) dy` and its derivatives
 //! instead of its samples' sums, tabulated once on a grid in its frame
-//! ([`map::BoundaryMap::solid`]), with the walls' pressure factor ½ ([`SOLID_PRESSURE_FACTOR`]). On one sample layer `∇D` has no normal
-//! component at the layer, so the first water layer sits on the safety net and a curved body
+//! ([`map::BoundaryMap::solid`]), with the walls' pressure factor ½
+//! ([`SOLID_PRESSURE_FACTOR`]). On one sample layer `∇D` has no normal component at the
+//! layer, so the first water layer sits on the safety net and a curved body
 //! loses effective volume under load (balls 5-13 % off Archimedes); the solid's `∇D` keeps
 //! pushing inside the face, as the box walls' does. Flat faces keep their samples, whose
 //! layer is calibrated there (γ, [`BODY_PRESSURE_FACTOR`]): boxes float closer to Archimedes
@@ -86,7 +87,7 @@ pub const BODY_PRESSURE_FACTOR: f32 = 0.75;
 /// ([`RigidBoundary::solid_map`]): the walls' ½. The solid's `D` is the kernel's integral
 /// over the body, as the box walls' is over the half-space, so it takes the walls' pair
 /// average too; measured (docs/benchmarks.md, "Buoyancy: solid maps"): the ball and capsule
-/// pairs of the buoyancy study under Müller's, Tait's and PBF's methods float within 0.6-2.4 %
+/// pairs of the buoyancy study under Müller's, Tait's and PBF's methods float within 0.5-3.3 %
 /// of Archimedes at 2.5 and 5 spacings with it (DFSPH's with the spiky gradient 0.5-1.8 %),
 /// and ¾ on the solid made the Δz of DFSPH's ball pairs (poly6 gradient) 5-8 % too small
 /// and 1.0 15 %.

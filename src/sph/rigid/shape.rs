@@ -467,10 +467,16 @@ impl Shape {
 }
 
 impl Shape {
+    /// Whether [`Shape::chords`] has them: the primitives, not meshes (a free mesh keeps its
+    /// samples: its map would take every ray through every triangle, see `super`).
+    pub fn has_chords(&self) -> bool {
+        !matches!(self, Shape::TriMesh { .. })
+    }
+
     /// The piece of the ray `p + t u` (`u` a unit vector), `0 ≤ t ≤ reach`, that lies in the
     /// material, through `emit(t0, t1)`: closed forms for the primitives (one interval: they
-    /// are convex). `false` (and nothing emitted) for a mesh.
-    pub fn chords(&self, p: Vec3, u: Vec3, reach: f32, mut emit: impl FnMut(f32, f32)) -> bool {
+    /// are convex). Nothing for a mesh ([`Shape::has_chords`]).
+    pub fn chords(&self, p: Vec3, u: Vec3, reach: f32, mut emit: impl FnMut(f32, f32)) {
         let mut clip = |t0: f32, t1: f32| {
             let (a, b) = (t0.max(0.0), t1.min(reach));
             if a < b {
@@ -514,11 +520,8 @@ impl Shape {
                     clip(t0, t1);
                 }
             }
-            // None for meshes: a free mesh keeps its samples (its map would take every ray
-            // through every triangle, see `super`).
-            Shape::TriMesh { .. } => return false,
+            Shape::TriMesh { .. } => {}
         }
-        true
     }
 }
 
@@ -628,10 +631,7 @@ mod tests {
         let mut next = || crate::sph::grid::lcg(&mut seed);
         for shape in &shapes {
             if matches!(shape, Shape::TriMesh { .. }) {
-                assert!(
-                    !shape.chords(Vec3::ZERO, Vec3::Y, 0.1, |_, _| {}),
-                    "no mesh chords"
-                );
+                assert!(!shape.has_chords(), "no mesh chords");
                 continue;
             }
             let mut inside_points = 0;
@@ -640,7 +640,7 @@ mod tests {
                 let u = (Vec3::new(next(), next(), next()) * 2.0 - Vec3::ONE).normalize();
                 let reach = 0.08;
                 let mut pieces = Vec::new();
-                assert!(shape.chords(p, u, reach, |a, b| pieces.push((a, b))));
+                shape.chords(p, u, reach, |a, b| pieces.push((a, b)));
                 for k in 0..200 {
                     let t = reach * (k as f32 + 0.5) / 200.0;
                     if pieces
