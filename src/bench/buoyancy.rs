@@ -164,7 +164,7 @@ pub fn solvers() -> Vec<(&'static str, FluidParams)> {
             adaptive(PressureMethod::Dfsph(DfsphParams::default()), 0.005),
         ),
         // DFSPH with the spiky pair gradient, on which curved bodies give the fluid their
-        // solid (with the default poly6 gradient they keep their samples; see
+        // solid (with the default poly6 gradient their samples' sums; see
         // `crate::sph::rigid`).
         (
             "DfsphSpiky",

@@ -74,8 +74,12 @@ pub fn box_mesh(half: Vec3) -> Shape {
 /// What the water meets in a configuration.
 enum Meets {
     Nothing,
-    /// A floating body (its reaction computed: a dynamic body).
-    Body(Shape),
+    /// A floating body (its reaction computed: a dynamic body), through its map (its solid
+    /// or its samples' sums tabulated) or (`sampled`, the maps' reference) its samples.
+    Body {
+        shape: Shape,
+        sampled: bool,
+    },
     /// The water in a fixed glass (no reaction: a fixed collider), through its density map
     /// or (`sampled`, the map's reference) through its samples.
     Glass {
@@ -127,30 +131,39 @@ fn run_solver(
     let r = 0.2 * w;
     let configs: Vec<(&'static str, Meets)> = vec![
         ("the tank alone (box walls)", Meets::Nothing),
-        ("+ a ball", Meets::Body(Shape::Ball { radius: r })),
+        ("+ a ball", body(Shape::Ball { radius: r })),
         (
             "+ a box",
-            Meets::Body(Shape::Cuboid {
+            body(Shape::Cuboid {
                 half_extents: Vec3::splat(r),
             }),
         ),
         (
+            "+ a box through its samples (the maps' reference)",
+            Meets::Body {
+                shape: Shape::Cuboid {
+                    half_extents: Vec3::splat(r),
+                },
+                sampled: true,
+            },
+        ),
+        (
             "+ a capsule",
-            Meets::Body(Shape::Capsule {
+            body(Shape::Capsule {
                 half_height: 0.5 * r,
                 radius: 0.6 * r,
             }),
         ),
         (
             "+ a cylinder",
-            Meets::Body(Shape::Cylinder {
+            body(Shape::Cylinder {
                 half_height: r,
                 radius: r,
             }),
         ),
         (
             "+ the box as a triangle mesh (a convex hull)",
-            Meets::Body(box_mesh(Vec3::splat(r))),
+            body(box_mesh(Vec3::splat(r))),
         ),
         (
             "the water in a fixed mesh glass instead (its samples: the reference)",
@@ -161,15 +174,29 @@ fn run_solver(
             Meets::Glass { sampled: false },
         ),
     ];
-    let mut rows = Vec::new();
-    for (name, meets) in &configs {
-        rows.extend(super::fastest_of(
-            3,
-            || run_one(solver, name, meets, params, n, warmup, steps),
-            ColliderRow::ns_per_particle_step,
-        )?);
+    // Three rounds over every configuration, the fastest run of each kept: a slow minute of
+    // the machine then costs each row one run instead of one row all three.
+    let mut rows: Vec<Option<ColliderRow>> = vec![None; configs.len()];
+    for _ in 0..3 {
+        for ((name, meets), best) in configs.iter().zip(&mut rows) {
+            let row = run_one(solver, name, meets, params, n, warmup, steps)?;
+            if best
+                .as_ref()
+                .is_none_or(|b| row.ns_per_particle_step() < b.ns_per_particle_step())
+            {
+                *best = Some(row);
+            }
+        }
     }
-    Ok(rows)
+    Ok(rows.into_iter().flatten().collect())
+}
+
+/// A floating body through its map.
+fn body(shape: Shape) -> Meets {
+    Meets::Body {
+        shape,
+        sampled: false,
+    }
 }
 
 fn run_one(
@@ -216,7 +243,7 @@ fn run_one(
                 false,
             )
         }
-        Meets::Nothing | Meets::Body(_) => {
+        Meets::Nothing | Meets::Body { .. } => {
             let t = scenario::resting_tank(params.clone(), n, 1.0)?;
             let top = t
                 .fluid
@@ -228,7 +255,7 @@ fn run_one(
             let centre = 0.5 * (t.container.min + t.container.max);
             let at = Vec3::new(centre.x, top, centre.z);
             let (fluid, boundary) = match meets {
-                Meets::Body(shape) => {
+                Meets::Body { shape, .. } => {
                     // The particles the body displaces make room for it.
                     let kept: Vec<Vec3> = t
                         .fluid
@@ -256,6 +283,7 @@ fn run_one(
     };
     let mut solver = Solver::new();
     solver.bodies_mut().sampled_only = matches!(meets, Meets::Glass { sampled: true });
+    solver.bodies_mut().sampled_free_bodies = matches!(meets, Meets::Body { sampled: true, .. });
     let mut iterations = 0_u64;
     let (mut k, mut timed) = (0, None);
     while timed.is_none_or(|start| k < start + steps) {

@@ -51,13 +51,13 @@ fn check(name: &str, cases: &[(BodyKind, f32, f32)]) {
 }
 
 // The goal is ≤ 10 % at 2.5 spacings and ≤ 5 % from 5 up. Settled (6 s afloat),
-// with the curved bodies' solid maps (docs/benchmarks.md "Buoyancy: solid maps"), every
-// row at 2.5 and 5 spacings meets it under Müller's, Tait's and PBF's methods and DFSPH with
-// the spiky pair gradient; four rows of DFSPH with its default poly6 gradient (whose bodies
-// keep their samples) do not, and those below are bounded a point above their settled
-// error, so that they cannot get worse unseen: its ball of 2.5 (10.1 %) and hull of 5
-// (5.4 %). The balls here are on their solid maps but under DFSPH's poly6 gradient (on
-// samples they were 4.0-12.8 % off), the cubes and hulls on their samples.
+// with the curved bodies' solid maps and the other free bodies' tabulated samples
+// (docs/benchmarks.md "Buoyancy: solid maps"), every row at 2.5 and 5 spacings meets it under
+// Müller's, Tait's and PBF's methods and DFSPH with the spiky pair gradient; three rows of
+// DFSPH with its default poly6 gradient (whose bodies all take their tabulated samples) do
+// not, and those below are bounded a point above their settled error, so that they cannot
+// get worse unseen: its ball of 2.5 (12.0 %; 10.1 % through the samples themselves) and hull
+// of 5 (5.3 %). The balls here are on their solid maps except under DFSPH's poly6 gradient.
 
 #[test]
 fn balls_and_cubes_float_by_archimedes_under_muller2003() {
@@ -88,11 +88,11 @@ fn balls_cubes_and_hulls_float_by_archimedes_under_dfsph() {
     check(
         "Dfsph",
         &[
-            // Not within the goal: 10.1 % settled.
-            (BodyKind::Ball, 2.5, 11.5),
+            // Not within the goal: 12.0 % settled.
+            (BodyKind::Ball, 2.5, 13.0),
             (BodyKind::Cube, 2.5, 10.0),
-            // Not within the goal: 5.4 % settled.
-            (BodyKind::Hull, 5.0, 6.5),
+            // Not within the goal: 5.3 % settled.
+            (BodyKind::Hull, 5.0, 6.3),
         ],
     );
 }

@@ -30,7 +30,7 @@ pub struct RigidBoundary {
     smoothing_radius: f32,
     /// Bounds of the samples in the local frame.
     pub(super) local_bounds: (Vec3, Vec3),
-    /// The samples' terms tabulated for a still collider, made on first use ([`Self::map`]).
+    /// The samples' terms tabulated, made on first use ([`Self::map`]).
     map: OnceLock<Option<Arc<BoundaryMap>>>,
     /// The body's solid terms tabulated, made on first use ([`Self::solid_map`]).
     solid_map: OnceLock<Option<Arc<BoundaryMap>>>,
@@ -99,23 +99,26 @@ impl RigidBoundary {
     }
 
     /// The samples' terms tabulated on a grid in the collider's frame, for the fluid's kernel
-    /// ([`BoundaryMap`]; what a still collider gives the fluid, at the cost of a lookup per
-    /// particle). Built on the first call (about a million kernel sums for a glass); `None`
-    /// if it would take more than [`super::map::MAX_NODES`] nodes.
+    /// ([`BoundaryMap`]; what a still collider gives the fluid, and a free body that does
+    /// not give its solid, at the cost of a lookup per particle instead of a gather over
+    /// its samples). Built on the first call (about a million kernel sums for a glass) and
+    /// shared by the colliders of the same shape; `None` if it would take more than
+    /// [`super::map::MAX_NODES`] nodes.
     pub fn map(&self) -> Option<&Arc<BoundaryMap>> {
         self.map
             .get_or_init(|| {
-                let kernels = Kernels::new(self.smoothing_radius);
-                let map = BoundaryMap::new(&self.points, &self.volumes, &kernels)?;
-                // A mesh's own distance bounds the safety net's work more tightly.
-                let map = match &self.mesh {
-                    Some(mesh) => {
-                        let h = kernels.h;
-                        map.with_surface(h, |p| mesh.distance(p).unwrap_or(h))
-                    }
-                    None => map.with_sample_spacing(self.spacing),
-                };
-                Some(Arc::new(map))
+                self.shared(false, || {
+                    let kernels = Kernels::new(self.smoothing_radius);
+                    let map = BoundaryMap::new(&self.points, &self.volumes, &kernels)?;
+                    // A mesh's own distance bounds the safety net's work more tightly.
+                    Some(match &self.mesh {
+                        Some(mesh) => {
+                            let h = kernels.h;
+                            map.with_surface(h, |p| mesh.distance(p).unwrap_or(h))
+                        }
+                        None => map.with_sample_spacing(self.spacing),
+                    })
+                })
             })
             .as_ref()
     }
@@ -132,24 +135,37 @@ impl RigidBoundary {
         }
         self.solid_map
             .get_or_init(|| {
-                // Bodies of one shape for one fluid (every ball a player throws) share one.
-                let key = (self.spacing, self.smoothing_radius);
-                let mut cache = SOLID_MAPS.lock().unwrap_or_else(|e| e.into_inner());
-                cache.retain(|(_, _, map)| map.strong_count() > 0);
-                if let Some(map) = cache
-                    .iter()
-                    .find(|(shape, k, _)| *k == key && **shape == *self.shape)
-                    .and_then(|(_, _, map)| map.upgrade())
-                {
-                    return Some(map);
-                }
-                let kernels = Kernels::new(self.smoothing_radius);
-                let map = BoundaryMap::solid(&self.points, &self.volumes, &kernels, &self.shape)?;
-                let map = Arc::new(map.with_sample_spacing(self.spacing));
-                cache.push((self.shape.clone(), key, Arc::downgrade(&map)));
-                Some(map)
+                self.shared(true, || {
+                    let kernels = Kernels::new(self.smoothing_radius);
+                    let map =
+                        BoundaryMap::solid(&self.points, &self.volumes, &kernels, &self.shape)?;
+                    Some(map.with_sample_spacing(self.spacing))
+                })
             })
             .as_ref()
+    }
+
+    /// The map of this shape and fluid (`solid` or of the samples) from [`MAPS`] if one is in
+    /// use, else `build`'s, entered there: the bodies of one shape for one fluid (every ball
+    /// a player throws) share one.
+    fn shared(
+        &self,
+        solid: bool,
+        build: impl FnOnce() -> Option<BoundaryMap>,
+    ) -> Option<Arc<BoundaryMap>> {
+        let key = (self.spacing, self.smoothing_radius, solid);
+        let mut cache = MAPS.lock().unwrap_or_else(|e| e.into_inner());
+        cache.retain(|(_, _, map)| map.strong_count() > 0);
+        if let Some(map) = cache
+            .iter()
+            .find(|(shape, k, _)| *k == key && **shape == *self.shape)
+            .and_then(|(_, _, map)| map.upgrade())
+        {
+            return Some(map);
+        }
+        let map = Arc::new(build()?);
+        cache.push((self.shape.clone(), key, Arc::downgrade(&map)));
+        Some(map)
     }
 
     /// The shape.
@@ -237,10 +253,10 @@ pub(super) fn penetration(
     })
 }
 
-/// The solid maps in use, by shape and (sample spacing, h): a map lives as long as a body
-/// holds it.
-type SolidMaps = Vec<(Arc<Shape>, (f32, f32), std::sync::Weak<BoundaryMap>)>;
-static SOLID_MAPS: std::sync::Mutex<SolidMaps> = std::sync::Mutex::new(Vec::new());
+/// The maps in use, by shape and (sample spacing, h, solid): a map lives as long as a
+/// collider holds it.
+type Maps = Vec<(Arc<Shape>, (f32, f32, bool), std::sync::Weak<BoundaryMap>)>;
+static MAPS: std::sync::Mutex<Maps> = std::sync::Mutex::new(Vec::new());
 
 /// Whether a free body of `shape` gives a fluid with `params` its solid (see [`super`]): a
 /// curved primitive, for a fluid not solved by DFSPH with its default poly6 pair gradient.

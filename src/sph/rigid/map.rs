@@ -1,4 +1,4 @@
-//! A still collider's share of the fluid's sums, tabulated once on a grid in its frame: the
+//! A collider's share of the fluid's sums, tabulated once on a grid in its frame: the
 //! density map of Koschier & Bender 2017 ("Density maps for improved SPH boundary handling",
 //! SCA 2017, section 4), here of the sampled boundary's own sums, so that a mapped collider
 //! and a sampled one give the fluid the same terms. A particle near a fixed mesh glass then
@@ -7,7 +7,8 @@
 //!
 //! Per node: `D = Σ_b V_b W_poly6`, `∇D`, `∇²D` and `Σ_b V_b ∇²W_visc` (the terms of
 //! [`crate::sph::boundary::WallTerms`] that do not depend on the body's velocity, which is zero
-//! for a still body). `D` is interpolated to second order from the values and gradients of
+//! for a still body; a free body's velocity at the particle is applied to them, see
+//! [`super::set`]). `D` is interpolated to second order from the values and gradients of
 //! the eight corners (the mean of the trilinear interpolant and of the trilinear blend of the
 //! corners' first-order Taylor expansions: their quadratic errors are equal and opposite, so
 //! the mean is exact for any quadratic); the other terms trilinearly.
@@ -24,12 +25,22 @@ use rayon::prelude::*;
 /// tests measure it.
 pub const NODES_PER_H: f32 = 8.0;
 
+/// Map nodes per h of a small collider's map ([`BoundaryMap::new`]): the interpolation's
+/// error goes as the node spacing squared, and a free box's force through its map came out
+/// 0.2-0.3 % short of its samples' at h/16 against 0.6-0.9 % at h/8 (set.rs's test).
+pub const FINE_NODES_PER_H: f32 = 16.0;
+
+/// The most nodes a map takes at [`FINE_NODES_PER_H`] or between it and [`NODES_PER_H`]
+/// (12.5 MB) before it takes [`NODES_PER_H`]: a cube of 5 spacings a side at h = 2 spacings
+/// takes 405 000 nodes at h/16.
+pub const FINE_MAX_NODES: usize = 500_000;
+
 /// The fewest nodes per h a map may have (node spacing h/5: `D` within 0.06 % of ρ0, its
 /// gradient within 7 %; h/4 gave 13 %).
 pub const MIN_NODES_PER_H: f32 = 5.0;
 
 /// The most nodes a map may have (25 bytes each, the node and its distance: 50 MB): a larger
-/// still collider gets coarser nodes, and beyond [`MIN_NODES_PER_H`] keeps its samples.
+/// collider gets coarser nodes, and beyond [`MIN_NODES_PER_H`] keeps its samples.
 pub const MAX_NODES: usize = 2_000_000;
 
 /// The distance byte of a node with no sample within h (its terms are all zero) and, for a
@@ -112,10 +123,20 @@ pub fn solid_terms(shape: &Shape, kernels: &Kernels, p: Vec3, rays: usize) -> Ma
 
 impl BoundaryMap {
     /// The map of the samples `points` (collider frame) with volumes `volumes` for
-    /// `kernels`, over their bounds widened by h, nodes h / [`NODES_PER_H`] apart (or coarser, to
-    /// fit in [`MAX_NODES`]); `None` if even h / [`MIN_NODES_PER_H`] takes more.
+    /// `kernels`, over their bounds widened by h: nodes h / [`FINE_NODES_PER_H`] apart where
+    /// that takes at most [`FINE_MAX_NODES`] (a body a player throws), else h /
+    /// [`NODES_PER_H`] (or coarser, to fit in [`MAX_NODES`]); `None` if even h /
+    /// [`MIN_NODES_PER_H`] takes more.
     pub fn new(points: &[Vec3], volumes: &[f32], kernels: &Kernels) -> Option<Self> {
-        Self::with_resolution(points, volumes, kernels, NODES_PER_H)
+        Self::within(
+            points,
+            volumes,
+            kernels,
+            FINE_NODES_PER_H,
+            FINE_MAX_NODES,
+            NODES_PER_H,
+        )
+        .or_else(|| Self::with_resolution(points, volumes, kernels, NODES_PER_H))
     }
 
     /// [`BoundaryMap::new`] with nodes h / `per_h` apart (or coarser, to fit).
@@ -125,16 +146,18 @@ impl BoundaryMap {
         kernels: &Kernels,
         per_h: f32,
     ) -> Option<Self> {
-        Self::within(points, volumes, kernels, per_h, MAX_NODES)
+        Self::within(points, volumes, kernels, per_h, MAX_NODES, MIN_NODES_PER_H)
     }
 
-    /// [`BoundaryMap::with_resolution`] with at most `max_nodes` nodes.
+    /// [`BoundaryMap::with_resolution`] with at most `max_nodes` nodes, `None` where that
+    /// takes nodes coarser than h / `coarsest_per_h`.
     fn within(
         points: &[Vec3],
         volumes: &[f32],
         kernels: &Kernels,
         per_h: f32,
         max_nodes: usize,
+        coarsest_per_h: f32,
     ) -> Option<Self> {
         let h = kernels.h;
         let (lo, hi) = points.iter().fold(
@@ -144,8 +167,8 @@ impl BoundaryMap {
         if !(lo.is_finite() && hi.is_finite()) {
             return None;
         }
-        // Nodes h / NODES_PER_H apart; a collider too large for that many nodes gets coarser
-        // ones, down to h / MIN_NODES_PER_H (the error grows as the spacing squared).
+        // Nodes h / per_h apart; a collider too large for that many nodes gets coarser ones,
+        // down to h / coarsest_per_h (the error grows as the spacing squared).
         let layout = |cell: f32| {
             let origin = lo - Vec3::splat(h + cell);
             let extent = hi + Vec3::splat(h + cell) - origin;
@@ -161,7 +184,7 @@ impl BoundaryMap {
         while count.is_none_or(|c| c > max_nodes) {
             let c = count.unwrap_or(usize::MAX) as f32;
             cell *= (c / max_nodes as f32).cbrt().max(1.01);
-            if cell > h / MIN_NODES_PER_H {
+            if cell > h / coarsest_per_h {
                 return None;
             }
             (origin, dims, count) = layout(cell);
@@ -225,8 +248,15 @@ impl BoundaryMap {
         }
         // Nodes h/8 apart, coarser (down to h/5) where that takes more than
         // SOLID_MAX_NODES, and within MAX_NODES at h/5 beyond.
-        let mut map = Self::within(points, volumes, kernels, NODES_PER_H, SOLID_MAX_NODES)
-            .or_else(|| Self::with_resolution(points, volumes, kernels, MIN_NODES_PER_H))?;
+        let mut map = Self::within(
+            points,
+            volumes,
+            kernels,
+            NODES_PER_H,
+            SOLID_MAX_NODES,
+            MIN_NODES_PER_H,
+        )
+        .or_else(|| Self::with_resolution(points, volumes, kernels, MIN_NODES_PER_H))?;
         let quad = SolidQuadrature::new(kernels, SOLID_RAYS);
         let [nx, ny, _] = map.dims;
         let (origin, cell) = (map.origin, map.cell);
@@ -703,7 +733,7 @@ mod tests {
             .filter(|s| !matches!(s, Shape::TriMesh { .. }))
         {
             let rb = RigidBoundary::new(shape.clone(), &params).unwrap();
-            // The map directly: free boxes keep their samples (see `super`).
+            // The map directly: free boxes take their samples' sums (see `super`).
             let map = BoundaryMap::solid(rb.points(), rb.volumes(), &kernels, &shape)
                 .expect("a small map");
             let (lo, hi) = rb.local_bounds;

@@ -37,20 +37,32 @@
 //! ([`SOLID_PRESSURE_FACTOR`]). On one sample layer `∇D` has no normal component at the
 //! layer, so the first water layer sits on the safety net and a curved body
 //! loses effective volume under load (balls 5-13 % off Archimedes); the solid's `∇D` keeps
-//! pushing inside the face, as the box walls' does. Flat faces keep their samples, whose
+//! pushing inside the face, as the box walls' does. Flat faces keep their samples' sums, whose
 //! layer is calibrated there (γ, [`BODY_PRESSURE_FACTOR`]): boxes float closer to Archimedes
 //! on samples (0.9-3.7 % at 2.5 spacings) than on the solid, whose rounded `D` at the edges
 //! widens a small box's bottom (7-11 %), and a mesh's map would take every ray through every
 //! triangle (20 s for the study's hull of 5 spacings, against 0.1-1 s for a primitive); so
 //! does every body of a DFSPH fluid with its default poly6 pair gradient (its pairs came out
-//! no closer on the solid, and restless), while with the spiky gradient, as the other three
+//! no closer on the solid, and restless; they take their samples' sums, tabulated below), while with the spiky gradient, as the other three
 //! solvers' pairs, DFSPH's balls and capsules float within 0.5-1.8 % on the solid
 //! (docs/benchmarks.md).
+//!
+//! **Tabulated samples** (the same density map, of the samples' own sums): a free body that
+//! does not give its solid (a box, a mesh, every body of a DFSPH fluid with the poly6
+//! gradient) and a still driven collider give the fluid their samples' terms tabulated on a
+//! grid in their frame ([`collider::RigidBoundary::map`]) instead of gathering their samples
+//! at each particle: one lookup a particle for the ~27 cells of samples, the same terms
+//! within the map's interpolation (a free box's force within 1 %), and the free body's
+//! reaction gathered per particle as the solid's. Measured (`tidepool bench colliders`):
+//! a free box's density stage 141-180 → 87-98 ns a particle-step of an 8000-particle tank
+//! under Müller's method (the tank alone 66-79), 139-198 → 90-99 under DFSPH. Small bodies'
+//! maps take nodes h/16 apart ([`map::FINE_NODES_PER_H`]). [`set::BoundarySet::sampled_free_bodies`] keeps
+//! the samples (the reference).
 //!
 //! One file a concern: [`shape`] (collider shapes, their checks, inside tests, chords and
 //! penetration), [`sampling`] (boundary samples on a shape's surface), [`mesh`] (the signed
 //! closest-point query of triangle meshes), [`collider`] (one collider's samples and volumes
-//! for one fluid), [`map`] (a still collider's terms tabulated on a grid), [`set`] (the
+//! for one fluid), [`map`] (a collider's terms tabulated on a grid), [`set`] (the
 //! bodies a fluid sees in a step, their terms and forces),
 //! [`body`] (a body's motion, the force on it and the one integrator of free bodies) and
 //! [`contact`] (the contact clamps of a body's predicted motion at walls and fixed colliders).

@@ -33,11 +33,14 @@ struct BodySlot {
     hi: Vec3,
     min: Vec3,
     max: Vec3,
-    /// A still driven body's tabulated terms, or a free body's solid ones
+    /// Its samples' tabulated terms ([`RigidBoundary::map`]) or a free body's solid ones
     /// ([`RigidBoundary::solid_map`]), in place of its samples (`start == end`).
     map: Option<Arc<BoundaryMap>>,
     /// Whether the fluid's force on it is gathered (a free body, [`BoundarySet::add`]).
     react: bool,
+    /// Whether `map` is the body's solid (pressure factor [`SOLID_PRESSURE_FACTOR`]; its
+    /// samples' terms take [`BODY_PRESSURE_FACTOR`], mapped or not).
+    solid: bool,
 }
 
 /// The rigid bodies a fluid sees in one step: their samples in world coordinates, with a grid
@@ -78,9 +81,10 @@ pub struct BoundarySet {
     /// and asks every mesh query in full (the slow reference of the clearance the density
     /// stage keeps for it and of the queries' [`NearestCache`]).
     pub reference_net: bool,
-    /// Every free body through its samples' sums, none through its solid map
-    /// ([`RigidBoundary::solid_map`]): the boundary model before the solid maps, kept to
-    /// compare against (docs/benchmarks.md, "Buoyancy").
+    /// Every free body through its samples' sums, none through a map (its solid,
+    /// [`RigidBoundary::solid_map`], or its samples' terms tabulated, [`RigidBoundary::map`]):
+    /// the boundary model before the solid maps, kept to compare against
+    /// (docs/benchmarks.md, "Buoyancy"), and the slow reference of the tabulated sums.
     pub sampled_free_bodies: bool,
     /// The (particle, free mapped body, ∇D, viscosity weight) the density stage found, per
     /// chunk of [`PAIR_CHUNK`] particles, in particle order.
@@ -158,18 +162,21 @@ impl BoundarySet {
         self.bodies.is_empty()
     }
 
-    /// Number of boundary samples of all bodies.
+    /// Number of boundary samples of the bodies given through their samples (a mapped body
+    /// has none in the set).
     pub fn sample_count(&self) -> usize {
         self.position.len()
     }
 
-    /// World positions of all samples.
+    /// World positions of the samples in the set (of the bodies given through their samples).
     pub fn positions(&self) -> &[Vec3] {
         &self.position
     }
 
-    /// Adds a body with its boundary posed by `motion`; returns its index (as in
-    /// [`BoundarySet::forces`]).
+    /// Adds a free body (one the fluid moves: its force is gathered) with its boundary posed
+    /// by `motion`, through its solid map, else its samples' tabulated terms, else (a map
+    /// too large, or [`BoundarySet::sampled_free_bodies`]) its samples; returns its index
+    /// (as in [`BoundarySet::forces`]).
     pub fn add(&mut self, boundary: &RigidBoundary, motion: BodyMotion) -> usize {
         self.add_body(boundary, motion, true)
     }
@@ -192,9 +199,12 @@ impl BoundarySet {
     fn add_body(&mut self, boundary: &RigidBoundary, motion: BodyMotion, react: bool) -> usize {
         self.clearance_valid = false;
         let start = self.position.len();
+        // A free body: its solid if it gives one, else its samples' sums tabulated (the
+        // same terms, one lookup a particle instead of a gather over ~27 cells of samples).
+        let solid = react && !self.sampled_free_bodies && boundary.solid_map().is_some();
         let map = if react {
             (!self.sampled_free_bodies)
-                .then(|| boundary.solid_map().cloned())
+                .then(|| boundary.solid_map().or_else(|| boundary.map()).cloned())
                 .flatten()
         } else {
             (motion.is_still() && !self.sampled_only)
@@ -235,6 +245,7 @@ impl BoundarySet {
             max: hi,
             map,
             react,
+            solid,
         });
         self.forces.push(BodyForce::default());
         self.grid_h = 0.0;
@@ -437,9 +448,13 @@ impl BoundarySet {
                 terms.density_laplacian += t.density_laplacian;
                 terms.viscous_weight += t.viscous_weight;
                 if b.react {
-                    // A free body's solid: it moves, and the fluid's force on it is gathered.
-                    // Its pressure factor is the walls' ½ (SOLID_PRESSURE_FACTOR), so its
-                    // gradient adds nothing to `free_body_gradient`.
+                    // A free body: it moves, and the fluid's force on it is gathered. Its
+                    // solid's pressure factor is the walls' ½ (SOLID_PRESSURE_FACTOR), so its
+                    // gradient adds nothing to `free_body_gradient`; its samples' sums take
+                    // BODY_PRESSURE_FACTOR, as through the samples.
+                    if !b.solid {
+                        terms.free_body_gradient += g;
+                    }
                     let v = m.velocity_at(p);
                     terms.viscous_velocity += v * t.viscous_weight;
                     terms.boundary_flux += v.dot(g);
@@ -564,7 +579,12 @@ impl BoundarySet {
             let inv_rho = vi.w;
             let mut f = Vec3::ZERO;
             if pressure_on {
-                f += g * (SOLID_PRESSURE_FACTOR * rho0 * xi.w * inv_rho);
+                let c = if slot.solid {
+                    SOLID_PRESSURE_FACTOR
+                } else {
+                    BODY_PRESSURE_FACTOR
+                };
+                f += g * (c * rho0 * xi.w * inv_rho);
             }
             if viscosity_on {
                 f -= (slot.motion.velocity_at(x) - vi.truncate()) * (mu * inv_rho * w);
@@ -860,6 +880,108 @@ mod tests {
                     "step {step}, body {k}: pairs give {:?}, the search {:?}",
                     fast,
                     slow
+                );
+            }
+        }
+    }
+
+    /// Free bodies that do not give their solid (a box, the box as a triangle mesh, and a
+    /// ball under DFSPH with its poly6 gradient) through their samples' sums tabulated give
+    /// the water what their samples give it: over the first steps of a moving, tilted,
+    /// half-submerged body, every particle's density within 0.05 % of ρ0 and the body's
+    /// force and torque within 1 % (measured: 0.04-0.3 % at the small bodies' h/16 nodes,
+    /// 0.2-0.9 % at h/8; the torque's lever taken as 5 cm).
+    #[test]
+    fn a_free_body_through_its_tabulated_samples_matches_its_samples() {
+        let box_shape = Shape::Cuboid {
+            half_extents: Vec3::splat(0.05),
+        };
+        let cases = [
+            (PressureMethod::Muller2003, box_shape.clone()),
+            (
+                PressureMethod::Dfsph(DfsphParams::default()),
+                crate::bench::colliders::box_mesh(Vec3::splat(0.05)),
+            ),
+            (
+                PressureMethod::Dfsph(DfsphParams::default()),
+                Shape::Ball { radius: 0.05 },
+            ),
+        ];
+        for (method, shape) in cases {
+            let params = FluidParams {
+                method,
+                ..FluidParams::water()
+            };
+            let container = BoxContainer::new(Vec3::ZERO, Vec3::new(0.3, 0.3, 0.3), 0.0).unwrap();
+            let at = Vec3::new(0.14, 0.15, 0.15);
+            let lattice: Vec<Vec3> = Fluid::block(
+                params.clone(),
+                Vec3::ZERO,
+                Vec3::new(0.3, 0.16, 0.3),
+                Vec3::ZERO,
+            )
+            .unwrap()
+            .particles
+            .position
+            .into_iter()
+            .filter(|p| !shape.contains(*p - at))
+            .collect();
+            let fluid = Fluid::new(params.clone(), lattice, Vec3::ZERO).unwrap();
+            let body = RigidBoundary::new(shape.clone(), &params).unwrap();
+            let mut runs = [(fluid.clone(), Solver::new()), (fluid, Solver::new())];
+            runs[1].1.bodies_mut().sampled_free_bodies = true;
+            let rho0 = params.rest_density;
+            for step in 0..3 {
+                let mut out = Vec::new();
+                for (fluid, solver) in &mut runs {
+                    let set = solver.bodies_mut();
+                    set.clear();
+                    let mut motion = BodyMotion::at_rest(at, Quat::from_rotation_z(0.3));
+                    motion.linear_velocity = Vec3::new(0.0, -0.3, 0.1);
+                    motion.angular_velocity = Vec3::new(0.0, 0.0, 2.0);
+                    set.add(&body, motion);
+                    solver.step(fluid, &container, &[]).unwrap();
+                    let mut by_id: Vec<(u32, f32)> = fluid
+                        .particles
+                        .id
+                        .iter()
+                        .copied()
+                        .zip(fluid.particles.density.iter().copied())
+                        .collect();
+                    by_id.sort_by_key(|(id, _)| *id);
+                    out.push((
+                        solver.bodies().forces()[0],
+                        solver.bodies().mapped_count(),
+                        by_id,
+                    ));
+                }
+                let [(mapped, n_mapped, rho_m), (sampled, n_sampled, rho_s)] = &out[..] else {
+                    unreachable!()
+                };
+                assert_eq!((*n_mapped, *n_sampled), (1, 0), "{shape:?}: mapped bodies");
+                if step == 0 {
+                    let worst = rho_m
+                        .iter()
+                        .zip(rho_s)
+                        .map(|(a, b)| (a.1 - b.1).abs())
+                        .fold(0.0, f32::max);
+                    assert!(
+                        worst < 5e-4 * rho0,
+                        "{method:?} {shape:?}: a density {:.4} % of ρ0 off its samples'",
+                        100.0 * worst / rho0
+                    );
+                }
+                let scale = sampled.force.length();
+                let (df, dt) = (
+                    (mapped.force - sampled.force).length() / scale,
+                    (mapped.torque - sampled.torque).length() / (scale * 0.05),
+                );
+                assert!(
+                    scale > 1.0 && df < 0.01 && dt < 0.01,
+                    "{method:?} {shape:?}, step {step}: the map gives {mapped:?}, the samples \
+                     {sampled:?} ({:.1} % and {:.1} % of the force)",
+                    100.0 * df,
+                    100.0 * dt
                 );
             }
         }
