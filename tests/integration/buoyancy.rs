@@ -52,12 +52,14 @@ fn check(name: &str, cases: &[(BodyKind, f32, f32)]) {
 
 // The goal is ≤ 10 % at 2.5 spacings and ≤ 5 % from 5 up. Settled (6 s afloat),
 // with the curved bodies' solid maps and the other free bodies' tabulated samples
-// (docs/benchmarks.md "Buoyancy: solid maps"), every row at 2.5 and 5 spacings meets it under
-// Müller's, Tait's and PBF's methods and DFSPH with the spiky pair gradient; three rows of
-// DFSPH with its default poly6 gradient (whose bodies all take their tabulated samples) do
-// not, and those below are bounded a point above their settled error, so that they cannot
-// get worse unseen: its ball of 2.5 (12.0 %; 10.1 % through the samples themselves) and hull
-// of 5 (5.3 %). The balls here are on their solid maps except under DFSPH's poly6 gradient.
+// (docs/benchmarks.md "Buoyancy"), every row at 2.5 and 5 spacings meets it under Müller's,
+// Tait's and PBF's methods and DFSPH with the spiky pair gradient; three rows of DFSPH with
+// its default poly6 gradient (whose bodies all take their tabulated samples) do not: its
+// capsule of 2.5 (10.5 %), cube of 5 (5.3 %) and hull of 5 (5.2 %), the last bounded below a
+// point above its settled error, so that it cannot get worse unseen. Its small bodies' rows
+// move by ±2 points with details of the boundary (its ball of 2.5: 10.1 % through the
+// samples themselves, 8.5 % through their map at h/12, 12.1 % at h/8). The balls here are
+// on their solid maps except under DFSPH's poly6 gradient.
 
 #[test]
 fn balls_and_cubes_float_by_archimedes_under_muller2003() {
@@ -88,11 +90,10 @@ fn balls_cubes_and_hulls_float_by_archimedes_under_dfsph() {
     check(
         "Dfsph",
         &[
-            // Not within the goal: 12.0 % settled.
-            (BodyKind::Ball, 2.5, 13.0),
+            (BodyKind::Ball, 2.5, 10.0),
             (BodyKind::Cube, 2.5, 10.0),
-            // Not within the goal: 5.3 % settled.
-            (BodyKind::Hull, 5.0, 6.3),
+            // Not within the goal: 5.2 % settled.
+            (BodyKind::Hull, 5.0, 6.2),
         ],
     );
 }

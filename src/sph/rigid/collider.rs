@@ -147,23 +147,28 @@ impl RigidBoundary {
 
     /// The map of this shape and fluid (`solid` or of the samples) from [`MAPS`] if one is in
     /// use, else `build`'s, entered there: the bodies of one shape for one fluid (every ball
-    /// a player throws) share one.
+    /// a player throws) share one. The build runs without the lock (a glass's takes seconds,
+    /// and its parallel passes must not wait on threads that wait on the lock); two threads
+    /// that build the same map at once each use their own.
     fn shared(
         &self,
         solid: bool,
         build: impl FnOnce() -> Option<BoundaryMap>,
     ) -> Option<Arc<BoundaryMap>> {
         let key = (self.spacing, self.smoothing_radius, solid);
-        let mut cache = MAPS.lock().unwrap_or_else(|e| e.into_inner());
-        cache.retain(|(_, _, map)| map.strong_count() > 0);
-        if let Some(map) = cache
-            .iter()
-            .find(|(shape, k, _)| *k == key && **shape == *self.shape)
-            .and_then(|(_, _, map)| map.upgrade())
-        {
+        let find = |cache: &Maps| {
+            cache
+                .iter()
+                .find(|(shape, k, _)| *k == key && **shape == *self.shape)
+                .and_then(|(_, _, map)| map.upgrade())
+        };
+        let lock = || MAPS.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(map) = find(&lock()) {
             return Some(map);
         }
         let map = Arc::new(build()?);
+        let mut cache = lock();
+        cache.retain(|(_, _, map)| map.strong_count() > 0);
         cache.push((self.shape.clone(), key, Arc::downgrade(&map)));
         Some(map)
     }

@@ -27,13 +27,16 @@ pub const NODES_PER_H: f32 = 8.0;
 
 /// Map nodes per h of a small collider's map ([`BoundaryMap::new`]): the interpolation's
 /// error goes as the node spacing squared, and a free box's force through its map came out
-/// 0.2-0.3 % short of its samples' at h/16 against 0.6-0.9 % at h/8 (set.rs's test).
-pub const FINE_NODES_PER_H: f32 = 16.0;
+/// 0.15-0.45 % short of its samples' at h/12 against 0.2-0.9 % at h/8 and 0.04-0.3 % at h/16
+/// (set.rs's test).
+pub const FINE_NODES_PER_H: f32 = 12.0;
 
 /// The most nodes a map takes at [`FINE_NODES_PER_H`] or between it and [`NODES_PER_H`]
-/// (12.5 MB) before it takes [`NODES_PER_H`]: a cube of 5 spacings a side at h = 2 spacings
-/// takes 405 000 nodes at h/16.
-pub const FINE_MAX_NODES: usize = 500_000;
+/// (5 MB) before it takes [`NODES_PER_H`]: what keeps a thrown body's first step short. At
+/// the play scenes' 3 cm spacing a 10 cm box takes 104 000 nodes at h/12, built in 40 ms
+/// (release, 2 cores), a ball of 10 cm radius 200 000 between h/12 and h/8; h/16 took 80 and
+/// 140 ms.
+pub const FINE_MAX_NODES: usize = 200_000;
 
 /// The fewest nodes per h a map may have (node spacing h/5: `D` within 0.06 % of ρ0, its
 /// gradient within 7 %; h/4 gave 13 %).
@@ -97,15 +100,29 @@ pub fn sampled_terms(
     kernels: &Kernels,
     p: Vec3,
 ) -> MapTerms {
+    sampled_terms_and_nearest(grid, points, volumes, kernels, p).0
+}
+
+/// [`sampled_terms`] and the squared distance to the nearest sample (h² if none is within
+/// h), in one search (a map's build was half in a second search for the nearest).
+fn sampled_terms_and_nearest(
+    grid: &NeighbourGrid,
+    points: &[Vec3],
+    volumes: &[f32],
+    kernels: &Kernels,
+    p: Vec3,
+) -> (MapTerms, f32) {
     let mut t = MapTerms::default();
+    let mut nearest = kernels.h * kernels.h;
     grid.for_each_within(p, kernels.h, |b, r2| {
         let v = volumes[b];
         t.density_fraction += v * kernels.poly6_inside(r2);
         t.density_gradient += (p - points[b]) * (v * kernels.poly6_grad_factor(r2));
         t.density_laplacian += v * kernels.poly6_laplacian(r2);
         t.viscous_weight += v * kernels.viscosity_laplacian(r2.sqrt());
+        nearest = nearest.min(r2);
     });
-    t
+    (t, nearest)
 }
 
 /// The solid terms of `shape` at `p` (collider frame) by the map's quadrature with `rays`
@@ -203,9 +220,8 @@ impl BoundaryMap {
                 let (j, k) = (row % dims[1], row / dims[1]);
                 for (i, (node, d)) in out.iter_mut().zip(dist).enumerate() {
                     let p = origin + Vec3::new(i as f32, j as f32, k as f32) * cell;
-                    let t = sampled_terms(&grid, points, volumes, kernels, p);
-                    let mut nearest = h * h;
-                    grid.for_each_within(p, h, |_, r2| nearest = nearest.min(r2));
+                    let (t, nearest) =
+                        sampled_terms_and_nearest(&grid, points, volumes, kernels, p);
                     *node = [
                         t.density_fraction,
                         t.density_gradient.x,

@@ -54,10 +54,12 @@
 //! at each particle: one lookup a particle for the ~27 cells of samples, the same terms
 //! within the map's interpolation (a free box's force within 1 %), and the free body's
 //! reaction gathered per particle as the solid's. Measured (`tidepool bench colliders`):
-//! a free box's density stage 141-180 → 87-98 ns a particle-step of an 8000-particle tank
-//! under Müller's method (the tank alone 66-79), 139-198 → 90-99 under DFSPH. Small bodies'
-//! maps take nodes h/16 apart ([`map::FINE_NODES_PER_H`]). [`set::BoundarySet::sampled_free_bodies`] keeps
-//! the samples (the reference).
+//! a free box's density stage 141-180 → 85-98 ns a particle-step of an 8000-particle tank
+//! under Müller's method (the tank alone 66-79), 139-198 → 89-99 under DFSPH, every free
+//! body's whole step within 30 % of the tank alone's. Small bodies'
+//! maps take nodes h/12 apart ([`map::FINE_NODES_PER_H`]); a body's map is built on its
+//! first step (25-90 ms for the play scenes' throwables, release; shared by the bodies of
+//! its shape). [`set::BoundarySet::sampled_free_bodies`] keeps the samples (the reference).
 //!
 //! One file a concern: [`shape`] (collider shapes, their checks, inside tests, chords and
 //! penetration), [`sampling`] (boundary samples on a shape's surface), [`mesh`] (the signed

@@ -200,16 +200,17 @@ impl BoundarySet {
         self.clearance_valid = false;
         let start = self.position.len();
         // A free body: its solid if it gives one, else its samples' sums tabulated (the
-        // same terms, one lookup a particle instead of a gather over ~27 cells of samples).
-        let solid = react && !self.sampled_free_bodies && boundary.solid_map().is_some();
-        let map = if react {
-            (!self.sampled_free_bodies)
-                .then(|| boundary.solid_map().or_else(|| boundary.map()).cloned())
-                .flatten()
+        // same terms, one lookup a particle instead of a gather over ~27 cells of samples);
+        // a driven one its tabulated sums while it is still.
+        let (map, solid) = if !react {
+            let still = motion.is_still() && !self.sampled_only;
+            (still.then(|| boundary.map().cloned()).flatten(), false)
+        } else if self.sampled_free_bodies {
+            (None, false)
+        } else if let Some(solid) = boundary.solid_map() {
+            (Some(solid.clone()), true)
         } else {
-            (motion.is_still() && !self.sampled_only)
-                .then(|| boundary.map().cloned())
-                .flatten()
+            (boundary.map().cloned(), false)
         };
         let (lo, hi) = if map.is_some() {
             // Its terms come from the map: no samples in the set.
@@ -889,7 +890,7 @@ mod tests {
     /// ball under DFSPH with its poly6 gradient) through their samples' sums tabulated give
     /// the water what their samples give it: over the first steps of a moving, tilted,
     /// half-submerged body, every particle's density within 0.05 % of ρ0 and the body's
-    /// force and torque within 1 % (measured: 0.04-0.3 % at the small bodies' h/16 nodes,
+    /// force and torque within 1 % (measured: 0.15-0.45 % at the small bodies' h/12 nodes,
     /// 0.2-0.9 % at h/8; the torque's lever taken as 5 cm).
     #[test]
     fn a_free_body_through_its_tabulated_samples_matches_its_samples() {
