@@ -40,6 +40,19 @@ pub struct PermuteScratch {
 }
 
 impl ParticleSet {
+    /// `values` (one per particle, in the set's order) in the order of the particles' ids:
+    /// what the cell sort reorders, compared particle by particle across runs.
+    pub fn in_id_order<T: Copy>(&self, values: &[T]) -> Vec<T> {
+        let mut by_id: Vec<(u32, T)> = self
+            .id
+            .iter()
+            .copied()
+            .zip(values.iter().copied())
+            .collect();
+        by_id.sort_by_key(|(id, _)| *id);
+        by_id.into_iter().map(|(_, v)| v).collect()
+    }
+
     /// Particles at `positions`, all with velocity `velocity`.
     pub fn new(positions: Vec<Vec3>, velocity: Vec3) -> Self {
         let n = positions.len();

@@ -456,15 +456,7 @@ fn a_still_glass_gives_the_water_the_same_densities_through_its_map_as_through_i
             solver.step(&mut fluid, &container, &[]).unwrap();
             if k == 0 {
                 // Densities by particle id (the cell sort reorders them).
-                let mut by_id: Vec<(u32, f32)> = fluid
-                    .particles
-                    .id
-                    .iter()
-                    .copied()
-                    .zip(fluid.particles.density.iter().copied())
-                    .collect();
-                by_id.sort_by_key(|(id, _)| *id);
-                first = by_id.into_iter().map(|(_, rho)| rho).collect();
+                first = fluid.particles.in_id_order(&fluid.particles.density);
             }
             // The means over the run's last `window` steps.
             let window = steps.min(WINDOW) as f32;

@@ -942,18 +942,11 @@ mod tests {
                     motion.angular_velocity = Vec3::new(0.0, 0.0, 2.0);
                     set.add(&body, motion);
                     solver.step(fluid, &container, &[]).unwrap();
-                    let mut by_id: Vec<(u32, f32)> = fluid
-                        .particles
-                        .id
-                        .iter()
-                        .copied()
-                        .zip(fluid.particles.density.iter().copied())
-                        .collect();
-                    by_id.sort_by_key(|(id, _)| *id);
+                    let p = &fluid.particles;
                     out.push((
                         solver.bodies().forces()[0],
                         solver.bodies().mapped_count(),
-                        by_id,
+                        p.in_id_order(&p.density),
                     ));
                 }
                 let [(mapped, n_mapped, rho_m), (sampled, n_sampled, rho_s)] = &out[..] else {
@@ -964,7 +957,7 @@ mod tests {
                     let worst = rho_m
                         .iter()
                         .zip(rho_s)
-                        .map(|(a, b)| (a.1 - b.1).abs())
+                        .map(|(a, b)| (a - b).abs())
                         .fold(0.0, f32::max);
                     assert!(
                         worst < 5e-4 * rho0,
