@@ -2,7 +2,7 @@
 //! building Bevy: `cargo run --release --no-default-features --example bench -- trade
 //! [--quick] [--out DIR] [--realtime]`, `... -- models [--particles N] [--steps K]`,
 //! `... -- buoyancy [--size S] [--solver M] [--shape K] [--float S] [--average S]` or
-//! `... -- colliders [--particles N] [--steps K] [--settle S]`.
+//! `... -- colliders [--particles N] [--steps K] [--settle S] [--rounds R] [--only TEXT]`.
 
 #[path = "../src/cli/bench_args.rs"]
 mod bench_args;
@@ -29,9 +29,13 @@ fn main() -> std::process::ExitCode {
         Sweep::Trade(t) => tidepool::bench::trade::report(&t.options()),
         Sweep::Models(m) => tidepool::bench::models::report(m.particles as usize, m.steps as usize),
         Sweep::Buoyancy(b) => b.run(),
-        Sweep::Colliders(c) => {
-            tidepool::bench::colliders::report(c.particles as usize, c.steps as usize, c.settle)
-        }
+        Sweep::Colliders(c) => tidepool::bench::colliders::report(
+            c.particles as usize,
+            c.steps as usize,
+            c.settle,
+            c.rounds as usize,
+            c.only.as_deref(),
+        ),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -104,27 +104,37 @@ impl Warmup {
     }
 }
 
-/// Runs every configuration on about `n` particles: the `warmup`'s untimed steps, then
-/// `steps` timed ones, three times each, keeping the fastest.
-pub fn run(n: usize, warmup: Warmup, steps: usize) -> Result<Vec<ColliderRow>, BenchError> {
+/// Runs every configuration (or those whose name contains `only`, and the tank alone) on
+/// about `n` particles: the `warmup`'s untimed steps, then `steps` timed ones, `rounds`
+/// times each, keeping the fastest.
+pub fn run(
+    n: usize,
+    warmup: Warmup,
+    steps: usize,
+    rounds: usize,
+    only: Option<&str>,
+) -> Result<Vec<ColliderRow>, BenchError> {
     let dfsph = FluidParams::water().with_play_solver();
     let mut rows = Vec::new();
     for (solver, params) in [
         ("Muller2003 (dt 1 ms)", FluidParams::water()),
         ("Dfsph (0.3 %, cfl 0.6: the play scenes')", dfsph),
     ] {
-        rows.extend(run_solver(solver, &params, n, warmup, steps)?);
+        rows.extend(run_solver(solver, &params, n, warmup, steps, rounds, only)?);
     }
     Ok(rows)
 }
 
 /// [`run`] for one solver's parameters.
+#[allow(clippy::too_many_arguments)]
 fn run_solver(
     solver: &'static str,
     params: &FluidParams,
     n: usize,
     warmup: Warmup,
     steps: usize,
+    rounds: usize,
+    only: Option<&str>,
 ) -> Result<Vec<ColliderRow>, BenchError> {
     let tank = scenario::resting_tank(params.clone(), n, 1.0)?;
     let w = tank.container.max.x - tank.container.min.x;
@@ -174,10 +184,25 @@ fn run_solver(
             Meets::Glass { sampled: false },
         ),
     ];
-    // Three rounds over every configuration, the fastest run of each kept: a slow minute of
-    // the machine then costs each row one run instead of one row all three.
+    let names: Vec<&str> = configs.iter().map(|(name, _)| *name).collect();
+    let configs: Vec<_> = configs
+        .into_iter()
+        .filter(|(name, meets)| {
+            matches!(meets, Meets::Nothing) || only.is_none_or(|text| name.contains(text))
+        })
+        .collect();
+    if let Some(text) = only
+        && configs.len() < 2
+    {
+        return Err(BenchError::Options(format!(
+            "--only {text:?} names no row (the rows: {})",
+            names.join("; ")
+        )));
+    }
+    // Rounds over every configuration, the fastest run of each kept: a slow minute of the
+    // machine then costs each row one run instead of one row all of them.
     let mut rows: Vec<Option<ColliderRow>> = vec![None; configs.len()];
-    for _ in 0..3 {
+    for _ in 0..rounds {
         for ((name, meets), best) in configs.iter().zip(&mut rows) {
             let row = run_one(solver, name, meets, params, n, warmup, steps)?;
             if best
@@ -385,12 +410,18 @@ pub fn markdown(rows: &[ColliderRow]) -> String {
 
 /// `tidepool bench colliders`: [`run`] on `n` particles, 30 untimed steps or `settle`
 /// simulated seconds of them if more, then `steps`.
-pub fn report(n: usize, steps: usize, settle: f64) -> Result<(), BenchError> {
+pub fn report(
+    n: usize,
+    steps: usize,
+    settle: f64,
+    rounds: usize,
+    only: Option<&str>,
+) -> Result<(), BenchError> {
     let warmup = Warmup {
         steps: 30,
         seconds: settle,
     };
-    let rows = run(n, warmup, steps.max(1))?;
+    let rows = run(n, warmup, steps.max(1), rounds.max(1), only)?;
     print!("{}", markdown(&rows));
     Ok(())
 }

@@ -160,6 +160,13 @@ pub struct CollidersArgs {
     /// water settled around each collider (the default window ends before it has).
     #[arg(long, value_name = "S", default_value_t = 0.0, value_parser = settle_seconds)]
     pub settle: f64,
+    /// Rounds over the rows, the fastest run of each row kept (more on a noisy machine).
+    #[arg(long, value_name = "R", default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=50))]
+    pub rounds: u32,
+    /// Only the rows whose name contains TEXT (and the tank alone, their reference), e.g.
+    /// `--only glass`.
+    #[arg(long, value_name = "TEXT")]
+    pub only: Option<String>,
 }
 
 /// `--settle`: a finite number of seconds, 0 to 60.

@@ -128,8 +128,14 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<ExitCode> {
             return Ok(ExitCode::SUCCESS);
         }
         Some(BenchSweep::Colliders(c)) => {
-            bench::colliders::report(c.particles as usize, c.steps as usize, c.settle)
-                .context("bench colliders")?;
+            bench::colliders::report(
+                c.particles as usize,
+                c.steps as usize,
+                c.settle,
+                c.rounds as usize,
+                c.only.as_deref(),
+            )
+            .context("bench colliders")?;
             return Ok(ExitCode::SUCCESS);
         }
         None => {}

@@ -204,6 +204,9 @@ impl Solver {
             parallel,
             &mut self.scratch,
         );
+        if sorted {
+            self.bodies.follow(self.grid.order());
+        }
         if implicit {
             // The solver's warm start follows the cell sort.
             self.dfsph

@@ -237,6 +237,8 @@ fn every_subcommand_has_help_and_errors_are_one_line() {
         &["bench", "--ordering", "spiral"],
         &["bench", "--particles", "0"],
         &["bench", "colliders", "--settle", "100"],
+        &["bench", "colliders", "--rounds", "0"],
+        &["bench", "colliders", "--only", "a teapot"],
         &["play", "assets/validation/dam_break.ron"],
         &["frobnicate"],
     ] {

@@ -109,15 +109,18 @@ impl RigidBoundary {
             .get_or_init(|| {
                 self.shared(false, || {
                     let kernels = Kernels::new(self.smoothing_radius);
-                    let map = BoundaryMap::new(&self.points, &self.volumes, &kernels)?;
+                    let (points, volumes) = (&self.points, &self.volumes);
                     // A mesh's own distance bounds the safety net's work more tightly.
-                    Some(match &self.mesh {
+                    match &self.mesh {
                         Some(mesh) => {
                             let h = kernels.h;
-                            map.with_surface(h, |p| mesh.distance(p).unwrap_or(h))
+                            BoundaryMap::with_surface(points, volumes, &kernels, |p| {
+                                mesh.distance(p).unwrap_or(h)
+                            })
                         }
-                        None => map.with_sample_spacing(self.spacing),
-                    })
+                        None => BoundaryMap::new(points, volumes, &kernels)
+                            .map(|map| map.with_sample_spacing(self.spacing)),
+                    }
                 })
             })
             .as_ref()

@@ -12,6 +12,18 @@
 //! the eight corners (the mean of the trilinear interpolant and of the trilinear blend of the
 //! corners' first-order Taylor expansions: their quadratic errors are equal and opposite, so
 //! the mean is exact for any quadratic); the other terms trilinearly.
+//!
+//! Storage: the nodes are kept in bricks of [`BRICK`]³ cells, each brick holding its own
+//! (`BRICK` + 1)³ nodes (the faces it shares with its neighbours included), so that a
+//! lookup's eight corners lie in one brick, at most 1.5 kB apart; a brick with nothing
+//! within h of any of its nodes is not stored. A node is 16 bytes: `D` in f32, the other
+//! five terms as 16-bit fractions of the map's largest value of each (a quantum of 1/65 534
+//! of that value, far under the interpolation's error) and its distance byte. As rows of
+//! 24-byte nodes beside a distance array the mesh glass's map (1.9 M nodes) took 48 MB, and a
+//! particle's lookup touched lines in up to eight pages of it: the density stage waited on
+//! them (270-370 ns a particle near the glass in the step, 54 alone in a loop). The density
+//! stage also asks for a particle's nodes a few particles ahead
+//! ([`BoundaryMap::prefetch`]), so that the misses of several lookups overlap.
 
 use super::shape::Shape;
 use crate::sph::grid::NeighbourGrid;
@@ -32,27 +44,60 @@ pub const NODES_PER_H: f32 = 8.0;
 pub const FINE_NODES_PER_H: f32 = 12.0;
 
 /// The most nodes a map takes at [`FINE_NODES_PER_H`] or between it and [`NODES_PER_H`]
-/// (5 MB) before it takes [`NODES_PER_H`]: what keeps a thrown body's first step short. At
-/// the play scenes' 3 cm spacing a 10 cm box takes 104 000 nodes at h/12, built in 40 ms
-/// (release, 2 cores), a ball of 10 cm radius 200 000 between h/12 and h/8; h/16 took 80 and
-/// 140 ms.
+/// before it takes [`NODES_PER_H`]: what keeps a thrown body's first step short. At the play
+/// scenes' 3 cm spacing a 10 cm box takes 104 000 nodes at h/12, built in 40 ms (release, 2
+/// cores), a ball of 10 cm radius 200 000 between h/12 and h/8; h/16 took 80 and 140 ms.
 pub const FINE_MAX_NODES: usize = 200_000;
 
 /// The fewest nodes per h a map may have (node spacing h/5: `D` within 0.06 % of ρ0, its
 /// gradient within 7 %; h/4 gave 13 %).
 pub const MIN_NODES_PER_H: f32 = 5.0;
 
-/// The most nodes a map may have (25 bytes each, the node and its distance: 50 MB): a larger
-/// collider gets coarser nodes, and beyond [`MIN_NODES_PER_H`] keeps its samples.
+/// The most nodes a map's grid may have (built at 25 bytes a node, kept in at most 23: 50
+/// MB): a larger collider gets coarser nodes, and beyond [`MIN_NODES_PER_H`] keeps its
+/// samples.
 pub const MAX_NODES: usize = 2_000_000;
+
+/// Cells along a brick's edge (a brick's nodes: 9³ = 729, 11.7 kB).
+pub const BRICK: usize = 8;
+
+/// Nodes along a brick's edge.
+const SIDE: usize = BRICK + 1;
+
+/// Nodes of a brick.
+const BRICK_NODES: usize = SIDE * SIDE * SIDE;
+
+/// The offsets of a cell's eight nodes from its lowest within a brick, corner c = di + 2 dj
+/// + 4 dk.
+const CORNERS: [usize; 8] = [
+    0,
+    1,
+    SIDE,
+    SIDE + 1,
+    SIDE * SIDE,
+    SIDE * SIDE + 1,
+    SIDE * SIDE + SIDE,
+    SIDE * SIDE + SIDE + 1,
+];
+
+/// A brick not stored (every node of it far: zero terms).
+const EMPTY: u32 = u32::MAX;
 
 /// The distance byte of a node with no sample within h (its terms are all zero) and, for a
 /// mesh's map, no surface within h either.
 const FAR: u8 = 255;
 
-/// One node: `D`, `∇D` (3), `∇²D`, `Σ V_b ∇²W_visc` (its distance is in
-/// [`BoundaryMap`]'s own array).
-type Node = [f32; 6];
+/// One stored node: `D` (as a fraction of ρ0), `∇D` (3), `∇²D` and `Σ V_b ∇²W_visc` in
+/// units of the map's [`BoundaryMap::scale`], and its distance byte (see
+/// [`BoundaryMap::decode`]). Sixteen bytes: four nodes a cache line, a cell's pair of nodes
+/// along x in one line three times in four.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C, align(16))]
+struct Node {
+    density: f32,
+    terms: [i16; 5],
+    distance: u8,
+}
 
 /// The tabulated terms of one collider's samples for one kernel, in the collider's frame.
 #[derive(Clone, Debug, PartialEq)]
@@ -60,16 +105,18 @@ pub struct BoundaryMap {
     origin: Vec3,
     cell: f32,
     inv_cell: f32,
+    /// Nodes along each axis.
     dims: [usize; 3],
+    /// Bricks along each axis.
+    bricks: [usize; 3],
+    /// Each brick's index into `nodes` (in bricks), or [`EMPTY`].
+    table: Vec<u32>,
+    /// The stored bricks' nodes, [`BRICK_NODES`] a brick, x fastest.
     nodes: Vec<Node>,
-    /// Each node's distance to the nearest sample or (see [`BoundaryMap::with_surface`]) to the
-    /// surface, in an array of its own and one byte a node ([`FAR`], or a lower bound in
-    /// steps of h/254, see [`BoundaryMap::decode`]): the safety net reads only these, for
-    /// every particle near the collider, and the density stage reads them first to skip the
-    /// nodes where nothing is near. As a node's seventh float it fetched seven times the
-    /// memory (measured: the mesh glass's integrate stage, which the net is most of, 211-229
-    /// → 136-138 ns a particle-step under Müller's method), as a float of its own four times.
-    distance: Vec<u8>,
+    /// What a unit of each 16-bit term of a node is (`∇D`'s three components, `∇²D`, the
+    /// viscosity weight): the largest magnitude of that term over the map over 32 767 (the
+    /// gradient's components share theirs).
+    scale: [f32; 5],
     /// h / 254: the step of the quantised distances.
     distance_step: f32,
     /// How far a point of the surface may lie from the tabulated distance's feature: the
@@ -138,36 +185,19 @@ pub fn solid_terms(shape: &Shape, kernels: &Kernels, p: Vec3, rays: usize) -> Ma
     }
 }
 
-impl BoundaryMap {
-    /// The map of the samples `points` (collider frame) with volumes `volumes` for
-    /// `kernels`, over their bounds widened by h: nodes h / [`FINE_NODES_PER_H`] apart where
-    /// that takes at most [`FINE_MAX_NODES`] (a body a player throws), else h /
-    /// [`NODES_PER_H`] (or coarser, to fit in [`MAX_NODES`]); `None` if even h /
-    /// [`MIN_NODES_PER_H`] takes more.
-    pub fn new(points: &[Vec3], volumes: &[f32], kernels: &Kernels) -> Option<Self> {
-        Self::within(
-            points,
-            volumes,
-            kernels,
-            FINE_NODES_PER_H,
-            FINE_MAX_NODES,
-            NODES_PER_H,
-        )
-        .or_else(|| Self::with_resolution(points, volumes, kernels, NODES_PER_H))
-    }
+/// A map while it is built: every node of its grid in rows, x fastest, its terms in f32.
+struct Dense {
+    origin: Vec3,
+    cell: f32,
+    dims: [usize; 3],
+    nodes: Vec<[f32; 6]>,
+    distance: Vec<u8>,
+    distance_step: f32,
+}
 
-    /// [`BoundaryMap::new`] with nodes h / `per_h` apart (or coarser, to fit).
-    pub fn with_resolution(
-        points: &[Vec3],
-        volumes: &[f32],
-        kernels: &Kernels,
-        per_h: f32,
-    ) -> Option<Self> {
-        Self::within(points, volumes, kernels, per_h, MAX_NODES, MIN_NODES_PER_H)
-    }
-
-    /// [`BoundaryMap::with_resolution`] with at most `max_nodes` nodes, `None` where that
-    /// takes nodes coarser than h / `coarsest_per_h`.
+impl Dense {
+    /// The samples' map with nodes h / `per_h` apart, coarser where that takes more than
+    /// `max_nodes`; `None` where that takes nodes coarser than h / `coarsest_per_h`.
     fn within(
         points: &[Vec3],
         volumes: &[f32],
@@ -236,23 +266,183 @@ impl BoundaryMap {
         Some(Self {
             origin,
             cell,
-            inv_cell: 1.0 / cell,
             dims,
             nodes,
             distance,
             distance_step,
-            surface_gap: 0.0,
         })
+    }
+
+    /// Calls `f` with every node's position, terms and distance byte, in parallel rows.
+    fn for_each_node(&mut self, f: impl Fn(Vec3, &mut [f32; 6], &mut u8) + Sync) {
+        let [nx, ny, _] = self.dims;
+        let (origin, cell) = (self.origin, self.cell);
+        self.nodes
+            .par_chunks_mut(nx)
+            .zip(self.distance.par_chunks_mut(nx))
+            .enumerate()
+            .for_each(|(row, (out, dist))| {
+                let (j, k) = (row % ny, row / ny);
+                for (i, (node, d)) in out.iter_mut().zip(dist).enumerate() {
+                    let p = origin + Vec3::new(i as f32, j as f32, k as f32) * cell;
+                    f(p, node, d);
+                }
+            });
+    }
+
+    /// The map in bricks, its terms quantised ([`Node`]), the bricks where every node is
+    /// far left out.
+    fn pack(self, surface_gap: f32) -> BoundaryMap {
+        let dims = self.dims;
+        let bricks = dims.map(|n| (n - 1).div_ceil(BRICK));
+        // Each 16-bit term's largest magnitude (the gradient's components together).
+        let mut max = [0.0f32; 5];
+        for node in &self.nodes {
+            for (m, v) in max.iter_mut().zip(&node[1..]) {
+                *m = m.max(v.abs());
+            }
+        }
+        let g = max[0].max(max[1]).max(max[2]);
+        max[..3].fill(g);
+        let scale = max.map(|m| if m > 0.0 { m / 32_767.0 } else { 1.0 });
+        // A node's global index within the grid, if it is one.
+        let global = |b: [usize; 3], n: usize| {
+            let (a, rest) = (n % SIDE, n / SIDE);
+            let (bj, ck) = (rest % SIDE, rest / SIDE);
+            let (i, j, k) = (b[0] * BRICK + a, b[1] * BRICK + bj, b[2] * BRICK + ck);
+            (i < dims[0] && j < dims[1] && k < dims[2]).then(|| i + dims[0] * (j + dims[1] * k))
+        };
+        let brick_at = |index: usize| {
+            let (bi, rest) = (index % bricks[0], index / bricks[0]);
+            [bi, rest % bricks[1], rest / bricks[1]]
+        };
+        let count = bricks[0] * bricks[1] * bricks[2];
+        let kept: Vec<bool> = (0..count)
+            .into_par_iter()
+            .map(|index| {
+                let b = brick_at(index);
+                (0..BRICK_NODES).any(|n| global(b, n).is_some_and(|g| self.distance[g] != FAR))
+            })
+            .collect();
+        let mut table = vec![EMPTY; count];
+        let mut stored = Vec::new();
+        for (index, keep) in kept.iter().enumerate() {
+            if *keep {
+                table[index] = stored.len() as u32;
+                stored.push(index);
+            }
+        }
+        let far = Node {
+            density: 0.0,
+            terms: [0; 5],
+            distance: FAR,
+        };
+        let mut nodes = vec![far; stored.len() * BRICK_NODES];
+        nodes
+            .par_chunks_mut(BRICK_NODES)
+            .zip(&stored)
+            .for_each(|(out, &index)| {
+                let b = brick_at(index);
+                for (n, node) in out.iter_mut().enumerate() {
+                    if let Some(g) = global(b, n) {
+                        let v = &self.nodes[g];
+                        *node = Node {
+                            density: v[0],
+                            terms: std::array::from_fn(|t| {
+                                (v[t + 1] / scale[t]).round().clamp(-32_767.0, 32_767.0) as i16
+                            }),
+                            distance: self.distance[g],
+                        };
+                    }
+                }
+            });
+        BoundaryMap {
+            origin: self.origin,
+            cell: self.cell,
+            inv_cell: 1.0 / self.cell,
+            dims,
+            bricks,
+            table,
+            nodes,
+            scale,
+            distance_step: self.distance_step,
+            surface_gap,
+        }
+    }
+}
+
+impl BoundaryMap {
+    /// The map of the samples `points` (collider frame) with volumes `volumes` for
+    /// `kernels`, over their bounds widened by h: nodes h / [`FINE_NODES_PER_H`] apart where
+    /// that takes at most [`FINE_MAX_NODES`] (a body a player throws), else h /
+    /// [`NODES_PER_H`] (or coarser, to fit in [`MAX_NODES`]); `None` if even h /
+    /// [`MIN_NODES_PER_H`] takes more.
+    pub fn new(points: &[Vec3], volumes: &[f32], kernels: &Kernels) -> Option<Self> {
+        Self::dense(points, volumes, kernels).map(|d| d.pack(0.0))
+    }
+
+    /// [`BoundaryMap::new`] with the surface's own distance at the nodes, `distance(p)`
+    /// (capped at h; a triangle mesh's closest-point query), in place of the nearest
+    /// sample's.
+    pub fn with_surface(
+        points: &[Vec3],
+        volumes: &[f32],
+        kernels: &Kernels,
+        distance: impl Fn(Vec3) -> f32 + Sync,
+    ) -> Option<Self> {
+        let h = kernels.h;
+        let mut dense = Self::dense(points, volumes, kernels)?;
+        let step = dense.distance_step;
+        dense.for_each_node(|p, _, d| {
+            let q = quantise(distance(p), h, step);
+            // FAR only where both the samples (the terms) and the surface are far.
+            *d = if *d == FAR { q } else { q.min(FAR - 1) };
+        });
+        Some(dense.pack(0.0))
+    }
+
+    /// The grid of [`BoundaryMap::new`] before it is packed.
+    fn dense(points: &[Vec3], volumes: &[f32], kernels: &Kernels) -> Option<Dense> {
+        Dense::within(
+            points,
+            volumes,
+            kernels,
+            FINE_NODES_PER_H,
+            FINE_MAX_NODES,
+            NODES_PER_H,
+        )
+        .or_else(|| {
+            Dense::within(
+                points,
+                volumes,
+                kernels,
+                NODES_PER_H,
+                MAX_NODES,
+                MIN_NODES_PER_H,
+            )
+        })
+    }
+
+    /// [`BoundaryMap::new`] with nodes h / `per_h` apart (or coarser, to fit).
+    pub fn with_resolution(
+        points: &[Vec3],
+        volumes: &[f32],
+        kernels: &Kernels,
+        per_h: f32,
+    ) -> Option<Self> {
+        Dense::within(points, volumes, kernels, per_h, MAX_NODES, MIN_NODES_PER_H)
+            .map(|d| d.pack(0.0))
     }
 
     /// The map of a solid body (the density map of Koschier & Bender 2017 over the body's
     /// material; Bender et al. 2019's volume maps likewise): `D`, `∇D` and `∇²D` are the
-    /// kernel's integrals over the material, `∫_B W(x − y) dy` and its derivatives, as the box walls' are over the half-space (so a flat face gives
-    /// the walls' continuum `Φ(d)`, and `∇D` keeps pointing into the body inside its face),
-    /// instead of the sampled layer's sums; the viscosity weight stays the samples'. `shape`
-    /// is the collider's ([`Shape::chords`]); `None` where it has no chords (a mesh) or the
-    /// map would be too large. Nodes where no sample is within h keep zero terms (farther
-    /// than h outside, or deep inside).
+    /// kernel's integrals over the material, `∫_B W(x − y) dy` and its derivatives, as the
+    /// box walls' are over the half-space (so a flat face gives the walls' continuum `Φ(d)`,
+    /// and `∇D` keeps pointing into the body inside its face), instead of the sampled layer's
+    /// sums; the viscosity weight stays the samples'. `shape` is the collider's
+    /// ([`Shape::chords`]); `None` where it has no chords (a mesh) or the map would be too
+    /// large. Nodes where no sample is within h keep zero terms (farther than h outside, or
+    /// deep inside).
     pub fn solid(
         points: &[Vec3],
         volumes: &[f32],
@@ -264,7 +454,7 @@ impl BoundaryMap {
         }
         // Nodes h/8 apart, coarser (down to h/5) where that takes more than
         // SOLID_MAX_NODES, and within MAX_NODES at h/5 beyond.
-        let mut map = Self::within(
+        let mut dense = Dense::within(
             points,
             volumes,
             kernels,
@@ -272,47 +462,23 @@ impl BoundaryMap {
             SOLID_MAX_NODES,
             MIN_NODES_PER_H,
         )
-        .or_else(|| Self::with_resolution(points, volumes, kernels, MIN_NODES_PER_H))?;
+        .or_else(|| {
+            Dense::within(
+                points,
+                volumes,
+                kernels,
+                MIN_NODES_PER_H,
+                MAX_NODES,
+                MIN_NODES_PER_H,
+            )
+        })?;
         let quad = SolidQuadrature::new(kernels, SOLID_RAYS);
-        let [nx, ny, _] = map.dims;
-        let (origin, cell) = (map.origin, map.cell);
-        map.nodes
-            .par_chunks_mut(nx)
-            .zip(map.distance.par_chunks(nx))
-            .enumerate()
-            .for_each(|(row, (out, dist))| {
-                let (j, k) = (row % ny, row / ny);
-                for (i, (node, d)) in out.iter_mut().zip(dist).enumerate() {
-                    if *d == FAR {
-                        continue;
-                    }
-                    let p = origin + Vec3::new(i as f32, j as f32, k as f32) * cell;
-                    let [dd, gx, gy, gz, lap] = quad.integrate(p, shape);
-                    node[..5].copy_from_slice(&[dd, gx, gy, gz, lap]);
-                }
-            });
-        Some(map)
-    }
-
-    /// The same map with the surface's own distance at the nodes, `distance(p)` (capped at h;
-    /// a triangle mesh's closest-point query), in place of the nearest sample's.
-    pub fn with_surface(mut self, h: f32, distance: impl Fn(Vec3) -> f32 + Sync) -> Self {
-        let [nx, ny, _] = self.dims;
-        let (origin, cell, step) = (self.origin, self.cell, self.distance_step);
-        self.distance
-            .par_chunks_mut(nx)
-            .enumerate()
-            .for_each(|(row, out)| {
-                let (j, k) = (row % ny, row / ny);
-                for (i, d) in out.iter_mut().enumerate() {
-                    let p = origin + Vec3::new(i as f32, j as f32, k as f32) * cell;
-                    let q = quantise(distance(p), h, step);
-                    // FAR only where both the samples (the terms) and the surface are far.
-                    *d = if *d == FAR { q } else { q.min(FAR - 1) };
-                }
-            });
-        self.surface_gap = 0.0;
-        self
+        dense.for_each_node(|p, node, d| {
+            if *d != FAR {
+                node[..5].copy_from_slice(&quad.integrate(p, shape));
+            }
+        });
+        Some(dense.pack(0.0))
     }
 
     /// The same map, its nodes holding the nearest sample's distance, with samples
@@ -342,9 +508,14 @@ impl BoundaryMap {
         self.cell
     }
 
-    /// Number of nodes.
+    /// Nodes of the map's grid (stored or not).
     pub fn node_count(&self) -> usize {
-        self.nodes.len()
+        self.dims.iter().product()
+    }
+
+    /// Bytes the map keeps (its stored bricks' nodes and its brick table).
+    pub fn bytes(&self) -> usize {
+        self.nodes.len() * std::mem::size_of::<Node>() + self.table.len() * 4
     }
 
     /// A lower bound of the distance from `local` (collider frame) to what the nodes hold the
@@ -354,8 +525,18 @@ impl BoundaryMap {
     /// from every sample).
     #[inline]
     pub fn sample_distance_at_least(&self, local: Vec3) -> f32 {
+        let slack = self.cell * 3f32.sqrt();
         match self.cell_of(local) {
-            Some((base, t)) => self.distance_bound(base, t),
+            Some((Some(base), t)) => {
+                let corners = &self.nodes[base..=base + CORNERS[7]];
+                let mut d = 0.0;
+                for (c, o) in CORNERS.into_iter().enumerate() {
+                    d += corner_weight(c, t) * self.decode(corners[o].distance);
+                }
+                d - slack
+            }
+            // A brick not stored: every corner far.
+            Some((None, _)) => self.decode(FAR) - slack,
             None => f32::INFINITY,
         }
     }
@@ -378,45 +559,85 @@ impl BoundaryMap {
         let Some((base, t)) = self.cell_of(local) else {
             return (MapTerms::default(), f32::INFINITY);
         };
-        let offsets = self.corner_offsets();
+        let offset = |c: usize| {
+            let corner = Vec3::new((c & 1) as f32, ((c >> 1) & 1) as f32, ((c >> 2) & 1) as f32);
+            (t - corner).length() * self.cell
+        };
+        // A brick not stored: nothing within h of any of its nodes.
+        let Some(base) = base else {
+            let nearest = t.min(Vec3::ONE - t).length() * self.cell;
+            return (
+                MapTerms::default(),
+                self.decode(FAR) - nearest - self.surface_gap,
+            );
+        };
+        let corners = &self.nodes[base..=base + CORNERS[7]];
+        // Each corner's distance less its distance from `local` bounds the distance there;
+        // the largest of the eight is the tightest (within half a cell's diagonal).
+        let mut clearance = f32::NEG_INFINITY;
+        let mut near = false;
+        for (c, o) in CORNERS.into_iter().enumerate() {
+            let d = corners[o].distance;
+            near |= d != FAR;
+            clearance = clearance.max(self.decode(d) - offset(c));
+        }
+        let clearance = clearance - self.surface_gap;
         // Nothing within h of any corner: every corner's terms are zero, and so is the
-        // interpolation (one byte a corner read instead of 24; the first near corner ends
-        // the search).
-        let near = (0..8).find(|&c| self.distance[base + offsets[c]] != FAR);
-        let c = near.unwrap_or(0);
-        let corner = Vec3::new((c & 1) as f32, ((c >> 1) & 1) as f32, ((c >> 2) & 1) as f32);
-        let clearance = self.decode(self.distance[base + offsets[c]])
-            - (t - corner).length() * self.cell
-            - self.surface_gap;
-        if near.is_none() {
+        // interpolation.
+        if !near {
             return (MapTerms::default(), clearance);
         }
-        let mut out = [0.0f32; 6];
-        let mut taylor = 0.0;
-        for (c, offset) in offsets.into_iter().enumerate() {
+        // The 16-bit terms summed in the nodes' units, scaled once at the end (the
+        // interpolation is linear).
+        let (mut density, mut out, mut taylor) = (0.0f32, [0.0f32; 5], 0.0f32);
+        for (c, offset) in CORNERS.into_iter().enumerate() {
             let (di, dj, dk) = (c & 1, (c >> 1) & 1, (c >> 2) & 1);
             let w = corner_weight(c, t);
-            let node = &self.nodes[base + offset];
-            for (o, v) in out.iter_mut().zip(node) {
+            let node = &corners[offset];
+            let q = node.terms.map(f32::from);
+            density += w * node.density;
+            for (o, v) in out.iter_mut().zip(q) {
                 *o += w * v;
             }
-            // The corner's first-order Taylor expansion of D at the point.
+            // The corner's first-order Taylor term of D at the point (its gradient part).
             let d = (t - Vec3::new(di as f32, dj as f32, dk as f32)) * self.cell;
-            taylor += w * (node[0] + node[1] * d.x + node[2] * d.y + node[3] * d.z);
+            taylor += w * (q[0] * d.x + q[1] * d.y + q[2] * d.z);
         }
+        let s = &self.scale;
         let terms = MapTerms {
-            density_fraction: 0.5 * (out[0] + taylor),
-            density_gradient: Vec3::new(out[1], out[2], out[3]),
-            density_laplacian: out[4],
-            viscous_weight: out[5],
+            density_fraction: density + 0.5 * s[0] * taylor,
+            density_gradient: Vec3::new(out[0], out[1], out[2]) * s[0],
+            density_laplacian: out[3] * s[3],
+            viscous_weight: out[4] * s[4],
         };
         (terms, clearance)
     }
 
-    /// The cell holding `local`: the index of its lowest node and the point's fraction
-    /// across it; `None` outside the map.
+    /// Asks the processor to bring the nodes a lookup at `local` reads into the cache (a
+    /// particle a few ahead of the one being looked up), so that their misses overlap.
     #[inline(always)]
-    fn cell_of(&self, local: Vec3) -> Option<(usize, Vec3)> {
+    pub fn prefetch(&self, local: Vec3) {
+        #[cfg(target_arch = "x86_64")]
+        if let Some((Some(base), _)) = self.cell_of(local) {
+            use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+            for o in [CORNERS[0], CORNERS[2], CORNERS[4], CORNERS[6]] {
+                let row = self.nodes[base + o..=base + o + 1].as_ptr();
+                // SAFETY: a prefetch reads nothing and cannot fault; both addresses lie in
+                // `nodes` (the slice above checked it).
+                unsafe {
+                    _mm_prefetch::<_MM_HINT_T0>(row.cast());
+                    _mm_prefetch::<_MM_HINT_T0>(row.add(1).cast());
+                }
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = local;
+    }
+
+    /// The cell holding `local`: the index in `nodes` of its lowest node (`None` where its
+    /// brick is not stored) and the point's fraction across it; `None` outside the map.
+    #[inline(always)]
+    fn cell_of(&self, local: Vec3) -> Option<(Option<usize>, Vec3)> {
         let f = (local - self.origin) * self.inv_cell;
         let [nx, ny, nz] = self.dims;
         if !(f.x >= 0.0 && f.y >= 0.0 && f.z >= 0.0) {
@@ -427,26 +648,12 @@ impl BoundaryMap {
             return None;
         }
         let t = f - Vec3::new(i as f32, j as f32, k as f32);
-        Some((i + nx * (j + ny * k), t))
-    }
-
-    /// The offsets of a cell's eight nodes from its lowest, corner c = di + 2 dj + 4 dk.
-    #[inline(always)]
-    fn corner_offsets(&self) -> [usize; 8] {
-        let [nx, ny, _] = self.dims;
-        let (y, z) = (nx, nx * ny);
-        [0, 1, y, y + 1, z, z + 1, z + y, z + y + 1]
-    }
-
-    /// The lower bound of [`BoundaryMap::sample_distance_at_least`] in the cell at `base`, at
-    /// fraction `t` across it.
-    #[inline(always)]
-    fn distance_bound(&self, base: usize, t: Vec3) -> f32 {
-        let mut d = 0.0;
-        for (c, o) in self.corner_offsets().into_iter().enumerate() {
-            d += corner_weight(c, t) * self.decode(self.distance[base + o]);
-        }
-        d - self.cell * 3f32.sqrt()
+        let [bx, by, _] = self.bricks;
+        let brick = self.table[i / BRICK + bx * (j / BRICK + by * (k / BRICK))];
+        let base = (brick != EMPTY).then(|| {
+            brick as usize * BRICK_NODES + i % BRICK + SIDE * (j % BRICK + SIDE * (k % BRICK))
+        });
+        Some((base, t))
     }
 }
 

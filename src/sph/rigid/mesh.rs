@@ -54,8 +54,9 @@ static NEXT_MESH_ID: AtomicU64 = AtomicU64::new(1);
 /// the point), so the answer is that triangle's closest point and pseudo-normal, exactly what
 /// the full query gives, without the cells' lookup (the safety net's queries of the layer
 /// that rests on a glass each step missed the caches on the cells' table and lists).
-/// It is a fact of the mesh's space, not of a particle: an entry found at a particle's index
-/// after the cell sort moved the particles is only less likely to hold.
+/// It is a fact of the mesh's space, not of a particle: an entry found at another particle's
+/// index is only less likely to hold (the solver moves the entries with the cell sort,
+/// `BoundarySet::follow`, so that each particle finds its own).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct NearestCache {
     mesh: u64,

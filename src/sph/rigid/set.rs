@@ -109,10 +109,17 @@ pub struct BoundarySet {
     /// [`NearestCache`]): the layer of water resting on a glass is queried in every step,
     /// from nearly the same place.
     nearest: Vec<NearestCache>,
+    /// The buffer [`BoundarySet::follow`] sorts `nearest` into (kept: a step allocates
+    /// nothing after warm-up).
+    nearest_sorted: Vec<NearestCache>,
 }
 
 /// Particles per chunk of the density stage's pair recording.
 const PAIR_CHUNK: usize = 256;
+
+/// How many particles ahead the density stage asks for the nodes of the still maps' lookups
+/// ([`super::map::BoundaryMap::prefetch`]).
+const PREFETCH_AHEAD: usize = 6;
 
 /// One chunk's (particle, sample) pairs.
 type PairChunk = Vec<(u32, u32)>;
@@ -334,6 +341,7 @@ impl BoundarySet {
                 .iter()
                 .any(|b| b.start < b.end && self.free[b.start] != 0.0);
         let mapped = self.bodies.iter().any(|b| b.map.is_some() && !b.react);
+        let any_map = self.bodies.iter().any(|b| b.map.is_some());
         let chunks = out.len().div_ceil(PAIR_CHUNK);
         let mut pool = std::mem::take(&mut self.pair_chunks);
         if pool.len() < chunks {
@@ -352,6 +360,9 @@ impl BoundarySet {
                 map_pairs.clear();
                 for (k, w) in walls.iter_mut().enumerate() {
                     let i = c * PAIR_CHUNK + k;
+                    if any_map && let Some(&ahead) = position.get(i + PREFETCH_AHEAD) {
+                        this.prefetch_maps(ahead.into());
+                    }
                     let x = position[i].into();
                     let mut terms = container.wall_terms(x, kernels).unwrap_or_default();
                     let d = this.add_terms(
@@ -416,6 +427,20 @@ impl BoundarySet {
             start[0] = 0;
         }
         self.pair_chunks = pool;
+    }
+
+    /// Brings the nodes the mapped bodies' lookups at `p` read into the cache.
+    #[inline]
+    fn prefetch_maps(&self, p: Vec3) {
+        for b in &self.bodies {
+            if let Some(map) = &b.map
+                && p.cmpge(b.min).all()
+                && p.cmple(b.max).all()
+            {
+                let m = &b.motion;
+                map.prefetch(m.rotation.inverse() * (p - m.translation));
+            }
+        }
     }
 
     /// Adds the bodies' share to a particle's wall terms: `D`, `∇D`, `∇²D` of the samples
@@ -602,6 +627,21 @@ impl BoundarySet {
         self.forces
             .iter_mut()
             .for_each(|f| *f = BodyForce::default());
+    }
+
+    /// Moves the safety net's per-particle query caches with the cell sort (`order[k]`: the
+    /// index before the sort of the particle now at `k`), so that each particle finds its own
+    /// last query (left where they were, the layer resting on the glass found another
+    /// particle's, a centimetre or more away, in 530 of its 625 misses a step). Caches of
+    /// another count of particles are left: an entry is a fact of the mesh's space, only less
+    /// likely to serve another particle.
+    pub(crate) fn follow(&mut self, order: &[u32]) {
+        if self.nearest.len() == order.len() {
+            let mut moved = std::mem::take(&mut self.nearest_sorted);
+            moved.clear();
+            moved.extend(order.iter().map(|&i| self.nearest[i as usize]));
+            self.nearest_sorted = std::mem::replace(&mut self.nearest, moved);
+        }
     }
 
     /// The safety net (Müller et al. 2003, section 3.4, against a moving surface), after the
