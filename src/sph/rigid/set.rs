@@ -117,8 +117,9 @@ pub struct BoundarySet {
 /// Particles per chunk of the density stage's pair recording.
 const PAIR_CHUNK: usize = 256;
 
-/// How many particles ahead the density stage asks for the nodes of the still maps' lookups
-/// ([`super::map::BoundaryMap::prefetch`]).
+/// How many particles ahead the density stage asks for the nodes of the maps' lookups
+/// ([`super::map::BoundaryMap::prefetch`]): far enough for its misses to come back while
+/// the lookups between run.
 const PREFETCH_AHEAD: usize = 6;
 
 /// One chunk's (particle, sample) pairs.
