@@ -32,6 +32,10 @@ pub struct ColliderRow {
     /// body can make the solve iterate more, which is the water's cost, not the collider's
     /// passes.
     pub iterations: f64,
+    /// The water's rms speed at the end, m/s: whether it had settled (water that keeps
+    /// moving cannot reuse its neighbour lists, and its row measures that too; the Müller
+    /// glass can keep boiling at ~0.19 m/s, docs/benchmarks.md).
+    pub v_rms: f64,
 }
 
 impl ColliderRow {
@@ -364,6 +368,14 @@ fn run_one(
         steps,
         timings: solver.total,
         iterations: iterations as f64 / steps.max(1) as f64,
+        v_rms: (fluid
+            .particles
+            .velocity
+            .iter()
+            .map(|v| v.length_squared() as f64)
+            .sum::<f64>()
+            / fluid.len().max(1) as f64)
+            .sqrt(),
     })
 }
 
@@ -371,7 +383,7 @@ fn run_one(
 /// excess over the solver's first row (the tank alone) in per cent.
 pub fn markdown(rows: &[ColliderRow]) -> String {
     let mut out = String::from(
-        "| solver | fluid meets | particles | samples | particles within h % | ns / particle-step | over the tank alone | neighbours | density | forces | pressure | integrate | iterations/step |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+        "| solver | fluid meets | particles | samples | particles within h % | ns / particle-step | over the tank alone | neighbours | density | forces | pressure | integrate | iterations/step | water's v rms mm/s |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
     );
     for r in rows {
         // Each solver's first row is its tank alone.
@@ -389,7 +401,7 @@ pub fn markdown(rows: &[ColliderRow]) -> String {
         };
         let _ = writeln!(
             out,
-            "| {} | {} | {} | {} | {:.0} | {:.0} | {} | {:.0} | {:.0} | {:.0} | {:.0} | {:.0} | {:.2} |",
+            "| {} | {} | {} | {} | {:.0} | {:.0} | {} | {:.0} | {:.0} | {:.0} | {:.0} | {:.0} | {:.2} | {:.0} |",
             r.solver,
             r.name,
             r.particles,
@@ -403,6 +415,7 @@ pub fn markdown(rows: &[ColliderRow]) -> String {
             per(t.pressure),
             per(t.integrate),
             r.iterations,
+            1000.0 * r.v_rms,
         );
     }
     out
