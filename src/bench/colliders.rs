@@ -108,38 +108,49 @@ impl Warmup {
     }
 }
 
-/// Runs every configuration (or those whose name contains `only`, and the tank alone) on
-/// about `n` particles: the `warmup`'s untimed steps, then `steps` timed ones, `rounds`
-/// times each, keeping the fastest.
-pub fn run(
-    n: usize,
-    warmup: Warmup,
-    steps: usize,
-    rounds: usize,
-    only: Option<&str>,
-) -> Result<Vec<ColliderRow>, BenchError> {
+/// What [`run`] measures: about `n` particles, the `warmup`'s untimed steps, then `steps`
+/// timed ones, `rounds` times each (the fastest kept), for every configuration or those
+/// whose name contains `only` (and the tank alone, their reference).
+#[derive(Clone, Copy, Debug)]
+pub struct Sweep<'a> {
+    /// Particles of the resting tank.
+    pub n: usize,
+    /// The untimed steps.
+    pub warmup: Warmup,
+    /// Timed steps.
+    pub steps: usize,
+    /// Runs of each row, the fastest kept.
+    pub rounds: usize,
+    /// Only the rows whose name contains this (and the tank alone).
+    pub only: Option<&'a str>,
+}
+
+/// Runs the configurations of `sweep` under Müller's method and the play scenes' DFSPH.
+pub fn run(sweep: &Sweep) -> Result<Vec<ColliderRow>, BenchError> {
     let dfsph = FluidParams::water().with_play_solver();
     let mut rows = Vec::new();
     for (solver, params) in [
         ("Muller2003 (dt 1 ms)", FluidParams::water()),
         ("Dfsph (0.3 %, cfl 0.6: the play scenes')", dfsph),
     ] {
-        rows.extend(run_solver(solver, &params, n, warmup, steps, rounds, only)?);
+        rows.extend(run_solver(solver, &params, sweep)?);
     }
     Ok(rows)
 }
 
 /// [`run`] for one solver's parameters.
-#[allow(clippy::too_many_arguments)]
 fn run_solver(
     solver: &'static str,
     params: &FluidParams,
-    n: usize,
-    warmup: Warmup,
-    steps: usize,
-    rounds: usize,
-    only: Option<&str>,
+    sweep: &Sweep,
 ) -> Result<Vec<ColliderRow>, BenchError> {
+    let &Sweep {
+        n,
+        warmup,
+        steps,
+        rounds,
+        only,
+    } = sweep;
     let tank = scenario::resting_tank(params.clone(), n, 1.0)?;
     let w = tank.container.max.x - tank.container.min.x;
     let r = 0.2 * w;
@@ -434,7 +445,13 @@ pub fn report(
         steps: 30,
         seconds: settle,
     };
-    let rows = run(n, warmup, steps.max(1), rounds.max(1), only)?;
+    let rows = run(&Sweep {
+        n,
+        warmup,
+        steps: steps.max(1),
+        rounds: rounds.max(1),
+        only,
+    })?;
     print!("{}", markdown(&rows));
     Ok(())
 }
