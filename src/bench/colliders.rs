@@ -2,8 +2,9 @@
 //! particles stepped alone, then with one body of each collider type floating at its surface
 //! (a primitive, or a box as a triangle mesh, as a convex hull becomes), and the same water
 //! held by a fixed triangle-mesh glass instead of the box's walls (the pour scene's case):
-//! ns per particle-step of each, its excess over the tank alone, and how many of the particles
-//! are within h of the collider (the ones that pay for it).
+//! ns per particle-step of each, its excess over the tank alone (a step, and a simulated
+//! second: an adaptive solver's calmer water takes longer steps of more iterations), and how
+//! many of the particles are within h of the collider (the ones that pay for it).
 
 use super::BenchError;
 use crate::sph::rigid::{BodyMotion, RigidBoundary, Shape};
@@ -26,7 +27,7 @@ pub struct ColliderRow {
     pub touching: usize,
     /// Timed steps.
     pub steps: usize,
-    /// Summed stage timings (the fastest of three runs).
+    /// Summed stage timings over the timed steps.
     pub timings: StageTimings,
     /// Pressure-solve iterations per timed step (both solves; 0 for explicit methods): a
     /// body can make the solve iterate more, which is the water's cost, not the collider's
@@ -36,12 +37,21 @@ pub struct ColliderRow {
     /// moving cannot reuse its neighbour lists, and its row measures that too; the Müller
     /// glass can keep boiling at ~0.19 m/s, docs/benchmarks.md).
     pub v_rms: f64,
+    /// The timed steps' mean time step, s: an adaptive solver's water that is calmer takes
+    /// longer steps, each of more iterations, so its cost a simulated second is the fairer
+    /// comparison.
+    pub dt_mean: f64,
 }
 
 impl ColliderRow {
     /// Nanoseconds per particle-step of the whole step.
     pub fn ns_per_particle_step(&self) -> f64 {
         self.timings.total().as_secs_f64() * 1e9 / (self.particles * self.steps).max(1) as f64
+    }
+
+    /// Nanoseconds per particle and simulated millisecond.
+    pub fn ns_per_particle_sim_ms(&self) -> f64 {
+        self.ns_per_particle_step() / (1e3 * self.dt_mean).max(1e-9)
     }
 }
 
@@ -108,18 +118,19 @@ impl Warmup {
     }
 }
 
-/// What [`run`] measures: about `n` particles, the `warmup`'s untimed steps, then `steps`
-/// timed ones, `rounds` times each (the fastest kept), for every configuration or those
-/// whose name contains `only` (and the tank alone, their reference).
+/// What [`run`] measures: about `n` particles, the `warmup`'s untimed steps, then `rounds`
+/// rounds of `steps` timed steps of each configuration in turn (their sums reported), for
+/// every configuration or those whose name contains `only` (and the tank alone, their
+/// reference).
 #[derive(Clone, Copy, Debug)]
 pub struct Sweep<'a> {
     /// Particles of the resting tank.
     pub n: usize,
     /// The untimed steps.
     pub warmup: Warmup,
-    /// Timed steps.
+    /// Timed steps of a round.
     pub steps: usize,
-    /// Runs of each row, the fastest kept.
+    /// Rounds over the configurations, each `steps` timed steps of every one in turn.
     pub rounds: usize,
     /// Only the rows whose name contains this (and the tank alone).
     pub only: Option<&'a str>,
@@ -191,7 +202,7 @@ fn run_solver(
             body(box_mesh(Vec3::splat(r))),
         ),
         (
-            "the water in a fixed mesh glass instead (its samples: the reference)",
+            "the water in a fixed mesh glass instead (its samples alone)",
             Meets::Glass { sampled: true },
         ),
         (
@@ -214,21 +225,19 @@ fn run_solver(
             names.join("; ")
         )));
     }
-    // Rounds over every configuration, the fastest run of each kept: a slow minute of the
-    // machine then costs each row one run instead of one row all of them.
-    let mut rows: Vec<Option<ColliderRow>> = vec![None; configs.len()];
+    // Every configuration warmed up, then stepped in turn, `steps` timed steps a round: a
+    // slow minute of the machine then falls on every row alike (rows run one after the
+    // other, each its fastest of several runs, had moved by ±25 % against one another).
+    let mut runs = configs
+        .iter()
+        .map(|(name, meets)| Run::warm(solver, name, meets, params, n, warmup))
+        .collect::<Result<Vec<_>, _>>()?;
     for _ in 0..rounds {
-        for ((name, meets), best) in configs.iter().zip(&mut rows) {
-            let row = run_one(solver, name, meets, params, n, warmup, steps)?;
-            if best
-                .as_ref()
-                .is_none_or(|b| row.ns_per_particle_step() < b.ns_per_particle_step())
-            {
-                *best = Some(row);
-            }
+        for run in &mut runs {
+            run.advance(steps)?;
         }
     }
-    Ok(rows.into_iter().flatten().collect())
+    Ok(runs.into_iter().map(Run::row).collect())
 }
 
 /// A floating body through its map.
@@ -239,162 +248,213 @@ fn body(shape: Shape) -> Meets {
     }
 }
 
-fn run_one(
+/// One configuration's water, warmed up, and what its timed steps measured so far.
+struct Run {
     solver_name: &'static str,
     name: &'static str,
-    meets: &Meets,
-    params: &FluidParams,
-    n: usize,
-    warmup: Warmup,
+    fluid: Fluid,
+    container: BoxContainer,
+    boundary: Option<RigidBoundary>,
+    motion: BodyMotion,
+    react: bool,
+    solver: Solver,
     steps: usize,
-) -> Result<ColliderRow, BenchError> {
-    let s = params.spacing;
-    let (mut fluid, container, boundary, motion, react) = match meets {
-        Meets::Glass { .. } => {
-            // A cylinder of water as high as wide, in a glass of walls a spacing thick.
-            let r_in = (n as f32 * s * s * s / (2.0 * std::f32::consts::PI)).cbrt();
-            let wall = s;
-            let (radius, height) = (r_in + wall, 2.0 * r_in * 1.5 + wall);
-            let glass = Shape::glass(radius, height, wall, 48)?;
-            let base = -0.5 * height + wall;
-            let lattice = crate::sph::fluid::lattice(
-                Vec3::new(-r_in, base, -r_in),
-                Vec3::new(r_in, base + 2.0 * r_in, r_in),
-                s,
-            )?;
-            let inside: Vec<Vec3> = lattice
-                .into_iter()
-                .filter(|p| Vec3::new(p.x, 0.0, p.z).length() < r_in - 0.5 * s)
-                .collect();
-            let fluid = Fluid::new(params.clone(), inside, Vec3::ZERO)?;
-            let pad = Vec3::splat(2.0 * s);
-            let container = BoxContainer::new(
-                Vec3::new(-radius, -0.5 * height, -radius) - pad,
-                Vec3::new(radius, 0.5 * height, radius) + pad,
-                0.0,
-            )
-            .map_err(|e| crate::sph::FluidError::Region(e.0))?;
-            let boundary = RigidBoundary::new(glass, params)?;
-            (
-                fluid,
-                container,
-                Some(boundary),
-                BodyMotion::at_rest(Vec3::ZERO, Quat::IDENTITY),
-                false,
-            )
+    iterations: u64,
+    timed_from: f64,
+}
+
+impl Run {
+    /// The configuration's water after the `warmup`'s untimed steps.
+    fn warm(
+        solver_name: &'static str,
+        name: &'static str,
+        meets: &Meets,
+        params: &FluidParams,
+        n: usize,
+        warmup: Warmup,
+    ) -> Result<Self, BenchError> {
+        let s = params.spacing;
+        let (fluid, container, boundary, motion, react) = match meets {
+            Meets::Glass { .. } => {
+                // A cylinder of water as high as wide, in a glass of walls a spacing thick.
+                let r_in = (n as f32 * s * s * s / (2.0 * std::f32::consts::PI)).cbrt();
+                let wall = s;
+                let (radius, height) = (r_in + wall, 2.0 * r_in * 1.5 + wall);
+                let glass = Shape::glass(radius, height, wall, 48)?;
+                let base = -0.5 * height + wall;
+                let lattice = crate::sph::fluid::lattice(
+                    Vec3::new(-r_in, base, -r_in),
+                    Vec3::new(r_in, base + 2.0 * r_in, r_in),
+                    s,
+                )?;
+                let inside: Vec<Vec3> = lattice
+                    .into_iter()
+                    .filter(|p| Vec3::new(p.x, 0.0, p.z).length() < r_in - 0.5 * s)
+                    .collect();
+                let fluid = Fluid::new(params.clone(), inside, Vec3::ZERO)?;
+                let pad = Vec3::splat(2.0 * s);
+                let container = BoxContainer::new(
+                    Vec3::new(-radius, -0.5 * height, -radius) - pad,
+                    Vec3::new(radius, 0.5 * height, radius) + pad,
+                    0.0,
+                )
+                .map_err(|e| crate::sph::FluidError::Region(e.0))?;
+                let boundary = RigidBoundary::new(glass, params)?;
+                (
+                    fluid,
+                    container,
+                    Some(boundary),
+                    BodyMotion::at_rest(Vec3::ZERO, Quat::IDENTITY),
+                    false,
+                )
+            }
+            Meets::Nothing | Meets::Body { .. } => {
+                let t = scenario::resting_tank(params.clone(), n, 1.0)?;
+                let top = t
+                    .fluid
+                    .particles
+                    .position
+                    .iter()
+                    .map(|p| p.y)
+                    .fold(0.0, f32::max);
+                let centre = 0.5 * (t.container.min + t.container.max);
+                let at = Vec3::new(centre.x, top, centre.z);
+                let (fluid, boundary) = match meets {
+                    Meets::Body { shape, .. } => {
+                        // The particles the body displaces make room for it.
+                        let kept: Vec<Vec3> = t
+                            .fluid
+                            .particles
+                            .position
+                            .iter()
+                            .copied()
+                            .filter(|p| !shape.contains(*p - at) && (*p - at).length() > 0.0)
+                            .collect();
+                        (
+                            Fluid::new(params.clone(), kept, Vec3::ZERO)?,
+                            Some(RigidBoundary::new(shape.clone(), params)?),
+                        )
+                    }
+                    _ => (t.fluid, None),
+                };
+                (
+                    fluid,
+                    t.container,
+                    boundary,
+                    BodyMotion::at_rest(at, Quat::IDENTITY),
+                    true,
+                )
+            }
+        };
+        let mut solver = Solver::new();
+        solver.bodies_mut().sampled_only = matches!(meets, Meets::Glass { sampled: true });
+        solver.bodies_mut().sampled_free_bodies =
+            matches!(meets, Meets::Body { sampled: true, .. });
+        let mut run = Run {
+            solver_name,
+            name,
+            fluid,
+            container,
+            boundary,
+            motion,
+            react,
+            solver,
+            steps: 0,
+            iterations: 0,
+            timed_from: 0.0,
+        };
+        let mut k = 0;
+        while !warmup.done(k, run.fluid.time()) {
+            run.step()?;
+            k += 1;
         }
-        Meets::Nothing | Meets::Body { .. } => {
-            let t = scenario::resting_tank(params.clone(), n, 1.0)?;
-            let top = t
-                .fluid
-                .particles
-                .position
-                .iter()
-                .map(|p| p.y)
-                .fold(0.0, f32::max);
-            let centre = 0.5 * (t.container.min + t.container.max);
-            let at = Vec3::new(centre.x, top, centre.z);
-            let (fluid, boundary) = match meets {
-                Meets::Body { shape, .. } => {
-                    // The particles the body displaces make room for it.
-                    let kept: Vec<Vec3> = t
-                        .fluid
-                        .particles
-                        .position
-                        .iter()
-                        .copied()
-                        .filter(|p| !shape.contains(*p - at) && (*p - at).length() > 0.0)
-                        .collect();
-                    (
-                        Fluid::new(params.clone(), kept, Vec3::ZERO)?,
-                        Some(RigidBoundary::new(shape.clone(), params)?),
-                    )
-                }
-                _ => (t.fluid, None),
-            };
-            (
-                fluid,
-                t.container,
-                boundary,
-                BodyMotion::at_rest(at, Quat::IDENTITY),
-                true,
-            )
-        }
-    };
-    let mut solver = Solver::new();
-    solver.bodies_mut().sampled_only = matches!(meets, Meets::Glass { sampled: true });
-    solver.bodies_mut().sampled_free_bodies = matches!(meets, Meets::Body { sampled: true, .. });
-    let mut iterations = 0_u64;
-    let (mut k, mut timed) = (0, None);
-    while timed.is_none_or(|start| k < start + steps) {
-        if timed.is_none() && warmup.done(k, fluid.time()) {
-            timed = Some(k);
-            solver.reset_timings();
-            iterations = 0;
-        }
-        k += 1;
-        if let Some(b) = &boundary {
-            let set = solver.bodies_mut();
+        run.solver.reset_timings();
+        run.timed_from = run.fluid.time();
+        Ok(run)
+    }
+
+    /// One step, the body posed anew.
+    fn step(&mut self) -> Result<(), BenchError> {
+        if let Some(b) = &self.boundary {
+            let set = self.solver.bodies_mut();
             set.clear();
-            if react {
-                set.add(b, motion);
+            if self.react {
+                set.add(b, self.motion);
             } else {
-                set.add_driven(b, motion);
+                set.add_driven(b, self.motion);
             }
         }
-        solver.step(&mut fluid, &container, &[])?;
-        let l = solver.last_solve;
-        iterations += (l.density_iterations + l.divergence_iterations) as u64;
+        self.solver.step(&mut self.fluid, &self.container, &[])?;
+        Ok(())
     }
-    let (samples, touching) = match &boundary {
-        Some(b) => {
-            let posed: Vec<Vec3> = b
-                .points()
-                .iter()
-                .map(|p| motion.translation + motion.rotation * *p)
-                .collect();
-            let mut grid = crate::sph::NeighbourGrid::new();
-            let h = params.smoothing_radius;
-            grid.build_cells(&posed, h, true);
-            let touching = fluid
-                .particles
-                .position
-                .iter()
-                .filter(|p| {
-                    let mut near = false;
-                    grid.for_each_within(**p, h, |_, _| near = true);
-                    near
-                })
-                .count();
-            (posed.len(), touching)
+
+    /// `steps` more timed steps.
+    fn advance(&mut self, steps: usize) -> Result<(), BenchError> {
+        for _ in 0..steps {
+            self.step()?;
+            let l = self.solver.last_solve;
+            self.iterations += (l.density_iterations + l.divergence_iterations) as u64;
+            self.steps += 1;
         }
-        None => (0, 0),
-    };
-    Ok(ColliderRow {
-        solver: solver_name,
-        name,
-        particles: fluid.len(),
-        samples,
-        touching,
-        steps,
-        timings: solver.total,
-        iterations: iterations as f64 / steps.max(1) as f64,
-        v_rms: (fluid
-            .particles
-            .velocity
-            .iter()
-            .map(|v| v.length_squared() as f64)
-            .sum::<f64>()
-            / fluid.len().max(1) as f64)
-            .sqrt(),
-    })
+        Ok(())
+    }
+
+    /// What the timed steps measured.
+    fn row(self) -> ColliderRow {
+        let fluid = &self.fluid;
+        let steps = self.steps;
+        let (samples, touching) = match &self.boundary {
+            Some(b) => {
+                let motion = self.motion;
+                let posed: Vec<Vec3> = b
+                    .points()
+                    .iter()
+                    .map(|p| motion.translation + motion.rotation * *p)
+                    .collect();
+                let mut grid = crate::sph::NeighbourGrid::new();
+                let h = fluid.params().smoothing_radius;
+                grid.build_cells(&posed, h, true);
+                let touching = fluid
+                    .particles
+                    .position
+                    .iter()
+                    .filter(|p| {
+                        let mut near = false;
+                        grid.for_each_within(**p, h, |_, _| near = true);
+                        near
+                    })
+                    .count();
+                (posed.len(), touching)
+            }
+            None => (0, 0),
+        };
+        ColliderRow {
+            solver: self.solver_name,
+            name: self.name,
+            particles: fluid.len(),
+            samples,
+            touching,
+            steps,
+            timings: self.solver.total,
+            iterations: self.iterations as f64 / steps.max(1) as f64,
+            dt_mean: (fluid.time() - self.timed_from) / steps.max(1) as f64,
+            v_rms: (fluid
+                .particles
+                .velocity
+                .iter()
+                .map(|v| v.length_squared() as f64)
+                .sum::<f64>()
+                / fluid.len().max(1) as f64)
+                .sqrt(),
+        }
+    }
 }
 
 /// The rows as a Markdown table: ns per particle-step of the step and of its stages, and the
 /// excess over the solver's first row (the tank alone) in per cent.
 pub fn markdown(rows: &[ColliderRow]) -> String {
     let mut out = String::from(
-        "| solver | fluid meets | particles | samples | particles within h % | ns / particle-step | over the tank alone | neighbours | density | forces | pressure | integrate | iterations/step | water's v rms mm/s |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+        "| solver | fluid meets | particles | samples | particles within h % | ns / particle-step | over the tank alone | neighbours | density | forces | pressure | integrate | iterations/step | water's v rms mm/s | dt mean ms | over the tank a simulated second |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
     );
     for r in rows {
         // Each solver's first row is its tank alone.
@@ -404,15 +464,20 @@ pub fn markdown(rows: &[ColliderRow]) -> String {
         let per =
             |d: std::time::Duration| d.as_secs_f64() * 1e9 / (r.particles * r.steps).max(1) as f64;
         let t = &r.timings;
+        let is_first = first.is_some_and(|f| std::ptr::eq(r, f));
         let over = match base {
-            Some(b) if b > 0.0 && !first.is_some_and(|f| std::ptr::eq(r, f)) => {
-                format!("{:+.0} %", (ns / b - 1.0) * 100.0)
+            Some(b) if b > 0.0 && !is_first => format!("{:+.0} %", (ns / b - 1.0) * 100.0),
+            _ => String::new(),
+        };
+        let over_sim = match first.map(ColliderRow::ns_per_particle_sim_ms) {
+            Some(b) if b > 0.0 && !is_first => {
+                format!("{:+.0} %", (r.ns_per_particle_sim_ms() / b - 1.0) * 100.0)
             }
             _ => String::new(),
         };
         let _ = writeln!(
             out,
-            "| {} | {} | {} | {} | {:.0} | {:.0} | {} | {:.0} | {:.0} | {:.0} | {:.0} | {:.0} | {:.2} | {:.0} |",
+            "| {} | {} | {} | {} | {:.0} | {:.0} | {} | {:.0} | {:.0} | {:.0} | {:.0} | {:.0} | {:.2} | {:.0} | {:.2} | {} |",
             r.solver,
             r.name,
             r.particles,
@@ -427,13 +492,15 @@ pub fn markdown(rows: &[ColliderRow]) -> String {
             per(t.integrate),
             r.iterations,
             1000.0 * r.v_rms,
+            1000.0 * r.dt_mean,
+            over_sim,
         );
     }
     out
 }
 
 /// `tidepool bench colliders`: [`run`] on `n` particles, 30 untimed steps or `settle`
-/// simulated seconds of them if more, then `steps`.
+/// simulated seconds of them if more, then `steps` timed ones in `rounds` turns.
 pub fn report(
     n: usize,
     steps: usize,
@@ -445,11 +512,13 @@ pub fn report(
         steps: 30,
         seconds: settle,
     };
+    // `steps` in all, in `rounds` turns of the rows.
+    let rounds = rounds.clamp(1, steps.max(1));
     let rows = run(&Sweep {
         n,
         warmup,
-        steps: steps.max(1),
-        rounds: rounds.max(1),
+        steps: steps.max(1).div_ceil(rounds),
+        rounds,
         only,
     })?;
     print!("{}", markdown(&rows));

@@ -153,14 +153,16 @@ pub struct CollidersArgs {
     /// Particles of the resting tank.
     #[arg(long, value_name = "N", default_value_t = 8000, value_parser = clap::value_parser!(u32).range(1..))]
     pub particles: u32,
-    /// Timed steps (after 30 untimed ones, or `--settle`'s).
+    /// Timed steps of each row (after 30 untimed ones, or `--settle`'s), taken in `--rounds`
+    /// turns.
     #[arg(long, value_name = "K", default_value_t = 60, value_parser = clap::value_parser!(u32).range(1..))]
     pub steps: u32,
     /// Simulated seconds of untimed steps before the timed ones (at least 30 steps): the
     /// water settled around each collider (the default window ends before it has).
     #[arg(long, value_name = "S", default_value_t = 0.0, value_parser = settle_seconds)]
     pub settle: f64,
-    /// Rounds over the rows, the fastest run of each row kept (more on a noisy machine).
+    /// Turns the rows take, each stepping its warmed-up water K/R timed steps in turn, so
+    /// that a slow minute of the machine falls on every row alike (more on a noisy one).
     #[arg(long, value_name = "R", default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=50))]
     pub rounds: u32,
     /// Only the rows whose name contains TEXT (and the tank alone, their reference), e.g.

@@ -408,25 +408,26 @@ fn water_stays_in_a_sealed_mesh_tank_with_walls_half_a_spacing_thick() {
     }
 }
 
-/// A fixed glass through its density map gives the water what its samples give it: the first
-/// step's densities particle by particle within 0.05 % of ρ0, and over the settling that
-/// follows (0.2-1 s, four poses) the mean density within 1 % and the centre of mass within
-/// 3 mm.
+/// A fixed glass's walls give the water resting on them the box walls' continuum (its map
+/// corrected at the nearest face, `RigidBoundary::wall_map`): after a second of settling
+/// under Müller's method the layer of water along the side wall is as dense as the water
+/// away from it at the same depth (within 1 % of ρ0; measured 0.3-0.4 %), and the safety
+/// net puts back few particles (under 10 % a step; measured 5.2 %). Through the samples
+/// alone, whose `D` falls to about half the continuum's on their layer and whose push
+/// vanishes there, the water rests on the net: 41 % of the particles put back every step.
 #[test]
-fn a_still_glass_gives_the_water_the_same_densities_through_its_map_as_through_its_samples() {
-    // Steps (of 1 ms) the later means are taken over: 0.2-1 s, the settling's sloshing
-    // averaged out.
-    const WINDOW: usize = 800;
+fn a_still_glass_gives_the_water_on_its_walls_the_continuum() {
     let params = FluidParams::water();
     let s = params.spacing;
-    let (r_in, wall) = (0.07, s);
-    let glass = Shape::glass(r_in + wall, 0.24, wall, 48).unwrap();
+    let (r_in, wall) = (0.1, s);
+    let glass = Shape::glass(r_in + wall, 0.32, wall, 48).unwrap();
     let boundary = RigidBoundary::new(glass, &params).unwrap();
-    let base = -0.12 + wall;
+    let floor = -0.16 + wall;
+    let depth = 0.24;
     let lattice: Vec<Vec3> = Fluid::block(
         params.clone(),
-        Vec3::new(-r_in, base, -r_in),
-        Vec3::new(r_in, base + 0.12, r_in),
+        Vec3::new(-r_in, floor, -r_in),
+        Vec3::new(r_in, floor + depth, r_in),
         Vec3::ZERO,
     )
     .unwrap()
@@ -435,16 +436,21 @@ fn a_still_glass_gives_the_water_the_same_densities_through_its_map_as_through_i
     .into_iter()
     .filter(|p| Vec3::new(p.x, 0.0, p.z).length() < r_in - 0.5 * s)
     .collect();
-    let container = BoxContainer::new(Vec3::splat(-0.15), Vec3::splat(0.15), 0.0).unwrap();
-    let run = |sampled: bool, steps: usize, off: f32| {
+    let container = BoxContainer::new(Vec3::splat(-0.2), Vec3::splat(0.2), 0.0).unwrap();
+    let run = |sampled: bool| {
         // Off the map's nodes (the lattice would sit on them).
-        let pose = BodyMotion::at_rest(Vec3::new(1.3e-3, 2.1e-3, 0.7e-3) + off, Quat::IDENTITY);
+        let pose = BodyMotion::at_rest(Vec3::new(1.3e-3, 2.1e-3, 0.7e-3), Quat::IDENTITY);
         let mut fluid = Fluid::new(params.clone(), lattice.clone(), Vec3::ZERO).unwrap();
         let mut solver = Solver::new();
         solver.bodies_mut().sampled_only = sampled;
-        let mut first = Vec::new();
-        let (mut mean, mut com) = (0.0, Vec3::ZERO);
-        for k in 0..steps {
+        // Over the last 200 steps: the side layer's and the inner water's (farther than h
+        // from the wall) densities in slabs of 2 spacings from 3 spacings above the floor to
+        // 5 below the lattice's top (the surface's deficit and meniscus above), and the
+        // particles put back.
+        let slabs = ((depth - 8.0 * s) / (2.0 * s)) as usize;
+        let (mut side, mut inner) = (vec![(0.0f64, 0usize); slabs], vec![(0.0f64, 0usize); slabs]);
+        let mut put_back = 0;
+        for k in 0..1000 {
             let bodies = solver.bodies_mut();
             bodies.clear();
             bodies.add_driven(&boundary, pose);
@@ -453,68 +459,62 @@ fn a_still_glass_gives_the_water_the_same_densities_through_its_map_as_through_i
                 usize::from(!sampled),
                 "mapped bodies"
             );
+            let before = solver.bodies().resolved;
             solver.step(&mut fluid, &container, &[]).unwrap();
-            if k == 0 {
-                // Densities by particle id (the cell sort reorders them).
-                first = fluid.particles.in_id_order(&fluid.particles.density);
+            if k < 800 {
+                continue;
             }
-            // The means over the run's last `window` steps.
-            let window = steps.min(WINDOW) as f32;
-            if k + WINDOW >= steps {
-                let n = fluid.len() as f32;
-                mean += fluid.particles.density.iter().sum::<f32>() / n / window;
-                com += fluid.particles.position.iter().copied().sum::<Vec3>() / n / window;
+            put_back += solver.bodies().resolved - before;
+            for (p, rho) in fluid
+                .particles
+                .position
+                .iter()
+                .zip(&fluid.particles.density)
+            {
+                let l = *p - pose.translation;
+                let slab = (l.y - floor - 3.0 * s) / (2.0 * s);
+                if slab < 0.0 || slab as usize >= slabs {
+                    continue;
+                }
+                let r = Vec3::new(l.x, 0.0, l.z).length();
+                let bin = if r > r_in - s {
+                    &mut side[slab as usize]
+                } else if r < r_in - params.smoothing_radius {
+                    &mut inner[slab as usize]
+                } else {
+                    continue;
+                };
+                bin.0 += *rho as f64;
+                bin.1 += 1;
             }
         }
-        (first, mean, com)
+        let worst = side
+            .iter()
+            .zip(&inner)
+            .filter(|(a, b)| a.1 > 0 && b.1 > 0)
+            .map(|(a, b)| (a.0 / a.1 as f64 - b.0 / b.1 as f64) as f32 / params.rest_density)
+            .fold(0.0f32, |w, d| if d.abs() > w.abs() { d } else { w });
+        (worst, put_back as f32 / (200.0 * fluid.len() as f32))
     };
-    let rho0 = params.rest_density;
-    let (first_map, _, _) = run(false, 1, 0.0);
-    let (first_samples, _, _) = run(true, 1, 0.0);
-    let worst = first_map
-        .iter()
-        .zip(&first_samples)
-        .map(|(a, b)| (a - b).abs() / rho0)
-        .fold(0.0, f32::max);
-    assert!(
-        worst < 5e-4,
-        "first step: a particle's density differs by {:.3} % of ρ0 between map and samples",
-        100.0 * worst
-    );
-    // After the first step the two paths part like any two runs of a settling flow: a pose
-    // 1 µm off moved one run's mean density over 0.3-0.4 s by up to 2 % of ρ0 (measured:
-    // 900-921 kg/m³ for either path; over 0.9-1 s, 883-915). So the later comparison is of
-    // means over 0.2-1 s (the sloshing averaged out: single runs 897-908) and over four poses
-    // a few µm apart, each path's own ensemble (measured: 903.0 and 905.0, 0.7 mm apart).
-    let offsets = [0.0, 1e-6, 2e-6, 1e-5];
-    let ensemble = |sampled: bool| {
-        let (mut mean, mut com, mut lo, mut hi) = (0.0, Vec3::ZERO, f32::MAX, f32::MIN);
-        for off in offsets {
-            let (_, m, c) = run(sampled, 1000, off);
-            (lo, hi) = (lo.min(m), hi.max(m));
-            mean += m / offsets.len() as f32;
-            com += c / offsets.len() as f32;
-        }
-        (mean, com, lo, hi)
-    };
-    let (mean_map, com_map, lo_map, hi_map) = ensemble(false);
-    let (mean_samples, com_samples, lo_samples, hi_samples) = ensemble(true);
+    let (map_gap, map_net) = run(false);
+    let (samples_gap, samples_net) = run(true);
     eprintln!(
-        "glass: first-step density ≤ {:.3} % apart; mean ρ over 0.2-1 s {mean_map:.2} (map, \
-         single runs {lo_map:.1}-{hi_map:.1}) vs {mean_samples:.2} (samples, \
-         {lo_samples:.1}-{hi_samples:.1}), centre of mass {:.2} mm apart",
-        100.0 * worst,
-        1e3 * (com_map - com_samples).length()
+        "glass: side layer's density off the inner water's by {:+.2} % of ρ0 at worst, {:.2} % \
+         of the particles put back a step (the samples alone: {:+.2} %, {:.2} %)",
+        100.0 * map_gap,
+        100.0 * map_net,
+        100.0 * samples_gap,
+        100.0 * samples_net
     );
     assert!(
-        (mean_map - mean_samples).abs() / rho0 < 1e-2,
-        "over 0.2-1 s, four poses: mean density {mean_map:.2} through the map, \
-         {mean_samples:.2} through the samples"
+        map_gap.abs() < 0.01,
+        "the layer along the side wall is {:+.2} % of ρ0 off the water beside it",
+        100.0 * map_gap
     );
     assert!(
-        (com_map - com_samples).length() < 3e-3,
-        "over 0.2-1 s, four poses: the water's centre of mass is {:.2} mm off between map and samples",
-        1e3 * (com_map - com_samples).length()
+        map_net < 0.1,
+        "{:.2} % of the particles put back a step",
+        100.0 * map_net
     );
 }
 

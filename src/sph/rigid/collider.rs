@@ -34,6 +34,8 @@ pub struct RigidBoundary {
     map: OnceLock<Option<Arc<BoundaryMap>>>,
     /// The body's solid terms tabulated, made on first use ([`Self::solid_map`]).
     solid_map: OnceLock<Option<Arc<BoundaryMap>>>,
+    /// A mesh's samples' terms corrected to the continuum, tabulated, made on first use ([`Self::wall_map`]).
+    wall_map: OnceLock<Option<Arc<BoundaryMap>>>,
     /// Whether a free body gives the fluid its solid ([`Self::solid_map`]): a curved
     /// primitive, for a fluid not solved by DFSPH with its default poly6 pair gradient.
     solid: bool,
@@ -84,6 +86,7 @@ impl RigidBoundary {
             local_bounds,
             map: OnceLock::new(),
             solid_map: OnceLock::new(),
+            wall_map: OnceLock::new(),
             solid,
         })
     }
@@ -107,7 +110,7 @@ impl RigidBoundary {
     pub fn map(&self) -> Option<&Arc<BoundaryMap>> {
         self.map
             .get_or_init(|| {
-                self.shared(false, || {
+                self.shared(MapKind::Samples, || {
                     let kernels = Kernels::new(self.smoothing_radius);
                     let (points, volumes) = (&self.points, &self.volumes);
                     // A mesh's own distance bounds the safety net's work more tightly.
@@ -138,7 +141,7 @@ impl RigidBoundary {
         }
         self.solid_map
             .get_or_init(|| {
-                self.shared(true, || {
+                self.shared(MapKind::Solid, || {
                     let kernels = Kernels::new(self.smoothing_radius);
                     let map =
                         BoundaryMap::solid(&self.points, &self.volumes, &kernels, &self.shape)?;
@@ -148,17 +151,42 @@ impl RigidBoundary {
             .as_ref()
     }
 
-    /// The map of this shape and fluid (`solid` or of the samples) from [`MAPS`] if one is in
+    /// What a still driven collider (a glass, a tank, a fixed obstacle) gives the fluid: for
+    /// a triangle mesh its samples' map corrected to the walls' continuum at the nearest
+    /// face ([`BoundaryMap::continuum`]), for a primitive its [`Self::map`]. The samples sit
+    /// on the surface, so their sums' `∇D` has no normal part there: the water resting on a
+    /// glass's wall was held by the safety net alone (1530 of `bench colliders`' 6972
+    /// particles in the glass put back every step, against 560 of the tank's 8000 on its
+    /// box walls). Built on the first call and shared as [`Self::map`] is.
+    pub fn wall_map(&self) -> Option<&Arc<BoundaryMap>> {
+        let Some(mesh) = &self.mesh else {
+            return self.map();
+        };
+        self.wall_map
+            .get_or_init(|| {
+                self.shared(MapKind::Continuum, || {
+                    let kernels = Kernels::new(self.smoothing_radius);
+                    // The first fluid layer: half a fluid spacing out (γ's, above).
+                    let first = 0.5 * self.spacing * SAMPLES_PER_SPACING;
+                    BoundaryMap::continuum(&self.points, &self.volumes, &kernels, first, |p| {
+                        mesh.signed_distance(p)
+                    })
+                })
+            })
+            .as_ref()
+    }
+
+    /// The map of this shape and fluid of `kind` from [`MAPS`] if one is in
     /// use, else `build`'s, entered there: the bodies of one shape for one fluid (every ball
     /// a player throws) share one. The build runs without the lock (a glass's takes seconds,
     /// and its parallel passes must not wait on threads that wait on the lock); two threads
     /// that build the same map at once each use their own.
     fn shared(
         &self,
-        solid: bool,
+        kind: MapKind,
         build: impl FnOnce() -> Option<BoundaryMap>,
     ) -> Option<Arc<BoundaryMap>> {
-        let key = (self.spacing, self.smoothing_radius, solid);
+        let key = (self.spacing, self.smoothing_radius, kind);
         let find = |cache: &Maps| {
             cache
                 .iter()
@@ -263,7 +291,20 @@ pub(super) fn penetration(
 
 /// The maps in use, by shape and (sample spacing, h, solid): a map lives as long as a
 /// collider holds it.
-type Maps = Vec<(Arc<Shape>, (f32, f32, bool), std::sync::Weak<BoundaryMap>)>;
+type Maps = Vec<(
+    Arc<Shape>,
+    (f32, f32, MapKind),
+    std::sync::Weak<BoundaryMap>,
+)>;
+
+/// Which of a collider's maps: its samples' sums ([`RigidBoundary::map`]), its solid
+/// ([`RigidBoundary::solid_map`]) or a mesh's corrected to the continuum ([`RigidBoundary::wall_map`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum MapKind {
+    Samples,
+    Solid,
+    Continuum,
+}
 static MAPS: std::sync::Mutex<Maps> = std::sync::Mutex::new(Vec::new());
 
 /// Whether a free body of `shape` gives a fluid with `params` its solid (see [`super`]): a

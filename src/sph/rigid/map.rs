@@ -401,6 +401,43 @@ impl BoundaryMap {
         Some(dense.pack(0.0))
     }
 
+    /// The samples' map corrected to the walls' continuum at the nearest face: a node at
+    /// signed distance `s` from the surface (`signed(p)`: the distance, positive outside, and
+    /// the unit direction `n` it grows in; `None` farther than h) adds the difference between
+    /// the half-space behind a plane ([`half_space_terms`]: the box walls' `Φ(s)`) and a flat
+    /// sampled sheet at the plane (`γ Ψ(|s|)/Ψ(0)`, the samples' model in [`super`], with
+    /// the γ that makes the two agree at `first`, the first fluid layer's distance), and the
+    /// difference's gradient along `n` and its Laplacian. On a flat face that is the box
+    /// walls' `Φ(s)` within the samples' discreteness, in front of the face and behind it;
+    /// where two walls meet, the samples still count the other. Without it the samples' `D`
+    /// falls to about half the continuum's on their layer and their push to nothing (the
+    /// water resting on a glass was held by the safety net alone), and the second fluid
+    /// layer gets 80 % more of the wall than the continuum gives. The distance bytes are the
+    /// surface's, as in [`BoundaryMap::with_surface`].
+    pub fn continuum(
+        points: &[Vec3],
+        volumes: &[f32],
+        kernels: &Kernels,
+        first: f32,
+        signed: impl Fn(Vec3) -> Option<(f32, Vec3)> + Sync,
+    ) -> Option<Self> {
+        let h = kernels.h;
+        let mut dense = Self::dense(points, volumes, kernels)?;
+        let step = dense.distance_step;
+        dense.for_each_node(|p, node, d| {
+            let found = signed(p);
+            let q = quantise(found.map_or(h, |(s, _)| s.abs()), h, step);
+            *d = if *d == FAR { q } else { q.min(FAR - 1) };
+            if let Some((s, n)) = found {
+                let add = continuum_correction(kernels, first, s, n);
+                for (v, a) in node.iter_mut().zip(add) {
+                    *v += a;
+                }
+            }
+        });
+        Some(dense.pack(0.0))
+    }
+
     /// The grid of [`BoundaryMap::new`] before it is packed.
     fn dense(points: &[Vec3], volumes: &[f32], kernels: &Kernels) -> Option<Dense> {
         Dense::within(
@@ -766,6 +803,84 @@ fn corner_weight(c: usize, t: Vec3) -> f32 {
         * (if c & 4 == 4 { t.z } else { 1.0 - t.z })
 }
 
+/// `[D, dD/ds, d²D/ds²]` of the half-space behind a plane at signed distance `s` (positive
+/// on the fluid's side): the box walls' continuum `Φ(s)`, `−Ψ(s)` and `Φ''(s)` in closed
+/// form ([`Kernels::poly6_half_space`] and its kin), continued inside the wall (`s < 0`) by
+/// `Φ(−s) = 1 − Φ(s)`. Along the direction `s` grows in, `dD/ds` is `∇D` (it points into
+/// the wall); `Φ''` is `∇²D` of a flat wall.
+pub fn half_space_terms(kernels: &Kernels, s: f32) -> [f32; 3] {
+    let d = s.abs();
+    let (phi, psi, lap) = (
+        kernels.poly6_half_space(d),
+        kernels.poly6_plane(d),
+        kernels.poly6_half_space_laplacian(d),
+    );
+    if s >= 0.0 {
+        [phi, -psi, lap]
+    } else {
+        [1.0 - phi, -psi, -lap]
+    }
+}
+
+/// What [`BoundaryMap::continuum`] adds to the samples' `[D, ∇D, ∇²D]` at signed distance
+/// `s` from the surface, `n` the direction `s` grows in: the half-space's terms less a flat
+/// sampled sheet's, scaled by the γ that makes the two agree at `first`.
+fn continuum_correction(kernels: &Kernels, first: f32, s: f32, n: Vec3) -> [f32; 5] {
+    let plane0 = kernels.poly6_plane(0.0);
+    let gamma = kernels.poly6_half_space(first) / (kernels.poly6_plane(first) / plane0);
+    let scale = gamma / plane0;
+    let [density, slope, curvature] = half_space_terms(kernels, s);
+    let [sheet, sheet_slope, sheet_curvature] = sheet_terms(kernels, s);
+    let g = n * (slope - scale * sheet_slope);
+    [
+        density - scale * sheet,
+        g.x,
+        g.y,
+        g.z,
+        curvature - scale * sheet_curvature,
+    ]
+}
+
+/// [`BoundaryMap::continuum`]'s terms at `p` without the grid: the samples' sums there and
+/// the correction for `signed` (`p`'s signed distance and its direction; `None`: farther
+/// than h). The reference the map is tested against.
+pub fn continuum_terms(
+    grid: &NeighbourGrid,
+    points: &[Vec3],
+    volumes: &[f32],
+    kernels: &Kernels,
+    first: f32,
+    signed: Option<(f32, Vec3)>,
+    p: Vec3,
+) -> MapTerms {
+    let mut t = sampled_terms(grid, points, volumes, kernels, p);
+    if let Some((s, n)) = signed {
+        let [d, gx, gy, gz, lap] = continuum_correction(kernels, first, s, n);
+        t.density_fraction += d;
+        t.density_gradient += Vec3::new(gx, gy, gz);
+        t.density_laplacian += lap;
+    }
+    t
+}
+
+/// `[Ψ(|s|), d/ds, d²/ds²]` of poly6's plane integral ([`Kernels::poly6_plane`]) at signed
+/// distance `s`: a flat sheet of samples' `D` up to its scale (even in `s`, smooth at 0).
+/// `Ψ' = −Φ''`, `Ψ'' = −Φ''' = −315/(32 h³) (1 − q²)² (1 − 7q²)`.
+fn sheet_terms(kernels: &Kernels, s: f32) -> [f32; 3] {
+    let h = kernels.h;
+    let d = s.abs();
+    if d >= h {
+        return [0.0; 3];
+    }
+    let q = d / h;
+    let a = 1.0 - q * q;
+    [
+        kernels.poly6_plane(d),
+        -kernels.poly6_half_space_laplacian(d) * s.signum(),
+        -315.0 / (32.0 * h * h * h) * a * a * (1.0 - 7.0 * q * q),
+    ]
+}
+
 /// A distance `d` as a byte: [`FAR`] from h on, else `d` rounded down to a step (at most
 /// 254 steps = h, so the byte decodes to a lower bound of `d`).
 fn quantise(d: f32, h: f32, step: f32) -> u8 {
@@ -1071,6 +1186,189 @@ mod tests {
             slack < 2.0 * map.cell() * 3f32.sqrt(),
             "the bound is up to {slack} under the distance (node spacing {})",
             map.cell()
+        );
+    }
+
+    /// The half-space terms are the box walls' continuum: the closed forms against the box
+    /// container's own table (a quadrature of h/32 cells, interpolated) within h of a wall,
+    /// and inside the wall `D` rises to 1 with `∇D` still pointing into it.
+    #[test]
+    fn the_half_space_terms_are_the_box_walls() {
+        let kernels = Kernels::new(0.04);
+        let h = kernels.h;
+        let walls = crate::sph::BoxContainer::new(Vec3::ZERO, Vec3::ONE, 0.0).unwrap();
+        let (slope_max, lap_max) = (kernels.poly6_plane(0.0), 315.0 / (32.0 * h * h) * 0.33);
+        let mut worst = [0.0f32; 3];
+        for k in 0..40 {
+            let d = h * k as f32 / 40.0;
+            // Above the floor (s grows along +y), far from the other walls.
+            let t = walls.wall_terms(Vec3::new(0.5, d, 0.5), &kernels).unwrap();
+            let [density, slope, curvature] = half_space_terms(&kernels, d);
+            let g = t.density_gradient;
+            assert!(
+                g.x.abs() + g.z.abs() < 1e-3 * slope_max,
+                "{d} m above the floor: the walls' ∇D {g} has a tangential part"
+            );
+            worst[0] = worst[0].max((t.density_fraction - density).abs());
+            worst[1] = worst[1].max((g.y - slope).abs() / slope_max);
+            worst[2] = worst[2].max((t.density_laplacian - curvature).abs() / lap_max);
+        }
+        eprintln!("half-space terms against the box walls' table: {worst:?}");
+        assert!(worst[0] < 5e-4, "D differs by up to {}", worst[0]);
+        assert!(
+            worst[1] < 3e-3,
+            "∇D differs by up to {} of its largest",
+            worst[1]
+        );
+        assert!(
+            worst[2] < 5e-3,
+            "∇²D differs by up to {} of its largest",
+            worst[2]
+        );
+        let mut last = half_space_terms(&kernels, 0.0)[0];
+        assert!((last - 0.5).abs() < 1e-6, "D at the face: {last}");
+        for k in 1..=20 {
+            let s = -h * k as f32 / 20.0;
+            let [density, slope, _] = half_space_terms(&kernels, s);
+            assert!(
+                density > last && density <= 1.0,
+                "D {density} at {s} m inside"
+            );
+            assert!(
+                slope <= 0.0,
+                "∇D turns out of the wall at {s} m inside: {slope}"
+            );
+            last = density;
+        }
+        assert!((last - 1.0).abs() < 1e-6, "D a support deep: {last}");
+    }
+
+    /// A triangle mesh's wall map gives the walls' continuum `Φ(s)` and its push near a face,
+    /// in front of it and behind it (within the samples' discreteness), where the samples'
+    /// own `D` falls to about half of it on their layer and their push to nothing.
+    #[test]
+    fn a_mesh_wall_map_gives_the_continuum_at_a_face() {
+        let params = FluidParams::water();
+        let kernels = Kernels::new(params.smoothing_radius);
+        let h = kernels.h;
+        let half = Vec3::new(0.08, 0.05, 0.06);
+        let shape = crate::bench::colliders::box_mesh(half);
+        let rb = RigidBoundary::new(shape, &params).unwrap();
+        let (wall, samples) = (rb.wall_map().expect("a small map"), rb.map().unwrap());
+        let slope_max = kernels.poly6_plane(0.0);
+        let at = |s: f32| Vec3::new(0.013, half.y + s, -0.021);
+        let on_layer = samples.terms(at(0.0));
+        assert!(
+            on_layer.density_fraction < 0.6 * 0.5
+                && on_layer.density_gradient.y.abs() < 0.05 * slope_max,
+            "the samples on their layer: D {}, ∇D·n {}",
+            on_layer.density_fraction,
+            on_layer.density_gradient.y
+        );
+        let mut worst = [0.0f32; 3];
+        for k in 0..60 {
+            // From a quarter of h inside the top face to 0.95 h above it, off its centre.
+            let s = -0.25 * h + 1.2 * h * k as f32 / 59.0;
+            let t = wall.terms(at(s));
+            let [density, slope, _] = half_space_terms(&kernels, s);
+            let g = t.density_gradient;
+            worst[0] = worst[0].max((t.density_fraction - density).abs());
+            worst[1] = worst[1].max((g.y - slope).abs() / slope_max);
+            worst[2] = worst[2].max((g.x.abs() + g.z.abs()) / slope_max);
+        }
+        eprintln!(
+            "wall map against the continuum at a face: |ΔD|, |Δ∇D·n|, tangential ≤ {worst:?}"
+        );
+        // The samples' discreteness: their D at the first layer is 0.011 below Φ there.
+        assert!(worst[0] < 0.02, "D up to {} off Φ", worst[0]);
+        assert!(
+            worst[1] < 0.05,
+            "∇D·n up to {} of its largest off the continuum's",
+            worst[1]
+        );
+        // The samples' ripple along the face (their spacing is a third of the fluid's).
+        assert!(
+            worst[2] < 0.05,
+            "∇D's tangential part up to {} of the largest",
+            worst[2]
+        );
+    }
+
+    /// A glass's wall map against its reference (the samples' sums and the correction at
+    /// the point, [`continuum_terms`]) within h of its surface, its wall's inner half left
+    /// out (where the nearest face flips from one side of the wall to the other): the nodes'
+    /// interpolation error. Where the floor meets the side wall, and inside the rim's
+    /// corners, the nearest face flips too and the reference's `∇D` jumps, which the nodes
+    /// smooth over: the largest errors are there (measured: a thousandth of the points 0.01
+    /// off in `D`, 0.7 of the largest `∇D` in its gradient), so quantiles are held.
+    #[test]
+    fn a_glass_wall_map_matches_its_reference() {
+        let params = FluidParams::water();
+        let kernels = Kernels::new(params.smoothing_radius);
+        let (h, s) = (kernels.h, params.spacing);
+        let first = 0.5 * s;
+        let shape = Shape::glass(0.08, 0.12, s, 48).unwrap();
+        let rb = RigidBoundary::new(shape.clone(), &params).unwrap();
+        let Shape::TriMesh {
+            vertices,
+            triangles,
+        } = &shape
+        else {
+            panic!("a glass is a mesh");
+        };
+        let mesh = crate::sph::rigid::mesh::MeshQuery::new(vertices, triangles, h);
+        let map = rb.wall_map().expect("a map");
+        let mut grid = NeighbourGrid::new();
+        grid.build_cells(rb.points(), h, true);
+        let slope_max = kernels.poly6_plane(0.0);
+        let (lo, hi) = rb.local_bounds;
+        let (mut density, mut gradient) = (Vec::new(), Vec::new());
+        for k in 0..20000 {
+            let p = lo - Vec3::splat(h) + spread(k) * (hi - lo + Vec3::splat(2.0 * h));
+            let Some((d, n)) = mesh.signed_distance(p) else {
+                continue;
+            };
+            if d < -0.25 * s || d > 0.95 * h {
+                continue;
+            }
+            let want = continuum_terms(
+                &grid,
+                rb.points(),
+                rb.volumes(),
+                &kernels,
+                first,
+                Some((d, n)),
+                p,
+            );
+            let got = map.terms(p);
+            density.push((got.density_fraction - want.density_fraction).abs());
+            gradient.push((got.density_gradient - want.density_gradient).length() / slope_max);
+        }
+        let quantile = |v: &mut Vec<f32>, q: f32| {
+            v.sort_by(f32::total_cmp);
+            v[((v.len() - 1) as f32 * q) as usize]
+        };
+        let n = density.len();
+        let (d_99, d_max) = (quantile(&mut density, 0.99), quantile(&mut density, 1.0));
+        let (g_50, g_95) = (quantile(&mut gradient, 0.5), quantile(&mut gradient, 0.95));
+        let g_max = quantile(&mut gradient, 1.0);
+        eprintln!(
+            "glass wall map, {n} points (nodes {} m apart): |ΔD| ≤ {d_99} at 99 %, {d_max} at \
+             all; |Δ∇D| ≤ {g_50} at half, {g_95} at 95 %, {g_max} at all",
+            map.cell()
+        );
+        assert!(n > 2000, "only {n} points near the glass");
+        assert!(
+            d_99 < 5e-3,
+            "D off its reference by more than {d_99} at 1 % of the points"
+        );
+        assert!(
+            g_50 < 0.01,
+            "∇D off its reference by more than {g_50} of its largest at half the points"
+        );
+        assert!(
+            g_95 < 0.07,
+            "∇D off its reference by more than {g_95} of its largest at 5 % of the points"
         );
     }
 

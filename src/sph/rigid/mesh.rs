@@ -1,6 +1,7 @@
 //! The signed closest-point query of closed triangle meshes (the safety net's inside test).
 
 use glam::Vec3;
+use rustc_hash::FxHashMap;
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -16,7 +17,10 @@ pub struct MeshQuery {
     vertices: Vec<Vec3>,
     triangles: Vec<[u32; 3]>,
     face_normal: Vec<Vec3>,
-    edge_normal: HashMap<(u32, u32), Vec3>,
+    /// Per triangle, the pseudo-normal of its edge k (from vertex k to k + 1), unit length:
+    /// read by index, where a table keyed by the edge's vertices cost the safety net a hash
+    /// a query at an edge (a glass's wall is all long thin facets).
+    edge_normal: Vec<[Vec3; 3]>,
     vertex_normal: Vec<Vec3>,
     /// Each triangle's bounding sphere (centroid, radius): with its plane, a lower bound of
     /// its distance that lets a query skip the exact test.
@@ -78,8 +82,9 @@ pub const FINE_CELLS_MAX: usize = 1 << 20;
 #[derive(Clone, Debug, PartialEq)]
 struct Buckets {
     cell: f32,
-    /// Per cell, its range in `items`.
-    ranges: HashMap<[i32; 3], (u32, u32)>,
+    /// Per cell, its range in `items` (FxHash: a safety-net query looks up one or two
+    /// cells, and SipHash's cost was as large as the lookup's).
+    ranges: FxHashMap<[i32; 3], (u32, u32)>,
     items: Vec<u32>,
 }
 
@@ -109,7 +114,7 @@ impl Buckets {
         }
         let mut keys: Vec<[i32; 3]> = reached.keys().copied().collect();
         keys.sort_unstable();
-        let mut ranges = HashMap::with_capacity(keys.len());
+        let mut ranges = FxHashMap::with_capacity_and_hasher(keys.len(), Default::default());
         let mut items = Vec::new();
         for k in keys {
             let mut list = reached.remove(&k).unwrap_or_default();
@@ -142,7 +147,7 @@ impl MeshQuery {
     /// lookup.
     pub fn new(vertices: &[Vec3], triangles: &[[u32; 3]], cell: f32) -> Self {
         let mut face_normal = Vec::with_capacity(triangles.len());
-        let mut edge_normal: HashMap<(u32, u32), Vec3> = HashMap::new();
+        let mut edge_sum: HashMap<(u32, u32), Vec3> = HashMap::new();
         let mut vertex_normal = vec![Vec3::ZERO; vertices.len()];
         let mut bound = Vec::with_capacity(triangles.len());
         let cells = Buckets::new(vertices, triangles, cell);
@@ -161,7 +166,7 @@ impl MeshQuery {
             bound.push((centroid, radius));
             for k in 0..3 {
                 let (i, j, l) = (tri[k], tri[(k + 1) % 3], tri[(k + 2) % 3]);
-                *edge_normal.entry((i.min(j), i.max(j))).or_default() += n;
+                *edge_sum.entry((i.min(j), i.max(j))).or_default() += n;
                 let (p, q, r) = (
                     vertices[i as usize],
                     vertices[j as usize],
@@ -175,6 +180,16 @@ impl MeshQuery {
                 vertex_normal[i as usize] += n * angle;
             }
         }
+        let edge_normal = triangles
+            .iter()
+            .zip(&face_normal)
+            .map(|(tri, n)| {
+                std::array::from_fn(|k| {
+                    let (i, j) = (tri[k], tri[(k + 1) % 3]);
+                    edge_sum[&(i.min(j), i.max(j))].normalize_or(*n)
+                })
+            })
+            .collect();
         Self {
             id: NEXT_MESH_ID.fetch_add(1, Ordering::Relaxed),
             vertices: vertices.to_vec(),
@@ -325,15 +340,11 @@ impl MeshQuery {
     fn pseudo_normal(&self, t: u32, feature: Feature) -> Vec3 {
         let tri = self.triangles[t as usize];
         let n = self.face_normal[t as usize];
-        let pseudo = match feature {
-            Feature::Face => n,
-            Feature::Edge(k) => {
-                let (i, j) = (tri[k], tri[(k + 1) % 3]);
-                self.edge_normal[&(i.min(j), i.max(j))]
-            }
-            Feature::Vertex(k) => self.vertex_normal[tri[k] as usize],
-        };
-        pseudo.normalize_or(n)
+        match feature {
+            Feature::Face => n.normalize_or(n),
+            Feature::Edge(k) => self.edge_normal[t as usize][k],
+            Feature::Vertex(k) => self.vertex_normal[tri[k] as usize].normalize_or(n),
+        }
     }
 
     /// [`MeshQuery::closest_within`] by testing every triangle within the cell size in index
@@ -366,6 +377,23 @@ impl MeshQuery {
         let sphere = ((p - centre).length() - radius).max(0.0);
         let d = plane.max(sphere);
         d * d
+    }
+
+    /// The signed distance from `p` to the mesh (positive outside, by the pseudo-normal of
+    /// the nearest feature: Bærentzen & Aanæs 2005) and the unit direction in which it grows
+    /// (away from the nearest point outside, towards it inside; the pseudo-normal on the
+    /// surface); `None` if no triangle is within the cell size.
+    pub fn signed_distance(&self, p: Vec3) -> Option<(f32, Vec3)> {
+        let (d2, q, n, _) = self.nearest_within(p, p, f32::INFINITY)?;
+        let d = d2.sqrt();
+        let outside = (p - q).dot(n) >= 0.0;
+        let sign = if outside { 1.0 } else { -1.0 };
+        let dir = if d > 1e-6 * self.cells.cell {
+            (p - q) / d * sign
+        } else {
+            n
+        };
+        Some((sign * d, dir))
     }
 
     /// The distance from `p` to the nearest triangle within the cell size, `None` if there is

@@ -61,6 +61,17 @@
 //! first step (25-90 ms for the play scenes' throwables, release; shared by the bodies of
 //! its shape). [`set::BoundarySet::sampled_free_bodies`] keeps the samples (the reference).
 //!
+//! **Still meshes on the walls' continuum** (a glass, a fixed container or obstacle of
+//! triangles, [`collider::RigidBoundary::wall_map`]): the samples' map plus, at each node,
+//! the difference between the half-space behind the nearest face (the box walls' `Φ(s)` of
+//! the signed distance `s`) and a flat sheet of samples there (`γ Ψ(|s|)/Ψ(0)`), so that a
+//! flat face gives the box walls' terms in front of it and behind it, and where two walls
+//! meet the samples still count the other ([`map::BoundaryMap::continuum`]). On their own
+//! layer the samples give half the continuum's `D` and no push, so the water resting on a
+//! glass lay on the safety net (a fifth of `bench colliders`' glass put back each step,
+//! 1.2 % now), and their second layer gets 80 % more of the wall than the continuum gives.
+//! Free meshes keep their samples' sums, on which their floating is calibrated.
+//!
 //! One file a concern: [`shape`] (collider shapes, their checks, inside tests, chords and
 //! penetration), [`sampling`] (boundary samples on a shape's surface), [`mesh`] (the signed
 //! closest-point query of triangle meshes), [`collider`] (one collider's samples and volumes
