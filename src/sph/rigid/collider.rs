@@ -34,7 +34,8 @@ pub struct RigidBoundary {
     map: OnceLock<Option<Arc<BoundaryMap>>>,
     /// The body's solid terms tabulated, made on first use ([`Self::solid_map`]).
     solid_map: OnceLock<Option<Arc<BoundaryMap>>>,
-    /// A mesh's samples' terms corrected to the continuum, tabulated, made on first use ([`Self::wall_map`]).
+    /// A mesh's samples' terms corrected to the walls' continuum, tabulated, made on first
+    /// use ([`Self::wall_map`]).
     wall_map: OnceLock<Option<Arc<BoundaryMap>>>,
     /// Whether a free body gives the fluid its solid ([`Self::solid_map`]): a curved
     /// primitive, for a fluid not solved by DFSPH with its default poly6 pair gradient.
@@ -289,7 +290,7 @@ pub(super) fn penetration(
     })
 }
 
-/// The maps in use, by shape and (sample spacing, h, solid): a map lives as long as a
+/// The maps in use, by shape and (sample spacing, h, kind): a map lives as long as a
 /// collider holds it.
 type Maps = Vec<(
     Arc<Shape>,
@@ -298,7 +299,8 @@ type Maps = Vec<(
 )>;
 
 /// Which of a collider's maps: its samples' sums ([`RigidBoundary::map`]), its solid
-/// ([`RigidBoundary::solid_map`]) or a mesh's corrected to the continuum ([`RigidBoundary::wall_map`]).
+/// ([`RigidBoundary::solid_map`]) or a mesh's samples' corrected to the walls' continuum
+/// ([`RigidBoundary::wall_map`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum MapKind {
     Samples,

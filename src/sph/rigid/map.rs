@@ -411,9 +411,10 @@ impl BoundaryMap {
     /// walls' `Φ(s)` within the samples' discreteness, in front of the face and behind it;
     /// where two walls meet, the samples still count the other. Without it the samples' `D`
     /// falls to about half the continuum's on their layer and their push to nothing (the
-    /// water resting on a glass was held by the safety net alone), and the second fluid
-    /// layer gets 80 % more of the wall than the continuum gives. The distance bytes are the
-    /// surface's, as in [`BoundaryMap::with_surface`].
+    /// water resting on a glass was held by the safety net alone), and by their model the
+    /// second fluid layer gets 80 % more of the wall than the continuum gives (`D` 0.089
+    /// against 0.049 at h = 2 spacings). The distance bytes are the surface's, as in
+    /// [`BoundaryMap::with_surface`].
     pub fn continuum(
         points: &[Vec3],
         volumes: &[f32],

@@ -83,7 +83,8 @@ pub const FINE_CELLS_MAX: usize = 1 << 20;
 struct Buckets {
     cell: f32,
     /// Per cell, its range in `items` (FxHash: a safety-net query looks up one or two
-    /// cells, and SipHash's cost was as large as the lookup's).
+    /// cells and needs no defence against chosen keys; no gain measured through the noise
+    /// of `bench colliders`).
     ranges: FxHashMap<[i32; 3], (u32, u32)>,
     items: Vec<u32>,
 }

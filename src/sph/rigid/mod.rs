@@ -69,7 +69,8 @@
 //! meet the samples still count the other ([`map::BoundaryMap::continuum`]). On their own
 //! layer the samples give half the continuum's `D` and no push, so the water resting on a
 //! glass lay on the safety net (a fifth of `bench colliders`' glass put back each step,
-//! 1.2 % now), and their second layer gets 80 % more of the wall than the continuum gives.
+//! 1.2 % now), and by their model their second layer gets 80 % more of the wall than the
+//! continuum gives.
 //! Free meshes keep their samples' sums, on which their floating is calibrated.
 //!
 //! One file a concern: [`shape`] (collider shapes, their checks, inside tests, chords and
