@@ -425,12 +425,13 @@ impl BoundaryMap {
         let h = kernels.h;
         let mut dense = Self::dense(points, volumes, kernels)?;
         let step = dense.distance_step;
+        let scale = sheet_scale(kernels, first);
         dense.for_each_node(|p, node, d| {
             let found = signed(p);
             let q = quantise(found.map_or(h, |(s, _)| s.abs()), h, step);
             *d = if *d == FAR { q } else { q.min(FAR - 1) };
             if let Some((s, n)) = found {
-                let add = continuum_correction(kernels, first, s, n);
+                let add = continuum_correction(kernels, scale, s, n);
                 for (v, a) in node.iter_mut().zip(add) {
                     *v += a;
                 }
@@ -823,13 +824,18 @@ pub fn half_space_terms(kernels: &Kernels, s: f32) -> [f32; 3] {
     }
 }
 
-/// What [`BoundaryMap::continuum`] adds to the samples' `[D, ∇D, ∇²D]` at signed distance
-/// `s` from the surface, `n` the direction `s` grows in: the half-space's terms less a flat
-/// sampled sheet's, scaled by the γ that makes the two agree at `first`.
-fn continuum_correction(kernels: &Kernels, first: f32, s: f32, n: Vec3) -> [f32; 5] {
+/// The scale `γ/Ψ(0)` of a flat sampled sheet's `D` against [`sheet_terms`], with the γ
+/// that makes the sheet and the half-space agree at `first` (the samples' calibration).
+fn sheet_scale(kernels: &Kernels, first: f32) -> f32 {
     let plane0 = kernels.poly6_plane(0.0);
     let gamma = kernels.poly6_half_space(first) / (kernels.poly6_plane(first) / plane0);
-    let scale = gamma / plane0;
+    gamma / plane0
+}
+
+/// What [`BoundaryMap::continuum`] adds to the samples' `[D, ∇D, ∇²D]` at signed distance
+/// `s` from the surface, `n` the direction `s` grows in: the half-space's terms less a flat
+/// sampled sheet's, `scale` ([`sheet_scale`]) times [`sheet_terms`].
+fn continuum_correction(kernels: &Kernels, scale: f32, s: f32, n: Vec3) -> [f32; 5] {
     let [density, slope, curvature] = half_space_terms(kernels, s);
     let [sheet, sheet_slope, sheet_curvature] = sheet_terms(kernels, s);
     let g = n * (slope - scale * sheet_slope);
@@ -856,7 +862,7 @@ pub fn continuum_terms(
 ) -> MapTerms {
     let mut t = sampled_terms(grid, points, volumes, kernels, p);
     if let Some((s, n)) = signed {
-        let [d, gx, gy, gz, lap] = continuum_correction(kernels, first, s, n);
+        let [d, gx, gy, gz, lap] = continuum_correction(kernels, sheet_scale(kernels, first), s, n);
         t.density_fraction += d;
         t.density_gradient += Vec3::new(gx, gy, gz);
         t.density_laplacian += lap;

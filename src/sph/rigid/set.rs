@@ -209,7 +209,8 @@ impl BoundarySet {
         let start = self.position.len();
         // A free body: its solid if it gives one, else its samples' sums tabulated (the
         // same terms, one lookup a particle instead of a gather over ~27 cells of samples);
-        // a driven one its tabulated wall while it is still (a mesh's corrected to the continuum).
+        // a driven one its tabulated wall while it is still (a mesh's samples corrected to
+        // the walls' continuum).
         let (map, solid) = if !react {
             let still = motion.is_still() && !self.sampled_only;
             (still.then(|| boundary.wall_map().cloned()).flatten(), false)
