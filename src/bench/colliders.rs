@@ -4,7 +4,9 @@
 //! held by a fixed triangle-mesh glass instead of the box's walls (the pour scene's case):
 //! ns per particle-step of each, its excess over the tank alone (a step, and a simulated
 //! second: an adaptive solver's calmer water takes longer steps of more iterations), and how
-//! many of the particles are within h of the collider (the ones that pay for it).
+//! many of the particles are within h of the collider (the ones that pay for it). Under
+//! Müller's method, the play scenes' DFSPH (adaptive steps), and that DFSPH at a fixed dt,
+//! the tank's mean step under its CFL condition: there every row takes the same steps.
 
 use super::BenchError;
 use crate::sph::rigid::{BodyMotion, RigidBoundary, Shape};
@@ -136,16 +138,34 @@ pub struct Sweep<'a> {
     pub only: Option<&'a str>,
 }
 
-/// Runs the configurations of `sweep` under Müller's method and the play scenes' DFSPH.
+/// Runs the configurations of `sweep` under Müller's method, the play scenes' DFSPH, and
+/// that DFSPH at a fixed dt, the tank's mean step under its CFL condition: every row then
+/// takes the same steps, so that a row's excess a step is what its collider costs, not its
+/// water's calm (a calmer water takes longer steps, each of more iterations).
 pub fn run(sweep: &Sweep) -> Result<Vec<ColliderRow>, BenchError> {
     let dfsph = FluidParams::water().with_play_solver();
     let mut rows = Vec::new();
     for (solver, params) in [
         ("Muller2003 (dt 1 ms)", FluidParams::water()),
-        ("Dfsph (0.3 %, cfl 0.6: the play scenes')", dfsph),
+        ("Dfsph (0.3 %, cfl 0.6: the play scenes')", dfsph.clone()),
     ] {
         rows.extend(run_solver(solver, &params, sweep)?);
     }
+    // The tank alone is the play DFSPH's first row.
+    let tank_dt = rows
+        .iter()
+        .find(|r| r.solver.starts_with("Dfsph"))
+        .map_or(dfsph.dt, |r| r.dt_mean as f32);
+    let fixed = FluidParams {
+        cfl: None,
+        dt: tank_dt,
+        ..dfsph
+    };
+    rows.extend(run_solver(
+        "Dfsph (0.3 %, fixed dt: the tank's mean step at cfl 0.6)",
+        &fixed,
+        sweep,
+    )?);
     Ok(rows)
 }
 

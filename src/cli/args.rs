@@ -180,7 +180,8 @@ pub enum BenchSweep {
     #[command(help_template = HELP)]
     Buoyancy(BuoyancyArgs),
     /// A resting tank alone, then with one body of each collider type at its surface, and
-    /// held by a fixed mesh glass: what each collider adds to a fluid step.
+    /// held by a fixed mesh glass: what each collider adds to a fluid step (Müller's method,
+    /// the play scenes' DFSPH, and that DFSPH at the tank's mean step held fixed).
     #[command(help_template = HELP)]
     Colliders(CollidersArgs),
 }

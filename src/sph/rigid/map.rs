@@ -23,7 +23,11 @@
 //! particle's lookup touched lines in up to eight pages of it: the density stage waited on
 //! them (270-370 ns a particle near the glass in the step, 54 alone in a loop). The density
 //! stage also asks for a particle's nodes a few particles ahead
-//! ([`BoundaryMap::prefetch`]), so that the misses of several lookups overlap.
+//! ([`BoundaryMap::prefetch`]), so that the misses of several lookups overlap, and a bit a
+//! cell says where all eight of its nodes are far (a fifth of the bench's glass water lies
+//! in such cells of stored bricks), so that a lookup there reads one word, not its nodes:
+//! the glass's density stage 10 % shorter (a settled glass of 6972 particles, Müller's
+//! method, alternated runs: 206 and 224 ns a particle-step against 234 and 246).
 
 use super::shape::Shape;
 use crate::sph::grid::NeighbourGrid;
@@ -66,6 +70,9 @@ const SIDE: usize = BRICK + 1;
 
 /// Nodes of a brick.
 const BRICK_NODES: usize = SIDE * SIDE * SIDE;
+
+/// Cells of a brick, and so bits of its far mask ([`BoundaryMap::far`]).
+const BRICK_CELLS: usize = BRICK * BRICK * BRICK;
 
 /// The offsets of a cell's eight nodes from its lowest within a brick, corner c = di + 2 dj
 /// + 4 dk.
@@ -113,6 +120,11 @@ pub struct BoundaryMap {
     table: Vec<u32>,
     /// The stored bricks' nodes, [`BRICK_NODES`] a brick, x fastest.
     nodes: Vec<Node>,
+    /// A bit a cell of each stored brick ([`BRICK_CELLS`] a brick, x fastest): set where
+    /// all eight of the cell's nodes are [`FAR`], so that a lookup there reads this word
+    /// instead of its nodes (the terms are zero). A fifth of the bench's glass water lies in
+    /// such cells: in a stored brick, farther than h from the glass.
+    far: Vec<u64>,
     /// What a unit of each 16-bit term of a node is (`∇D`'s three components, `∇²D`, the
     /// viscosity weight): the largest magnitude of that term over the map over 32 767 (the
     /// gradient's components share theirs).
@@ -356,6 +368,20 @@ impl Dense {
                     }
                 }
             });
+        let far = nodes
+            .par_chunks(BRICK_NODES)
+            .flat_map_iter(|brick| {
+                let mut words = [0u64; BRICK_CELLS / 64];
+                for c in 0..BRICK_CELLS {
+                    let (a, rest) = (c % BRICK, c / BRICK);
+                    let low = a + SIDE * (rest % BRICK + SIDE * (rest / BRICK));
+                    if CORNERS.iter().all(|&o| brick[low + o].distance == FAR) {
+                        words[c / 64] |= 1 << (c % 64);
+                    }
+                }
+                words
+            })
+            .collect();
         BoundaryMap {
             origin: self.origin,
             cell: self.cell,
@@ -364,6 +390,7 @@ impl Dense {
             bricks,
             table,
             nodes,
+            far,
             scale,
             distance_step: self.distance_step,
             surface_gap,
@@ -552,9 +579,9 @@ impl BoundaryMap {
         self.dims.iter().product()
     }
 
-    /// Bytes the map keeps (its stored bricks' nodes and its brick table).
+    /// Bytes the map keeps (its stored bricks' nodes, their far masks and its brick table).
     pub fn bytes(&self) -> usize {
-        self.nodes.len() * std::mem::size_of::<Node>() + self.table.len() * 4
+        self.nodes.len() * std::mem::size_of::<Node>() + self.far.len() * 8 + self.table.len() * 4
     }
 
     /// A lower bound of the distance from `local` (collider frame) to what the nodes hold the
@@ -566,7 +593,7 @@ impl BoundaryMap {
     pub fn sample_distance_at_least(&self, local: Vec3) -> f32 {
         let slack = self.cell * 3f32.sqrt();
         match self.cell_of(local) {
-            Some((Some(base), t)) => {
+            Some((Some((base, _)), t)) => {
                 let corners = &self.nodes[base..=base + CORNERS[7]];
                 let mut d = 0.0;
                 for (c, o) in CORNERS.into_iter().enumerate() {
@@ -595,15 +622,17 @@ impl BoundaryMap {
     /// than that); h less that where all are far.
     #[inline]
     pub fn terms_and_clearance(&self, local: Vec3) -> (MapTerms, f32) {
-        let Some((base, t)) = self.cell_of(local) else {
+        let Some((stored, t)) = self.cell_of(local) else {
             return (MapTerms::default(), f32::INFINITY);
         };
         let offset = |c: usize| {
             let corner = Vec3::new((c & 1) as f32, ((c >> 1) & 1) as f32, ((c >> 2) & 1) as f32);
             (t - corner).length() * self.cell
         };
-        // A brick not stored: nothing within h of any of its nodes.
-        let Some(base) = base else {
+        // A brick not stored, or a cell of it whose eight nodes are far: nothing within h of
+        // any corner, so zero terms, and the nearest corner's h less its offset as the bound
+        // (what the corners' loop below gives there, to the bit).
+        let Some((base, _)) = stored.filter(|&(_, cell)| !self.is_far(cell)) else {
             let nearest = t.min(Vec3::ONE - t).length() * self.cell;
             return (
                 MapTerms::default(),
@@ -657,7 +686,9 @@ impl BoundaryMap {
     #[inline(always)]
     pub fn prefetch(&self, local: Vec3) {
         #[cfg(target_arch = "x86_64")]
-        if let Some((Some(base), _)) = self.cell_of(local) {
+        if let Some((Some((base, cell)), _)) = self.cell_of(local)
+            && !self.is_far(cell)
+        {
             use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
             for o in [CORNERS[0], CORNERS[2], CORNERS[4], CORNERS[6]] {
                 let row = self.nodes[base + o..=base + o + 1].as_ptr();
@@ -673,10 +704,18 @@ impl BoundaryMap {
         let _ = local;
     }
 
-    /// The cell holding `local`: the index in `nodes` of its lowest node (`None` where its
-    /// brick is not stored) and the point's fraction across it; `None` outside the map.
+    /// Whether the stored cell `cell` (its index among the stored bricks' cells, as
+    /// [`Self::cell_of`] gives it) has all eight nodes far.
     #[inline(always)]
-    fn cell_of(&self, local: Vec3) -> Option<(Option<usize>, Vec3)> {
+    fn is_far(&self, cell: usize) -> bool {
+        (self.far[cell / 64] >> (cell % 64)) & 1 == 1
+    }
+
+    /// The cell holding `local`: the index in `nodes` of its lowest node and the cell's
+    /// index among the stored bricks' cells ([`Self::is_far`]), `None` where its brick is
+    /// not stored; and the point's fraction across it. `None` outside the map.
+    #[inline(always)]
+    fn cell_of(&self, local: Vec3) -> Option<(Option<(usize, usize)>, Vec3)> {
         let f = (local - self.origin) * self.inv_cell;
         let [nx, ny, nz] = self.dims;
         if !(f.x >= 0.0 && f.y >= 0.0 && f.z >= 0.0) {
@@ -689,10 +728,14 @@ impl BoundaryMap {
         let t = f - Vec3::new(i as f32, j as f32, k as f32);
         let [bx, by, _] = self.bricks;
         let brick = self.table[i / BRICK + bx * (j / BRICK + by * (k / BRICK))];
-        let base = (brick != EMPTY).then(|| {
-            brick as usize * BRICK_NODES + i % BRICK + SIDE * (j % BRICK + SIDE * (k % BRICK))
+        let (a, b, c) = (i % BRICK, j % BRICK, k % BRICK);
+        let stored = (brick != EMPTY).then(|| {
+            (
+                brick as usize * BRICK_NODES + a + SIDE * (b + SIDE * c),
+                brick as usize * BRICK_CELLS + a + BRICK * (b + BRICK * c),
+            )
         });
-        Some((base, t))
+        Some((stored, t))
     }
 }
 
@@ -1384,5 +1427,62 @@ mod tests {
         let kernels = Kernels::new(0.04);
         let points = [Vec3::ZERO, Vec3::new(10.0, 10.0, 10.0)];
         assert!(BoundaryMap::new(&points, &[1e-6, 1e-6], &kernels).is_none());
+    }
+
+    /// The far mask marks exactly the stored cells whose eight nodes are far, and a lookup
+    /// in one gives what the corners' loop gives there: zero terms and, to the bit, the
+    /// nearest corner's h less its offset (the largest of `h − offset` over the corners).
+    #[test]
+    fn the_far_mask_marks_the_cells_with_every_node_far() {
+        let params = FluidParams::water();
+        let shape = crate::bench::colliders::box_mesh(Vec3::new(0.08, 0.05, 0.06));
+        let rb = RigidBoundary::new(shape, &params).unwrap();
+        let map = rb.wall_map().expect("a small map");
+        let (mut far, mut near) = (0, 0);
+        for (slot, brick) in map.nodes.chunks(BRICK_NODES).enumerate() {
+            for c in 0..BRICK_CELLS {
+                let (a, rest) = (c % BRICK, c / BRICK);
+                let low = a + SIDE * (rest % BRICK + SIDE * (rest / BRICK));
+                let all_far = CORNERS.iter().all(|&o| brick[low + o].distance == FAR);
+                assert_eq!(
+                    map.is_far(slot * BRICK_CELLS + c),
+                    all_far,
+                    "brick {slot}, cell {c}"
+                );
+                if all_far { far += 1 } else { near += 1 }
+            }
+        }
+        assert!(far > 1000 && near > 1000, "{far} far cells, {near} near");
+        // A lattice of points over the map's bounds: those in far cells of stored bricks.
+        let extent = Vec3::new(0.08, 0.05, 0.06) + Vec3::splat(2.0 * params.smoothing_radius);
+        let mut checked = 0;
+        for k in 0..27_000 {
+            let f = Vec3::new((k % 30) as f32, (k / 30 % 30) as f32, (k / 900) as f32) / 29.0;
+            let p = extent * (2.0 * f - Vec3::ONE) * 0.999;
+            let Some((Some((base, cell)), t)) = map.cell_of(p) else {
+                continue;
+            };
+            if !map.is_far(cell) {
+                continue;
+            }
+            let corners = CORNERS.map(|o| map.nodes[base + o].distance);
+            assert!(corners.iter().all(|&d| d == FAR));
+            let by_corners = (0..8)
+                .map(|c| {
+                    let corner =
+                        Vec3::new((c & 1) as f32, ((c >> 1) & 1) as f32, ((c >> 2) & 1) as f32);
+                    map.decode(FAR) - (t - corner).length() * map.cell
+                })
+                .fold(f32::NEG_INFINITY, f32::max)
+                - map.surface_gap;
+            let (terms, clearance) = map.terms_and_clearance(p);
+            assert_eq!(terms, MapTerms::default(), "at {p}");
+            assert_eq!(clearance.to_bits(), by_corners.to_bits(), "at {p}");
+            checked += 1;
+        }
+        assert!(
+            checked > 500,
+            "only {checked} points in far cells of stored bricks"
+        );
     }
 }
