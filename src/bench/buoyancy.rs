@@ -279,9 +279,11 @@ pub fn float_pair(
     let size_x = 3.0 * gap + 2.0 * w;
     let size_z = 2.0 * gap + d;
     let depth_below = waterline(&heights, fractions[1]) - lo.y;
-    // Water under the heavy body as deep as the body's size (4 spacings at least): a thinner
-    // layer between its bottom and the floor put a 10-spacing cube 5 % off (docs).
-    let depth = ((depth_below + gap.max(l)) / s).ceil() * s;
+    // Water under the heavy body twice as deep as the body's size (8 spacings at least):
+    // between a level bottom and the floor a thinner layer holds the body by more or less
+    // than its pressure (as deep as the body, DFSPH's cubes came out 3-6 % off at 4-10
+    // spacings, of either sign; twice as deep, 1.3 and 1.5 % at 5 and 7; docs).
+    let depth = ((depth_below + 2.0 * gap.max(l)) / s).ceil() * s;
     let round = |v: f32| (v / s).ceil() * s;
     let (size_x, size_z) = (round(size_x), round(size_z));
     let container = BoxContainer::new(

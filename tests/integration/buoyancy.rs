@@ -51,16 +51,15 @@ fn check(name: &str, cases: &[(BodyKind, f32, f32)]) {
 }
 
 // The goal is ≤ 10 % at 2.5 spacings and ≤ 5 % from 5 up. Settled (6 s afloat),
-// with the curved bodies' solid maps and the other free bodies' tabulated samples
-// (docs/benchmarks.md "Buoyancy"), every row at 2.5 and 5 spacings meets it under Müller's,
-// Tait's and PBF's methods and DFSPH with the spiky pair gradient; three rows of DFSPH with
-// its default poly6 gradient (whose bodies all take their tabulated samples) do not: its
-// capsule of 2.5 (10.5 %), cube of 5 (5.3 %) and hull of 5 (5.2 %), the last bounded below a
-// point above its settled error, so that it cannot get worse unseen; its cube is a few
-// tenths of a spacing off at every size from 2.5 to 10 (6.2 % at 10), of either sign. Its small bodies' rows
-// move by ±2 points with details of the boundary (its ball of 2.5: 10.1 % through the
-// samples themselves, 8.5 % through their map at h/12, 12.1 % at h/8). The balls here are
-// on their solid maps except under DFSPH's poly6 gradient.
+// with the curved bodies' solid maps and the other free bodies' tabulated samples, and water
+// under the heavy body twice its size deep, every row of the study at 2.5 and 5 spacings
+// meets it under every solver (docs/benchmarks.md "Buoyancy"). With the water under it as
+// deep as the body, DFSPH's boxes with its default poly6 gradient were 3-6 % off at every
+// size from 4 to 10 spacings, of either sign: between a level bottom and the floor a layer
+// of that depth held the body by more or less than its pressure. Its small bodies' rows move
+// by ±2 points with details of the boundary (its ball of 2.5: 10.1 % through the samples
+// themselves, 8.5 % through their map at h/12, 12.1 % at h/8). The balls here are on their
+// solid maps except under DFSPH's poly6 gradient.
 
 #[test]
 fn balls_and_cubes_float_by_archimedes_under_muller2003() {
@@ -92,27 +91,18 @@ fn balls_cubes_and_hulls_float_by_archimedes_under_dfsph() {
         "Dfsph",
         &[
             (BodyKind::Ball, 2.5, 10.0),
-            (BodyKind::Cube, 2.5, 10.0),
-            // Not within the goal: 5.2 % settled (its flat faces against the poly6 water's
-            // layers: the cube's error does not shrink with size, docs/benchmarks.md).
-            (BodyKind::Hull, 5.0, 6.2),
+            (BodyKind::Cube, 5.0, 5.0),
+            (BodyKind::Hull, 5.0, 5.0),
         ],
     );
 }
 
-/// DFSPH with the spiky pair gradient, on which the balls give their solid, and on which the
-/// boxes float right at every size (with the poly6 gradient a box is a few tenths of a spacing
-/// off whatever its size, of either sign: 5-6 % from 5 spacings to 10, docs/benchmarks.md),
-/// so a scene that needs boxes to float right under DFSPH takes it.
+/// DFSPH with the spiky pair gradient, on which the balls give their solid.
 #[test]
-fn balls_and_cubes_float_by_archimedes_under_dfsph_with_the_spiky_gradient() {
+fn balls_float_by_archimedes_under_dfsph_with_the_spiky_gradient() {
     check(
         "DfsphSpiky",
-        &[
-            (BodyKind::Ball, 2.5, 10.0),
-            (BodyKind::Ball, 5.0, 5.0),
-            (BodyKind::Cube, 5.0, 5.0),
-        ],
+        &[(BodyKind::Ball, 2.5, 10.0), (BodyKind::Ball, 5.0, 5.0)],
     );
 }
 
