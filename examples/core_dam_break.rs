@@ -17,12 +17,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     while fluid.time() < 1.0 {
         solver.step(&mut fluid, &container, &[])?;
         if fluid.time() >= next {
-            let front = fluid
-                .particles
-                .position
-                .iter()
-                .map(|p| p.x)
-                .fold(0.0, f32::max);
+            let front = fluid.particles.highest().x;
             let stats = FluidStats::measure(&fluid, &container);
             println!(
                 "t = {:.2} s  front x = {front:.3} m  compression {:.2} %  ({} steps)",

@@ -330,13 +330,7 @@ impl Run {
             }
             Meets::Nothing | Meets::Body { .. } => {
                 let t = scenario::resting_tank(params.clone(), n, 1.0)?;
-                let top = t
-                    .fluid
-                    .particles
-                    .position
-                    .iter()
-                    .map(|p| p.y)
-                    .fold(0.0, f32::max);
+                let top = t.fluid.particles.highest().y;
                 let centre = 0.5 * (t.container.min + t.container.max);
                 let at = Vec3::new(centre.x, top, centre.z);
                 let (fluid, boundary) = match meets {

@@ -255,13 +255,7 @@ pub fn run_one(
         TradeScene::RestingTank => (config.tank_seconds, 0.05),
         TradeScene::DamBreak => (config.dam_seconds, 0.02),
     };
-    let column = s
-        .fluid
-        .particles
-        .position
-        .iter()
-        .map(|p| p.x)
-        .fold(0.0_f32, f32::max) as f64;
+    let column = s.fluid.particles.highest().x as f64;
     let mut solver = Solver::new();
     let mut monitor = HealthMonitor::default();
     let (mut steps, mut dt_sum, mut iterations) = (0u64, 0.0_f64, 0u64);
@@ -313,15 +307,7 @@ pub fn run_one(
             samples += 1;
             match scene {
                 TradeScene::RestingTank => hydro_sum += floor_pressure_error(&s) * 100.0,
-                TradeScene::DamBreak => front.push(
-                    s.fluid
-                        .particles
-                        .position
-                        .iter()
-                        .map(|p| p.x)
-                        .fold(0.0_f32, f32::max) as f64
-                        / column,
-                ),
+                TradeScene::DamBreak => front.push(s.fluid.particles.highest().x as f64 / column),
             }
         }
     }
@@ -361,12 +347,7 @@ fn floor_pressure_error(s: &scenario::Scenario) -> f64 {
     let g = p.gravity.length() as f64;
     let weight = f.len() as f64 * f.particle_mass() as f64 * g / area;
     let margin = 2.0 * p.spacing;
-    let top = f
-        .particles
-        .position
-        .iter()
-        .map(|x| x.y)
-        .fold(f32::MIN, f32::max);
+    let top = f.particles.highest().y;
     let (mut sx, mut sy, mut sxx, mut sxy, mut n) = (0.0_f64, 0.0, 0.0, 0.0, 0.0);
     for (x, pr) in f.particles.position.iter().zip(&f.particles.pressure) {
         let inside = x.x > c.min.x + margin

@@ -79,6 +79,14 @@ impl ParticleSet {
         self.position.is_empty()
     }
 
+    /// The largest coordinate of the particles along each axis (a free surface's top is its
+    /// `y`, a surge front's its `x`); `-∞` on each axis when there are none.
+    pub fn highest(&self) -> Vec3 {
+        self.position
+            .iter()
+            .fold(Vec3::NEG_INFINITY, |m, p| m.max(*p))
+    }
+
     /// Appends particles (ids continue after the largest present).
     pub fn extend(&mut self, positions: &[Vec3], velocity: Vec3) {
         let next = self.id.iter().max().map_or(0, |m| m + 1);

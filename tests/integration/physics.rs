@@ -72,13 +72,7 @@ fn resting_tank_settles_at_rest_density() {
     ids.sort_unstable();
     assert_eq!(ids, ids0, "a particle was lost or duplicated");
     // The free surface settles near the initial fill height (40 cm, compressed by ~1 %).
-    let top = s
-        .fluid
-        .particles
-        .position
-        .iter()
-        .map(|p| p.y)
-        .fold(0.0_f32, f32::max);
+    let top = s.fluid.particles.highest().y;
     assert!(
         (top - 0.39).abs() < 0.02,
         "free surface at {top:.3} m, expected ≈ 0.39 m"
@@ -89,22 +83,10 @@ fn resting_tank_settles_at_rest_density() {
 fn dam_break_front_advances_and_energy_never_grows() {
     let mut s = scenario::dam_break(FluidParams::water(), 4000).unwrap();
     let n0 = s.fluid.len();
-    let height = s
-        .fluid
-        .particles
-        .position
-        .iter()
-        .map(|p| p.y)
-        .fold(0.0_f32, f32::max) as f64;
+    let height = s.fluid.particles.highest().y as f64;
     let mut solver = Solver::new();
     let e0 = FluidStats::measure(&s.fluid, &s.container).mechanical_energy();
-    let front = |f: &Fluid| {
-        f.particles
-            .position
-            .iter()
-            .map(|p| p.x)
-            .fold(f32::MIN, f32::max)
-    };
+    let front = |f: &Fluid| f.particles.highest().x;
     let mut last_front = front(&s.fluid);
     let x0 = last_front;
     let wall = s.container.max.x;

@@ -85,7 +85,7 @@ fn run_with(
 /// density, which a solver that leaves some compression keeps above ρ0).
 fn hydrostatic_slope(fluid: &Fluid, c: &BoxContainer, margin: f32) -> (f64, f64) {
     let p = &fluid.particles;
-    let top = p.position.iter().map(|x| x.y).fold(f32::MIN, f32::max);
+    let top = p.highest().y;
     let (mut sx, mut sy, mut sxx, mut sxy, mut n) = (0.0, 0.0, 0.0, 0.0, 0.0);
     let mut rho = 0.0;
     for ((x, pr), r) in p.position.iter().zip(&p.pressure).zip(&p.density) {
@@ -261,20 +261,8 @@ fn resting_tank(name: &str, params: FluidParams, limit_pct: f64, tolerance: f64)
 fn dam_break(name: &str, params: FluidParams) {
     let mut s = scenario::dam_break(params, 2000).unwrap();
     let n0 = s.fluid.len();
-    let height = s
-        .fluid
-        .particles
-        .position
-        .iter()
-        .map(|p| p.y)
-        .fold(0.0_f32, f32::max) as f64;
-    let x0 = s
-        .fluid
-        .particles
-        .position
-        .iter()
-        .map(|p| p.x)
-        .fold(f32::MIN, f32::max);
+    let height = s.fluid.particles.highest().y as f64;
+    let x0 = s.fluid.particles.highest().x;
     let e0 = FluidStats::measure(&s.fluid, &s.container).mechanical_energy();
     let wall = s.container.max.x;
     let mut t_wall = None;
@@ -300,13 +288,7 @@ fn dam_break(name: &str, params: FluidParams) {
             "{name}: energy grew to {:.4} E0 at t = {t:.2} s",
             e / e0
         );
-        let front = s
-            .fluid
-            .particles
-            .position
-            .iter()
-            .map(|p| p.x)
-            .fold(f32::MIN, f32::max);
+        let front = s.fluid.particles.highest().x;
         if t_wall.is_none() && front >= wall - 1e-4 {
             t_wall = Some(t);
         }

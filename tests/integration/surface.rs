@@ -259,12 +259,7 @@ fn taubin_smoothing_flattens_the_particle_bumps_and_keeps_the_volume() {
     let s = settling_tank(200);
     let fluid = s.fluid;
     let (lo, hi) = (s.container.min, s.container.max);
-    let level = fluid
-        .particles
-        .position
-        .iter()
-        .map(|p| p.y)
-        .fold(0.0, f32::max);
+    let level = fluid.particles.highest().y;
     let mut mesher = SurfaceMesher::for_fluid(&fluid);
     let (mut raw, mut smooth) = (SurfaceMesh::default(), SurfaceMesh::default());
     mesher.mesh(&fluid, &mut raw);
