@@ -49,8 +49,9 @@ pub const FINE_NODES_PER_H: f32 = 12.0;
 
 /// The most nodes a map takes at [`FINE_NODES_PER_H`] or between it and [`NODES_PER_H`]
 /// before it takes [`NODES_PER_H`]: what keeps a thrown body's first step short. At the play
-/// scenes' 3 cm spacing a 10 cm box takes 104 000 nodes at h/12, built in 40 ms (release, 2
-/// cores), a ball of 10 cm radius 200 000 between h/12 and h/8; h/16 took 80 and 140 ms.
+/// scenes' 3 cm spacing a 10 cm box takes 104 000 nodes at h/12, built in 14 ms (release, 2
+/// cores; 50 ms node by node, before the builds went a row at a time), a ball of 10 cm
+/// radius 200 000 between h/12 and h/8; h/16 took 80 and 140 ms node by node.
 pub const FINE_MAX_NODES: usize = 200_000;
 
 /// The fewest nodes per h a map may have (node spacing h/5: `D` within 0.06 % of ρ0, its
@@ -184,6 +185,182 @@ fn sampled_terms_and_nearest(
     (t, nearest)
 }
 
+/// The samples near a row of map nodes, as the row sees them, an array a quantity: x, the
+/// offset from the row's line in y and z and its square, the volume; in x order, padded
+/// with [`LANES`] samples far beyond the row's end that add nothing. Scratch of
+/// [`Columns::row`], kept between the rows of one thread.
+#[derive(Default)]
+struct RowSamples {
+    /// The same, a sample at a time, before the sort.
+    found: Vec<[f32; 5]>,
+    x: Vec<f32>,
+    dy: Vec<f32>,
+    dz: Vec<f32>,
+    dyz2: Vec<f32>,
+    volume: Vec<f32>,
+}
+
+/// Samples a node sums at once (the sums of [`Columns::row`] in lanes, which the compiler
+/// turns into vector instructions).
+const LANES: usize = 8;
+
+/// The samples bucketed by (y, z) in squares of h, each bucket sorted by x, for the map's
+/// build a row of nodes at a time ([`Columns::row`]): a row along x meets the samples of
+/// the 3 × 3 buckets around its line, and each of its nodes those of them within h in x,
+/// a window that slides along the row. The same sums as [`sampled_terms_and_nearest`] at
+/// every node, in another order (the unit tests compare them), over about a quarter of
+/// the candidates a node's 27 cells give it, read in order and eight at a time.
+struct Columns {
+    lo: Vec3,
+    inv_h: f32,
+    dims: [usize; 2],
+    /// `start[b]..start[b + 1]` indexes `samples` for bucket `b = by + bz · dims[0]`.
+    start: Vec<u32>,
+    /// (x, y, z, volume), bucket by bucket, each bucket by x.
+    samples: Vec<[f32; 4]>,
+}
+
+impl Columns {
+    fn new(points: &[Vec3], volumes: &[f32], lo: Vec3, h: f32) -> Self {
+        let inv_h = 1.0 / h;
+        let bucket = |p: Vec3| {
+            let c = ((p - lo) * inv_h).max(Vec3::ZERO);
+            (c.y as usize, c.z as usize)
+        };
+        let hi = points.iter().fold((0, 0), |(a, b), p| {
+            let (y, z) = bucket(*p);
+            (a.max(y), b.max(z))
+        });
+        let dims = [hi.0 + 1, hi.1 + 1];
+        let mut order: Vec<(usize, f32, usize)> = points
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let (y, z) = bucket(*p);
+                (y + z * dims[0], p.x, i)
+            })
+            .collect();
+        order.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
+        let mut start = vec![0u32; dims[0] * dims[1] + 1];
+        for &(b, _, _) in &order {
+            start[b + 1] += 1;
+        }
+        for b in 0..dims[0] * dims[1] {
+            start[b + 1] += start[b];
+        }
+        let samples = order
+            .iter()
+            .map(|&(_, _, i)| [points[i].x, points[i].y, points[i].z, volumes[i]])
+            .collect();
+        Self {
+            lo,
+            inv_h,
+            dims,
+            start,
+            samples,
+        }
+    }
+
+    /// `f(i, terms, nearest)` at the nodes `start + (i cell, 0, 0)`, i < `n`, of a row: the
+    /// samples' terms there and the squared distance to the nearest sample (h² if none is
+    /// within h); `near` is scratch.
+    fn row(
+        &self,
+        start: Vec3,
+        cell: f32,
+        n: usize,
+        kernels: &Kernels,
+        near: &mut RowSamples,
+        mut f: impl FnMut(usize, MapTerms, f32),
+    ) {
+        let h = kernels.h;
+        let h2 = h * h;
+        let found = &mut near.found;
+        found.clear();
+        let c = (start - self.lo) * self.inv_h;
+        let (cy, cz) = (c.y.floor() as i64, c.z.floor() as i64);
+        for bz in (cz - 1).max(0)..=(cz + 1).min(self.dims[1] as i64 - 1) {
+            for by in (cy - 1).max(0)..=(cy + 1).min(self.dims[0] as i64 - 1) {
+                let b = by as usize + bz as usize * self.dims[0];
+                for s in &self.samples[self.start[b] as usize..self.start[b + 1] as usize] {
+                    let (dy, dz) = (start.y - s[1], start.z - s[2]);
+                    let dyz2 = dy * dy + dz * dz;
+                    if dyz2 < h2 {
+                        found.push([s[0], dy, dz, dyz2, s[3]]);
+                    }
+                }
+            }
+        }
+        found.sort_by(|a, b| a[0].total_cmp(&b[0]));
+        let len = found.len();
+        // Padding: far beyond the row (r² ≈ 10³⁰ ≥ h², finite: every term exactly 0).
+        found.extend([[1e15, 0.0, 0.0, 0.0, 0.0]; LANES]);
+        let RowSamples {
+            found,
+            x: xs,
+            dy,
+            dz,
+            dyz2,
+            volume,
+        } = near;
+        for (v, k) in [&mut *xs, dy, dz, dyz2, volume].into_iter().zip(0..) {
+            v.clear();
+            v.extend(found.iter().map(|s| s[k]));
+        }
+        // Eq. 20's poly6 terms and eq. 22's viscosity Laplacian, as the kernels' own
+        // functions give them (their coefficients read back from them at r = 0).
+        let c_w = kernels.poly6_inside(0.0) / (h2 * h2 * h2);
+        let c_g = kernels.poly6_grad_factor(0.0) / (h2 * h2);
+        let c_l = kernels.poly6_laplacian(0.0) / (3.0 * h2 * h2);
+        let c_v = kernels.viscosity_laplacian(0.0) / h;
+        let (mut first, mut last) = (0, 0);
+        for i in 0..n {
+            let x = start.x + i as f32 * cell;
+            while first < len && xs[first] <= x - h {
+                first += 1;
+            }
+            while last < len && xs[last] < x + h {
+                last += 1;
+            }
+            let mut acc = [[0.0_f32; LANES]; 6];
+            let mut nearest = [h2; LANES];
+            let mut k = first;
+            while k < last {
+                let lanes = |a: &[f32]| -> [f32; LANES] {
+                    a[k..k + LANES].try_into().expect("padded by LANES")
+                };
+                let (sx, sdy, sdz, syz, sv) =
+                    (lanes(xs), lanes(dy), lanes(dz), lanes(dyz2), lanes(volume));
+                for l in 0..LANES {
+                    let dx = x - sx[l];
+                    let r2 = dx * dx + syz[l];
+                    // Outside h (a sample of the window's corners, or the padding): d = 0 and
+                    // every term vanishes.
+                    let d = (h2 - r2).max(0.0);
+                    let v = sv[l];
+                    let g = v * c_g * d * d;
+                    acc[0][l] += v * c_w * d * d * d;
+                    acc[1][l] += dx * g;
+                    acc[2][l] += sdy[l] * g;
+                    acc[3][l] += sdz[l] * g;
+                    acc[4][l] += v * c_l * d * (3.0 * h2 - 7.0 * r2);
+                    acc[5][l] += v * c_v * (h - r2.sqrt()).max(0.0);
+                    nearest[l] = nearest[l].min(r2);
+                }
+                k += LANES;
+            }
+            let sum = |a: &[f32; LANES]| a.iter().sum::<f32>();
+            let t = MapTerms {
+                density_fraction: sum(&acc[0]),
+                density_gradient: Vec3::new(sum(&acc[1]), sum(&acc[2]), sum(&acc[3])),
+                density_laplacian: sum(&acc[4]),
+                viscous_weight: sum(&acc[5]),
+            };
+            f(i, t, nearest.iter().fold(h2, |m, &r2| m.min(r2)));
+        }
+    }
+}
+
 /// The solid terms of `shape` at `p` (collider frame) by the map's quadrature with `rays`
 /// rays: the reference [`BoundaryMap::solid`] tabulates (`D`, `∇D`, `∇²D`; the viscosity
 /// weight is left zero).
@@ -249,8 +426,7 @@ impl Dense {
             (origin, dims, count) = layout(cell);
         }
         let count = count.filter(|c| *c <= max_nodes)?;
-        let mut grid = NeighbourGrid::new();
-        grid.build_cells(points, h, true);
+        let columns = Columns::new(points, volumes, lo, h);
         let mut nodes = vec![[0.0; 6]; count];
         let mut distance = vec![0u8; count];
         let distance_step = h / 254.0;
@@ -258,13 +434,11 @@ impl Dense {
             .par_chunks_mut(dims[0])
             .zip(distance.par_chunks_mut(dims[0]))
             .enumerate()
-            .for_each(|(row, (out, dist))| {
+            .for_each_init(RowSamples::default, |near, (row, (out, dist))| {
                 let (j, k) = (row % dims[1], row / dims[1]);
-                for (i, (node, d)) in out.iter_mut().zip(dist).enumerate() {
-                    let p = origin + Vec3::new(i as f32, j as f32, k as f32) * cell;
-                    let (t, nearest) =
-                        sampled_terms_and_nearest(&grid, points, volumes, kernels, p);
-                    *node = [
+                let start = origin + Vec3::new(0.0, j as f32, k as f32) * cell;
+                columns.row(start, cell, out.len(), kernels, near, |i, t, nearest| {
+                    out[i] = [
                         t.density_fraction,
                         t.density_gradient.x,
                         t.density_gradient.y,
@@ -272,8 +446,8 @@ impl Dense {
                         t.density_laplacian,
                         t.viscous_weight,
                     ];
-                    *d = quantise(nearest.sqrt(), h, distance_step);
-                }
+                    dist[i] = quantise(nearest.sqrt(), h, distance_step);
+                });
             });
         Some(Self {
             origin,
@@ -987,6 +1161,98 @@ mod tests {
             errs[2] / max[1],
             errs[3] / max[2],
         ]
+    }
+
+    /// The maps' build a row at a time against each node's own search of the samples' grid
+    /// (`sampled_terms_and_nearest`, the reference): every term within 1e-5 of its largest
+    /// value and the nearest sample's distance, on rows through, beside and beyond a ball, a
+    /// box, a capsule and a thin plate (its samples in few buckets), none NaN.
+    #[test]
+    fn a_row_of_nodes_sums_what_each_node_sums_alone() {
+        let params = FluidParams::water_with_spacing(0.03);
+        let kernels = Kernels::new(params.smoothing_radius);
+        let h = kernels.h;
+        let shapes = [
+            Shape::Ball { radius: 0.05 },
+            Shape::Cuboid {
+                half_extents: Vec3::new(0.1, 0.04, 0.06),
+            },
+            Shape::Capsule {
+                half_height: 0.05,
+                radius: 0.035,
+            },
+            Shape::Cuboid {
+                half_extents: Vec3::new(0.15, 0.01, 0.12),
+            },
+        ];
+        for shape in shapes {
+            let rb = RigidBoundary::new(shape.clone(), &params).unwrap();
+            let (points, volumes) = (rb.points(), rb.volumes());
+            let mut grid = NeighbourGrid::new();
+            grid.build_cells(points, h, false);
+            let (lo, hi) = rb.local_bounds;
+            let columns = Columns::new(points, volumes, lo, h);
+            let mut near = RowSamples::default();
+            let cell = h / 7.3;
+            let n = ((hi.x - lo.x + 2.0 * h) / cell) as usize + 2;
+            let (mut worst, mut scale, mut nearest_off) = ([0.0f32; 4], [0.0f32; 4], 0.0f32);
+            // Rows through the body, past its edges and out of reach (nothing within h).
+            for (fy, fz) in [(0.5, 0.5), (0.1, 0.9), (-0.2, 0.5), (0.5, 1.3), (1.9, 1.9)] {
+                let start = Vec3::new(
+                    lo.x - h - 0.37 * cell,
+                    lo.y + fy * (hi.y - lo.y),
+                    lo.z + fz * (hi.z - lo.z),
+                );
+                columns.row(start, cell, n, &kernels, &mut near, |i, t, nearest| {
+                    let p = start + Vec3::X * (i as f32 * cell);
+                    let (want, want_nearest) =
+                        sampled_terms_and_nearest(&grid, points, volumes, &kernels, p);
+                    let d = [
+                        (t.density_fraction - want.density_fraction).abs(),
+                        (t.density_gradient - want.density_gradient).length(),
+                        (t.density_laplacian - want.density_laplacian).abs(),
+                        (t.viscous_weight - want.viscous_weight).abs(),
+                    ];
+                    let m = [
+                        want.density_fraction.abs(),
+                        want.density_gradient.length(),
+                        want.density_laplacian.abs(),
+                        want.viscous_weight.abs(),
+                    ];
+                    for k in 0..4 {
+                        // NaN counts as the worst (`max` would pass it over).
+                        worst[k] = if d[k].is_nan() {
+                            f32::INFINITY
+                        } else {
+                            worst[k].max(d[k])
+                        };
+                        scale[k] = scale[k].max(m[k]);
+                    }
+                    let off = (nearest - want_nearest).abs();
+                    nearest_off = if off.is_nan() {
+                        f32::INFINITY
+                    } else {
+                        nearest_off.max(off)
+                    };
+                });
+            }
+            assert!(
+                scale[0] > 0.1,
+                "{shape:?}: the rows never came near the samples"
+            );
+            for k in 0..4 {
+                assert!(
+                    worst[k] <= 1e-5 * scale[k],
+                    "{shape:?}: term {k} of a row's nodes off by {} against their own sums (largest {})",
+                    worst[k],
+                    scale[k]
+                );
+            }
+            assert!(
+                nearest_off <= 1e-6 * h * h,
+                "{shape:?}: the nearest sample's squared distance off by {nearest_off}"
+            );
+        }
     }
 
     /// A thin wall (a spacing thick, as a glass's) and a ball: at the default resolution
