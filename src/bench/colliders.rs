@@ -144,18 +144,11 @@ pub struct Sweep<'a> {
 /// water's calm (a calmer water takes longer steps, each of more iterations).
 pub fn run(sweep: &Sweep) -> Result<Vec<ColliderRow>, BenchError> {
     let dfsph = FluidParams::water().with_play_solver();
-    let mut rows = Vec::new();
-    for (solver, params) in [
-        ("Muller2003 (dt 1 ms)", FluidParams::water()),
-        ("Dfsph (0.3 %, cfl 0.6: the play scenes')", dfsph.clone()),
-    ] {
-        rows.extend(run_solver(solver, &params, sweep)?);
-    }
-    // The tank alone is the play DFSPH's first row.
-    let tank_dt = rows
-        .iter()
-        .find(|r| r.solver.starts_with("Dfsph"))
-        .map_or(dfsph.dt, |r| r.dt_mean as f32);
+    let mut rows = run_solver("Muller2003 (dt 1 ms)", &FluidParams::water(), sweep)?;
+    let play = run_solver("Dfsph (0.3 %, cfl 0.6: the play scenes')", &dfsph, sweep)?;
+    // The tank alone is every solver's first row (`--only` keeps it).
+    let tank_dt = play.first().map_or(dfsph.dt, |r| r.dt_mean as f32);
+    rows.extend(play);
     let fixed = FluidParams {
         cfl: None,
         dt: tank_dt,

@@ -75,6 +75,14 @@ const BRICK_NODES: usize = SIDE * SIDE * SIDE;
 /// Cells of a brick, and so bits of its far mask ([`BoundaryMap::far`]).
 const BRICK_CELLS: usize = BRICK * BRICK * BRICK;
 
+/// The index within its brick's nodes of cell `c`'s lowest node (`c < BRICK_CELLS`, x
+/// fastest, as the far mask counts cells).
+#[inline]
+fn cell_low_node(c: usize) -> usize {
+    let (a, rest) = (c % BRICK, c / BRICK);
+    a + SIDE * (rest % BRICK + SIDE * (rest / BRICK))
+}
+
 /// The offsets of a cell's eight nodes from its lowest within a brick, corner c = di + 2 dj
 /// + 4 dk.
 const CORNERS: [usize; 8] = [
@@ -164,7 +172,8 @@ pub fn sampled_terms(
 }
 
 /// [`sampled_terms`] and the squared distance to the nearest sample (h² if none is within
-/// h), in one search (a map's build was half in a second search for the nearest).
+/// h), in one search: the node-by-node reference of the maps' build a row at a time
+/// ([`Columns::row`]), which the unit tests compare it with.
 fn sampled_terms_and_nearest(
     grid: &NeighbourGrid,
     points: &[Vec3],
@@ -326,8 +335,10 @@ impl Columns {
             let mut nearest = [h2; LANES];
             let mut k = first;
             while k < last {
+                // In bounds: k < last ≤ len, and the columns hold LANES more (the slice is
+                // always LANES long; the fallback is never taken).
                 let lanes = |a: &[f32]| -> [f32; LANES] {
-                    a[k..k + LANES].try_into().expect("padded by LANES")
+                    a[k..k + LANES].try_into().unwrap_or([0.0; LANES])
                 };
                 let (sx, sdy, sdz, syz, sv) =
                     (lanes(xs), lanes(dy), lanes(dz), lanes(dyz2), lanes(volume));
@@ -547,8 +558,7 @@ impl Dense {
             .flat_map_iter(|brick| {
                 let mut words = [0u64; BRICK_CELLS / 64];
                 for c in 0..BRICK_CELLS {
-                    let (a, rest) = (c % BRICK, c / BRICK);
-                    let low = a + SIDE * (rest % BRICK + SIDE * (rest / BRICK));
+                    let low = cell_low_node(c);
                     if CORNERS.iter().all(|&o| brick[low + o].distance == FAR) {
                         words[c / 64] |= 1 << (c % 64);
                     }
@@ -1707,8 +1717,7 @@ mod tests {
         let (mut far, mut near) = (0, 0);
         for (slot, brick) in map.nodes.chunks(BRICK_NODES).enumerate() {
             for c in 0..BRICK_CELLS {
-                let (a, rest) = (c % BRICK, c / BRICK);
-                let low = a + SIDE * (rest % BRICK + SIDE * (rest / BRICK));
+                let low = cell_low_node(c);
                 let all_far = CORNERS.iter().all(|&o| brick[low + o].distance == FAR);
                 assert_eq!(
                     map.is_far(slot * BRICK_CELLS + c),
