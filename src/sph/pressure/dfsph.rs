@@ -266,36 +266,28 @@ impl DfsphState {
             self.push_gradient[i] = b + free_body_push(&walls[i], rho0);
             self.boundary_flux[i] = f;
         }
-        // The pairs' gradients, once per step.
+        // The pairs' gradients, once per step, and α from them in the same loop.
         pair_offsets(grid, n, &mut self.pair_start);
         self.pair_gradient
             .resize(self.pair_start[n] as usize, Vec3A::ZERO);
+        let bgrad = &self.boundary_gradient;
         fill_segments(
             parallel,
-            &mut self.error,
+            &mut self.alpha,
             &mut self.pair_gradient,
             &self.pair_start,
             |i, out| {
                 let xi = position[i];
+                let (mut sum, mut sum2) = (bgrad[i], 0.0_f32);
                 for (g, &j) in out.iter_mut().zip(grid.neighbours(i)) {
-                    *g = grad(gradient, kernels, xi - position[j as usize]) * mass;
+                    let gij = grad(gradient, kernels, xi - position[j as usize]) * mass;
+                    *g = gij;
+                    sum += gij;
+                    sum2 += gij.length_squared();
                 }
-                0.0
+                (sum.length_squared() + sum2).max(s_floor).recip()
             },
         );
-        let (bgrad, pg, start) = (
-            &self.boundary_gradient,
-            &self.pair_gradient,
-            &self.pair_start,
-        );
-        fill(parallel, &mut self.alpha, |i| {
-            let (mut sum, mut sum2) = (bgrad[i], 0.0_f32);
-            for g in &pg[start[i] as usize..start[i + 1] as usize] {
-                sum += *g;
-                sum2 += g.length_squared();
-            }
-            (sum.length_squared() + sum2).max(s_floor).recip()
-        });
     }
 
     /// Dρ_i/Dt at the velocities `v` (see the module documentation).
