@@ -160,6 +160,10 @@ pub struct Summary {
     /// The scene's particle sensors (bodies with `sensor: Count` or `Drain`) at the end, in
     /// the scene's order; empty without any.
     pub sensors: Vec<SensorCount>,
+    /// Mean max(ρ − ρ0, 0)/ρ0 at the end, per cent: the compression alone (the free
+    /// surface's density deficit, which `density_error_mean_pct` counts, left out), what the
+    /// implicit solvers' tolerances bound.
+    pub compression_mean_pct: f64,
 }
 
 /// One particle sensor in the [`Summary`].
@@ -207,6 +211,7 @@ impl Summary {
             (&mut r.particle_steps_per_second, 0),
             (&mut r.density_error_mean_pct, 4),
             (&mut r.density_error_max_pct, 4),
+            (&mut r.compression_mean_pct, 4),
             (&mut r.dt_min, 6),
             (&mut r.dt_mean, 6),
             (&mut r.dt_max, 6),
@@ -511,7 +516,7 @@ pub fn run_with(
     // The state at the end, measured now (the report is that of the last tick; a run
     // shorter than a tick has none).
     let (mut fluids, mut particles, mut outside, mut nan) = (0, 0, 0, 0);
-    let (mut err_sum, mut err_max) = (0.0, 0.0_f64);
+    let (mut err_sum, mut err_max, mut compression_sum) = (0.0, 0.0_f64, 0.0);
     for (s, c) in world
         .query::<(&FluidState, &crate::plugin::FluidContainer)>()
         .iter(world)
@@ -522,13 +527,17 @@ pub fn run_with(
         outside += st.outside;
         nan += st.nan_count;
         err_sum += st.density_error_mean_pct * s.0.len() as f64;
+        compression_sum += st.compression_mean_pct * s.0.len() as f64;
         err_max = err_max.max(st.density_error_max_pct);
     }
-    let density_error_mean = if particles > 0 {
-        err_sum / particles as f64
-    } else {
-        0.0
+    let per_particle = |sum: f64| {
+        if particles > 0 {
+            sum / particles as f64
+        } else {
+            0.0
+        }
     };
+    let density_error_mean = per_particle(err_sum);
     Ok(Summary {
         scene: scene.name.clone(),
         fluids,
@@ -564,5 +573,6 @@ pub fn run_with(
             .map(|(w, n)| format!("{}: {w} (in {n} checks)", w.kind.name()))
             .collect(),
         sensors,
+        compression_mean_pct: per_particle(compression_sum),
     })
 }

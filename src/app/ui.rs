@@ -1162,10 +1162,11 @@ fn panel(
                 })
                 .unwrap_or_default();
             ui.label(format!(
-                "solver {} ({knobs})   density error {:.2} % (max {:.1} %)   real time x{:.2}",
+                "solver {} ({knobs})   density error {:.2} % (max {:.1} %, compression {:.2} %)   real time x{:.2}",
                 report.solver,
                 report.density_error_mean_pct,
                 report.density_error_max_pct,
+                report.compression_mean_pct,
                 report.real_time_factor
             ));
             ui.label(format!(

@@ -59,6 +59,7 @@ pub fn page_status(
         "real_time_mean": report.time / (report.total.total() / 1e3).max(1e-9),
         "clock_speed": slow.map_or(1.0, |s| s.speed),
         "density_error_mean_pct": report.density_error_mean_pct,
+        "compression_mean_pct": report.compression_mean_pct,
         "solver": report.solver,
         "renderer": adapter.as_deref().map(super::ui::backend_name),
         "warnings": report.warnings,

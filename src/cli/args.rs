@@ -50,7 +50,7 @@ pub enum Command {
     },
 }
 
-const RUN_AFTER: &str = "The summary is one JSON object on one line: scene, fluids, bodies, particles, steps, sim_seconds, wall_seconds, particle_steps_per_second, density_error_mean_pct, density_error_max_pct, emitted, drained, particles_outside, nan_count, frames, stage_ms {neighbours, density, forces, pressure, integrate}, solver, dt_min, dt_mean, dt_max, iterations_mean, warnings. Warnings (blow-up, Courant, a solve that did not converge) also go to stderr as `warning: ...` when raised.
+const RUN_AFTER: &str = "The summary is one JSON object on one line: scene, fluids, bodies, particles, steps, sim_seconds, wall_seconds, particle_steps_per_second, density_error_mean_pct, density_error_max_pct, emitted, drained, particles_outside, nan_count, frames, stage_ms {neighbours, density, forces, pressure, integrate}, solver, dt_min, dt_mean, dt_max, iterations_mean, warnings, sensors, compression_mean_pct (the compression alone: mean max(ρ − ρ0, 0)/ρ0, what the implicit solvers' tolerances bound). Warnings (blow-up, Courant, a solve that did not converge) also go to stderr as `warning: ...` when raised.
 
 With --out: DIR/particles_KKKKK.csv (x,y,z,vx,vy,vz,density,pressure,surface), DIR/bodies_KKKKK.csv (name,x,y,z,qx,qy,qz,qw,vx,vy,vz,wx,wy,wz) and DIR/frames.csv (k,t) at t = 0, every T seconds and at the end.
 

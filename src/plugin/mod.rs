@@ -127,6 +127,9 @@ pub mod diagnostic_paths {
     /// Largest |ρ − ρ0|/ρ0 in per cent.
     pub const DENSITY_ERROR_MAX: DiagnosticPath =
         DiagnosticPath::const_new("tidepool/density_error_max_pct");
+    /// Mean max(ρ − ρ0, 0)/ρ0 in per cent (the compression alone).
+    pub const COMPRESSION_MEAN: DiagnosticPath =
+        DiagnosticPath::const_new("tidepool/compression_mean_pct");
     /// The common time step in seconds.
     pub const DT: DiagnosticPath = DiagnosticPath::const_new("tidepool/dt");
     /// SPH steps taken in all.
@@ -148,11 +151,12 @@ pub mod diagnostic_paths {
     pub const INTEGRATE_MS: DiagnosticPath =
         DiagnosticPath::const_new("tidepool/stage/integrate_ms");
     /// All of them.
-    pub const ALL: [DiagnosticPath; 13] = [
+    pub const ALL: [DiagnosticPath; 14] = [
         PARTICLES,
         NEIGHBOURS,
         DENSITY_ERROR_MEAN,
         DENSITY_ERROR_MAX,
+        COMPRESSION_MEAN,
         DT,
         STEPS,
         SUBSTEPS,

@@ -103,6 +103,10 @@ pub struct FluidReport {
     pub density_error_mean_pct: f64,
     /// Largest |ρ − ρ0|/ρ0, per cent.
     pub density_error_max_pct: f64,
+    /// Mean max(ρ − ρ0, 0)/ρ0 over all particles, per cent: the compression alone, what the
+    /// implicit solvers' tolerances bound (the free surface's density deficit, which the
+    /// mean error counts, left out).
+    pub compression_mean_pct: f64,
     /// Particles outside their container.
     pub particles_outside: usize,
     /// Particles with a non-finite position, velocity or density.
@@ -554,7 +558,7 @@ pub(crate) fn report(
     r.particles_outside = 0;
     r.nan_count = 0;
     r.density_error_max_pct = 0.0;
-    let (mut err_sum, mut pairs) = (0.0, 0usize);
+    let (mut err_sum, mut compression_sum, mut pairs) = (0.0, 0.0, 0usize);
     let mut found = Vec::new();
     // The energy watch needs a fluid that nothing does work on: one fluid, no rigid body
     // and no active force field.
@@ -591,10 +595,12 @@ pub(crate) fn report(
         r.nan_count += st.nan_count;
         r.density_error_max_pct = r.density_error_max_pct.max(st.density_error_max_pct);
         err_sum += st.density_error_mean_pct * st.particles as f64;
+        compression_sum += st.compression_mean_pct * st.particles as f64;
         pairs += w.0.grid().neighbour_pairs();
     }
     let n = r.particles.max(1) as f64;
     r.density_error_mean_pct = err_sum / n;
+    r.compression_mean_pct = compression_sum / n;
     r.neighbours_per_particle = pairs as f64 / n;
     r.dt = clock.dt;
     r.time = clock.time;
@@ -623,6 +629,7 @@ pub(crate) fn report(
         (paths::NEIGHBOURS, r.neighbours_per_particle),
         (paths::DENSITY_ERROR_MEAN, r.density_error_mean_pct),
         (paths::DENSITY_ERROR_MAX, r.density_error_max_pct),
+        (paths::COMPRESSION_MEAN, r.compression_mean_pct),
         (paths::DT, r.dt as f64),
         (paths::STEPS, r.steps as f64),
         (paths::SUBSTEPS, r.substeps as f64),

@@ -370,6 +370,15 @@ fn run_reports_the_solver_its_steps_and_iterations() {
     // The mean |ρ − ρ0| of a splashing dam break is the free surface's deficit (DFSPH
     // corrects compression only); the resting tank of `solvers` tests the bulk.
     assert!(field(&json, "density_error_mean_pct") < 15.0, "{json}");
+    // The compression alone is what the solve bounds (its default tolerance 0.1 %, held at
+    // the predicted positions of each step): well under the mean error, which counts the
+    // surface's deficit too.
+    let compression = field(&json, "compression_mean_pct");
+    assert!(
+        (0.0..1.0).contains(&compression)
+            && compression < 0.5 * field(&json, "density_error_mean_pct"),
+        "compression {compression} %: {json}"
+    );
     assert!(
         json.contains("\"warnings\":[]"),
         "a healthy run has no warning: {json}"
