@@ -131,9 +131,10 @@ impl RigidBoundary {
     }
 
     /// The body's solid terms on a grid in its frame ([`BoundaryMap::solid`]): what a free
-    /// body gives the fluid in place of its samples' sums. Built on the first call (about
-    /// 0.1 s for a ball of 2.5 spacings, 0.5-1 s for larger bodies, release, 2 cores) and
-    /// shared by the bodies of the same shape; `None` for boxes and meshes, for DFSPH with
+    /// body gives the fluid in place of its samples' sums. Built on the first call (at the
+    /// play scenes' 3 cm spacing 5 ms for a ball of 5 cm radius, 15 ms for one of 15 cm,
+    /// 16-20 ms for a capsule or cylinder of 5 cm, release, 2 cores) and shared by the
+    /// bodies of the same shape; `None` for boxes and meshes, for DFSPH with
     /// its default poly6 gradient (see [`super`]) and if it would take more than
     /// [`super::map::MAX_NODES`] nodes.
     pub fn solid_map(&self) -> Option<&Arc<BoundaryMap>> {

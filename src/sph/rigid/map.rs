@@ -723,11 +723,18 @@ impl BoundaryMap {
             )
         })?;
         let quad = SolidQuadrature::new(kernels, SOLID_RAYS);
-        dense.for_each_node(|p, node, d| {
-            if *d != FAR {
-                node[..5].copy_from_slice(&quad.integrate(p, shape));
-            }
-        });
+        match SolidProfile::new(&quad, shape) {
+            Some(profile) => dense.for_each_node(|p, node, d| {
+                if *d != FAR {
+                    node[..5].copy_from_slice(&profile.terms(p));
+                }
+            }),
+            None => dense.for_each_node(|p, node, d| {
+                if *d != FAR {
+                    node[..5].copy_from_slice(&quad.integrate(p, shape));
+                }
+            }),
+        }
         Some(dense.pack(0.0))
     }
 
@@ -938,8 +945,9 @@ struct SolidQuadrature {
 pub const SOLID_RAYS: usize = 256;
 
 /// The most nodes a solid map has at the samples' [`NODES_PER_H`] before it takes coarser
-/// ones (down to [`MIN_NODES_PER_H`]): its quadrature costs 256 rays a node, so a large body
-/// gets h/5 (the unit test holds `D` within 0.3 % of ρ0 and `∇D` within 5 % there, 2 % at
+/// ones (down to [`MIN_NODES_PER_H`]): its quadrature costs 256 rays a node where the shape
+/// has no symmetry to tabulate (a box; a ball, capsule or cylinder reads its profile), so a
+/// large body gets h/5 (the unit test holds `D` within 0.3 % of ρ0 and `∇D` within 5 % there, 2 % at
 /// h/8) and a small one, whose floating height the node spacing sets most (a cube of 2.5
 /// spacings on its solid under Müller's method: 7.1 % off Archimedes at h/8, 9.0 % at h/5),
 /// h/8.
@@ -1022,6 +1030,131 @@ impl SolidQuadrature {
             (lap * weight) as f32,
         ]
     }
+}
+
+/// Entries of a [`SolidProfile`] per h along each of its axes: a ball's radial profile
+/// and a capsule's or cylinder's table in (distance from the axis, height).
+const PROFILE_PER_H: [f32; 2] = [128.0, 32.0];
+
+/// A curved primitive's solid terms by its symmetry, for [`BoundaryMap::solid`]'s nodes:
+/// [`SolidQuadrature::integrate`] tabulated once where the terms depend on fewer than three
+/// coordinates, and read back by linear interpolation. A ball's `D` and `∇²D` depend on the
+/// distance r from its centre alone and `∇D` points along `r̂`; a capsule's and a
+/// cylinder's (axis y) on the distance ρ from the axis and |y|, `∇D` in the plane of the
+/// axis, mirrored below the middle. The quadrature at every node within h of the surface
+/// (at h = 6 cm: 58 000 nodes for a ball of 15 cm radius, 15 000-19 000 for a capsule or
+/// cylinder of 5 cm) becomes 260 evaluations for a ball and 4 200-4 400 for those two;
+/// `a_solid_map_gives_the_kernel_integrals_over_the_body` holds every shape's map to the
+/// quadrature at 4096 rays.
+enum SolidProfile {
+    /// `[D, ∇D·r̂, ∇²D]` at `r = r0 + k step`.
+    Radial {
+        r0: f32,
+        step: f32,
+        rows: Vec<[f32; 3]>,
+    },
+    /// `[D, ∇D·ρ̂, ∇D·ŷ, ∇²D]` at `(ρ, |y|) = (i, j) step`, `i` fastest, `width` a row.
+    Axial {
+        step: f32,
+        width: usize,
+        table: Vec<[f32; 4]>,
+    },
+}
+
+impl SolidProfile {
+    /// The profile of `shape`, or `None` for one without these symmetries (a box).
+    fn new(quad: &SolidQuadrature, shape: &Shape) -> Option<Self> {
+        let h = quad.h;
+        match *shape {
+            Shape::Ball { radius } => {
+                // The nodes that take terms have a sample (on the surface) within h.
+                let step = h / PROFILE_PER_H[0];
+                let r0 = (radius - h - step).max(0.0);
+                let count = ((radius + h + step - r0) / step).ceil() as usize + 2;
+                let rows = (0..count)
+                    .into_par_iter()
+                    .map(|k| {
+                        let t = quad.integrate(Vec3::X * (r0 + k as f32 * step), shape);
+                        [t[0], t[1], t[4]]
+                    })
+                    .collect();
+                Some(Self::Radial { r0, step, rows })
+            }
+            Shape::Capsule {
+                half_height,
+                radius,
+            }
+            | Shape::Cylinder {
+                half_height,
+                radius,
+            } => {
+                let step = h / PROFILE_PER_H[1];
+                let top = half_height
+                    + h
+                    + step
+                    + if matches!(shape, Shape::Capsule { .. }) {
+                        radius
+                    } else {
+                        0.0
+                    };
+                let width = ((radius + h + step) / step).ceil() as usize + 2;
+                let height = (top / step).ceil() as usize + 2;
+                let table = (0..width * height)
+                    .into_par_iter()
+                    .map(|c| {
+                        let (i, j) = (c % width, c / width);
+                        let p = Vec3::new(i as f32, j as f32, 0.0) * step;
+                        let t = quad.integrate(p, shape);
+                        [t[0], t[1], t[2], t[4]]
+                    })
+                    .collect();
+                Some(Self::Axial { step, width, table })
+            }
+            _ => None,
+        }
+    }
+
+    /// `[D, ∇D, ∇²D]` at `p` (collider frame), as [`SolidQuadrature::integrate`] gives them.
+    fn terms(&self, p: Vec3) -> [f32; 5] {
+        match self {
+            Self::Radial { r0, step, rows } => {
+                let r = p.length();
+                let f = ((r - r0) / step).clamp(0.0, (rows.len() - 1) as f32);
+                let k = (f as usize).min(rows.len() - 2);
+                let t = f - k as f32;
+                let [d, g, lap] = lerp(rows[k], rows[k + 1], t);
+                let dir = if r > 0.0 { p / r } else { Vec3::ZERO };
+                [d, g * dir.x, g * dir.y, g * dir.z, lap]
+            }
+            Self::Axial { step, width, table } => {
+                let height = table.len() / width;
+                let rho = (p.x * p.x + p.z * p.z).sqrt();
+                let cell = |v: f32, n: usize| {
+                    let f = (v / step).clamp(0.0, (n - 1) as f32);
+                    let k = (f as usize).min(n - 2);
+                    (k, f - k as f32)
+                };
+                let ((i, ti), (j, tj)) = (cell(rho, *width), cell(p.y.abs(), height));
+                let at = |i: usize, j: usize| table[j * width + i];
+                let [d, gr, gy, lap] = lerp(
+                    lerp(at(i, j), at(i + 1, j), ti),
+                    lerp(at(i, j + 1), at(i + 1, j + 1), ti),
+                    tj,
+                );
+                let (cx, cz) = if rho > 0.0 {
+                    (p.x / rho, p.z / rho)
+                } else {
+                    (0.0, 0.0)
+                };
+                [d, gr * cx, gy * p.y.signum(), gr * cz, lap]
+            }
+        }
+    }
+}
+
+/// `a + t (b − a)`, entry by entry.
+fn lerp<const N: usize>(a: [f32; N], b: [f32; N], t: f32) -> [f32; N] {
+    std::array::from_fn(|k| a[k] + t * (b[k] - a[k]))
 }
 
 /// The trilinear weight of a cell's corner c (= di + 2 dj + 4 dk) at fraction `t` across it.
@@ -1452,6 +1585,72 @@ mod tests {
                 "{:.4} m from the ball's centre: D {got} against the lattice's {want}",
                 p.length()
             );
+        }
+    }
+
+    #[test]
+    fn a_solid_profile_gives_the_quadrature_at_each_point() {
+        let kernels = Kernels::new(FluidParams::water().smoothing_radius);
+        let quad = SolidQuadrature::new(&kernels, SOLID_RAYS);
+        let fine = SolidQuadrature::new(&kernels, 4096);
+        let shapes = [
+            Shape::Ball { radius: 0.05 },
+            Shape::Capsule {
+                half_height: 0.04,
+                radius: 0.03,
+            },
+            Shape::Cylinder {
+                half_height: 0.03,
+                radius: 0.05,
+            },
+        ];
+        for shape in shapes {
+            let profile = SolidProfile::new(&quad, &shape).expect("a curved shape");
+            // The largest error of the profile and of the quadrature itself at 256 rays,
+            // against 4096 rays: D, |∇D|, ∇²D.
+            let (mut table, mut direct, mut largest) = ([0.0f32; 3], [0.0f32; 3], [0.0f32; 3]);
+            let mut tested = 0;
+            // Points of the whole box around the shape (every octant), off its axes too.
+            for k in 0..600 {
+                let p = (spread(k) * 2.0 - Vec3::ONE) * 0.12;
+                let want = fine.integrate(p, &shape);
+                if want[0] == 0.0 || want[0] > 0.999 {
+                    continue; // beyond h outside, or deep inside: no surface within h
+                }
+                tested += 1;
+                let g = |t: [f32; 5]| Vec3::new(t[1], t[2], t[3]);
+                let errors = |t: [f32; 5]| {
+                    [
+                        (t[0] - want[0]).abs(),
+                        (g(t) - g(want)).length(),
+                        (t[4] - want[4]).abs(),
+                    ]
+                };
+                let (a, b) = (errors(profile.terms(p)), errors(quad.integrate(p, &shape)));
+                for q in 0..3 {
+                    table[q] = table[q].max(a[q]);
+                    direct[q] = direct[q].max(b[q]);
+                }
+                let w = [want[0], g(want).length(), want[4].abs()];
+                for (l, w) in largest.iter_mut().zip(w) {
+                    *l = l.max(w);
+                }
+            }
+            assert!(tested > 100, "{shape:?}: {tested} points near the surface");
+            eprintln!("{shape:?}: profile {table:?}, direct {direct:?} of {largest:?}");
+            // The profile reads the quadrature's ray noise at its own points instead of at
+            // each node's, and adds its interpolation (the table's h/32 where the capsule's
+            // ends meet its side: 0.7 % of the largest ∇²D more; a wrong mirror or axis would
+            // be off by the terms themselves).
+            for q in 0..3 {
+                assert!(
+                    table[q] <= direct[q] + 0.01 * largest[q],
+                    "{shape:?}: term {q}: profile {} against the quadrature's {} (of {})",
+                    table[q],
+                    direct[q],
+                    largest[q]
+                );
+            }
         }
     }
 
