@@ -723,7 +723,7 @@ impl BoundaryMap {
             )
         })?;
         let quad = SolidQuadrature::new(kernels, SOLID_RAYS);
-        match SolidProfile::new(&quad, shape) {
+        match SolidProfile::new(&quad, shape, dense.nodes.len()) {
             Some(profile) => dense.for_each_node(|p, node, d| {
                 if *d != FAR {
                     node[..5].copy_from_slice(&profile.terms(p));
@@ -946,9 +946,9 @@ pub const SOLID_RAYS: usize = 256;
 
 /// The most nodes a solid map has at the samples' [`NODES_PER_H`] before it takes coarser
 /// ones (down to [`MIN_NODES_PER_H`]): its quadrature costs 256 rays a node where the shape
-/// has no symmetry to tabulate (a box; a ball, capsule or cylinder reads its profile), so a
-/// large body gets h/5 (the unit test holds `D` within 0.3 % of ρ0 and `∇D` within 5 % there, 2 % at
-/// h/8) and a small one, whose floating height the node spacing sets most (a cube of 2.5
+/// has no symmetry to tabulate (a box; a ball, capsule or cylinder reads its profile), so
+/// a large body gets h/5 (the unit test holds `D` within 0.3 % of ρ0 and `∇D` within 5 %
+/// there, 2 % at h/8) and a small one, whose floating height the node spacing sets most (a cube of 2.5
 /// spacings on its solid under Müller's method: 7.1 % off Archimedes at h/8, 9.0 % at h/5),
 /// h/8.
 pub const SOLID_MAX_NODES: usize = 150_000;
@@ -1043,7 +1043,7 @@ const PROFILE_PER_H: [f32; 2] = [128.0, 32.0];
 /// cylinder's (axis y) on the distance ρ from the axis and |y|, `∇D` in the plane of the
 /// axis, mirrored below the middle. The quadrature at every node within h of the surface
 /// (at h = 6 cm: 58 000 nodes for a ball of 15 cm radius, 15 000-19 000 for a capsule or
-/// cylinder of 5 cm) becomes 260 evaluations for a ball and 4 200-4 400 for those two;
+/// cylinder of 5 cm) becomes 240-260 evaluations for a ball and 4 200-4 400 for those two;
 /// `a_solid_map_gives_the_kernel_integrals_over_the_body` holds every shape's map to the
 /// quadrature at 4096 rays.
 enum SolidProfile {
@@ -1062,8 +1062,10 @@ enum SolidProfile {
 }
 
 impl SolidProfile {
-    /// The profile of `shape`, or `None` for one without these symmetries (a box).
-    fn new(quad: &SolidQuadrature, shape: &Shape) -> Option<Self> {
+    /// The profile of `shape`, or `None` for one without these symmetries (a box) or whose
+    /// table would take more than `most` entries (a long, wide cylinder at a small h: the
+    /// nodes' own quadrature is then cheaper).
+    fn new(quad: &SolidQuadrature, shape: &Shape, most: usize) -> Option<Self> {
         let h = quad.h;
         match *shape {
             Shape::Ball { radius } => {
@@ -1071,6 +1073,9 @@ impl SolidProfile {
                 let step = h / PROFILE_PER_H[0];
                 let r0 = (radius - h - step).max(0.0);
                 let count = ((radius + h + step - r0) / step).ceil() as usize + 2;
+                if count > most {
+                    return None;
+                }
                 let rows = (0..count)
                     .into_par_iter()
                     .map(|k| {
@@ -1099,6 +1104,9 @@ impl SolidProfile {
                     };
                 let width = ((radius + h + step) / step).ceil() as usize + 2;
                 let height = (top / step).ceil() as usize + 2;
+                if width.saturating_mul(height) > most {
+                    return None;
+                }
                 let table = (0..width * height)
                     .into_par_iter()
                     .map(|c| {
@@ -1605,7 +1613,11 @@ mod tests {
             },
         ];
         for shape in shapes {
-            let profile = SolidProfile::new(&quad, &shape).expect("a curved shape");
+            let profile = SolidProfile::new(&quad, &shape, usize::MAX).expect("a curved shape");
+            assert!(
+                SolidProfile::new(&quad, &shape, 100).is_none(),
+                "{shape:?}: a table larger than the nodes it serves is not built"
+            );
             // The largest error of the profile and of the quadrature itself at 256 rays,
             // against 4096 rays: D, |∇D|, ∇²D.
             let (mut table, mut direct, mut largest) = ([0.0f32; 3], [0.0f32; 3], [0.0f32; 3]);
