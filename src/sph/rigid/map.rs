@@ -723,18 +723,16 @@ impl BoundaryMap {
             )
         })?;
         let quad = SolidQuadrature::new(kernels, SOLID_RAYS);
-        match SolidProfile::new(&quad, shape, dense.nodes.len()) {
-            Some(profile) => dense.for_each_node(|p, node, d| {
-                if *d != FAR {
-                    node[..5].copy_from_slice(&profile.terms(p));
-                }
-            }),
-            None => dense.for_each_node(|p, node, d| {
-                if *d != FAR {
-                    node[..5].copy_from_slice(&quad.integrate(p, shape));
-                }
-            }),
-        }
+        let profile = SolidProfile::new(&quad, shape, dense.nodes.len());
+        dense.for_each_node(|p, node, d| {
+            if *d != FAR {
+                let terms = match &profile {
+                    Some(profile) => profile.terms(p),
+                    None => quad.integrate(p, shape),
+                };
+                node[..5].copy_from_slice(&terms);
+            }
+        });
         Some(dense.pack(0.0))
     }
 
@@ -948,9 +946,9 @@ pub const SOLID_RAYS: usize = 256;
 /// ones (down to [`MIN_NODES_PER_H`]): its quadrature costs 256 rays a node where the shape
 /// has no symmetry to tabulate (a box; a ball, capsule or cylinder reads its profile), so
 /// a large body gets h/5 (the unit test holds `D` within 0.3 % of ρ0 and `∇D` within 5 %
-/// there, 2 % at h/8) and a small one, whose floating height the node spacing sets most (a cube of 2.5
-/// spacings on its solid under Müller's method: 7.1 % off Archimedes at h/8, 9.0 % at h/5),
-/// h/8.
+/// there, 2 % at h/8) and a small one, whose floating height the node spacing sets most (a
+/// cube of 2.5 spacings on its solid under Müller's method: 7.1 % off Archimedes at h/8, 9.0
+/// % at h/5), h/8.
 pub const SOLID_MAX_NODES: usize = 150_000;
 
 impl SolidQuadrature {
@@ -1066,60 +1064,64 @@ impl SolidProfile {
     /// table would take more than `most` entries (a long, wide cylinder at a small h: the
     /// nodes' own quadrature is then cheaper).
     fn new(quad: &SolidQuadrature, shape: &Shape, most: usize) -> Option<Self> {
-        let h = quad.h;
         match *shape {
-            Shape::Ball { radius } => {
-                // The nodes that take terms have a sample (on the surface) within h.
-                let step = h / PROFILE_PER_H[0];
-                let r0 = (radius - h - step).max(0.0);
-                let count = ((radius + h + step - r0) / step).ceil() as usize + 2;
-                if count > most {
-                    return None;
-                }
-                let rows = (0..count)
-                    .into_par_iter()
-                    .map(|k| {
-                        let t = quad.integrate(Vec3::X * (r0 + k as f32 * step), shape);
-                        [t[0], t[1], t[4]]
-                    })
-                    .collect();
-                Some(Self::Radial { r0, step, rows })
-            }
+            Shape::Ball { radius } => Self::radial(quad, shape, radius, most),
+            // The axial table reaches h beyond the shape's extent along y.
             Shape::Capsule {
                 half_height,
                 radius,
-            }
-            | Shape::Cylinder {
+            } => Self::axial(quad, shape, radius, half_height + radius, most),
+            Shape::Cylinder {
                 half_height,
                 radius,
-            } => {
-                let step = h / PROFILE_PER_H[1];
-                let top = half_height
-                    + h
-                    + step
-                    + if matches!(shape, Shape::Capsule { .. }) {
-                        radius
-                    } else {
-                        0.0
-                    };
-                let width = ((radius + h + step) / step).ceil() as usize + 2;
-                let height = (top / step).ceil() as usize + 2;
-                if width.saturating_mul(height) > most {
-                    return None;
-                }
-                let table = (0..width * height)
-                    .into_par_iter()
-                    .map(|c| {
-                        let (i, j) = (c % width, c / width);
-                        let p = Vec3::new(i as f32, j as f32, 0.0) * step;
-                        let t = quad.integrate(p, shape);
-                        [t[0], t[1], t[2], t[4]]
-                    })
-                    .collect();
-                Some(Self::Axial { step, width, table })
-            }
+            } => Self::axial(quad, shape, radius, half_height, most),
             _ => None,
         }
+    }
+
+    /// A ball's profile over the radii within h of its surface (the nodes that take terms
+    /// have a sample, on the surface, within h).
+    fn radial(quad: &SolidQuadrature, ball: &Shape, radius: f32, most: usize) -> Option<Self> {
+        let (h, step) = (quad.h, quad.h / PROFILE_PER_H[0]);
+        let r0 = (radius - h - step).max(0.0);
+        let count = ((radius + h + step - r0) / step).ceil() as usize + 2;
+        if count > most {
+            return None;
+        }
+        let rows = (0..count)
+            .into_par_iter()
+            .map(|k| {
+                let t = quad.integrate(Vec3::X * (r0 + k as f32 * step), ball);
+                [t[0], t[1], t[4]]
+            })
+            .collect();
+        Some(Self::Radial { r0, step, rows })
+    }
+
+    /// The table of a body about the y axis of `radius` and reaching `half_length` along
+    /// it, over (ρ, |y|) up to h beyond both.
+    fn axial(
+        quad: &SolidQuadrature,
+        shape: &Shape,
+        radius: f32,
+        half_length: f32,
+        most: usize,
+    ) -> Option<Self> {
+        let (h, step) = (quad.h, quad.h / PROFILE_PER_H[1]);
+        let width = ((radius + h + step) / step).ceil() as usize + 2;
+        let height = ((half_length + h + step) / step).ceil() as usize + 2;
+        if width.saturating_mul(height) > most {
+            return None;
+        }
+        let table = (0..width * height)
+            .into_par_iter()
+            .map(|c| {
+                let p = Vec3::new((c % width) as f32, (c / width) as f32, 0.0) * step;
+                let t = quad.integrate(p, shape);
+                [t[0], t[1], t[2], t[4]]
+            })
+            .collect();
+        Some(Self::Axial { step, width, table })
     }
 
     /// `[D, ∇D, ∇²D]` at `p` (collider frame), as [`SolidQuadrature::integrate`] gives them.
@@ -1127,9 +1129,7 @@ impl SolidProfile {
         match self {
             Self::Radial { r0, step, rows } => {
                 let r = p.length();
-                let f = ((r - r0) / step).clamp(0.0, (rows.len() - 1) as f32);
-                let k = (f as usize).min(rows.len() - 2);
-                let t = f - k as f32;
+                let (k, t) = table_cell((r - r0) / step, rows.len());
                 let [d, g, lap] = lerp(rows[k], rows[k + 1], t);
                 let dir = if r > 0.0 { p / r } else { Vec3::ZERO };
                 [d, g * dir.x, g * dir.y, g * dir.z, lap]
@@ -1137,12 +1137,8 @@ impl SolidProfile {
             Self::Axial { step, width, table } => {
                 let height = table.len() / width;
                 let rho = (p.x * p.x + p.z * p.z).sqrt();
-                let cell = |v: f32, n: usize| {
-                    let f = (v / step).clamp(0.0, (n - 1) as f32);
-                    let k = (f as usize).min(n - 2);
-                    (k, f - k as f32)
-                };
-                let ((i, ti), (j, tj)) = (cell(rho, *width), cell(p.y.abs(), height));
+                let (i, ti) = table_cell(rho / step, *width);
+                let (j, tj) = table_cell(p.y.abs() / step, height);
                 let at = |i: usize, j: usize| table[j * width + i];
                 let [d, gr, gy, lap] = lerp(
                     lerp(at(i, j), at(i + 1, j), ti),
@@ -1158,6 +1154,14 @@ impl SolidProfile {
             }
         }
     }
+}
+
+/// The entry `k` below `f` (in entries) of a table of `n ≥ 2` and the fraction `t` on to
+/// `k + 1`, clamped to the table's ends.
+fn table_cell(f: f32, n: usize) -> (usize, f32) {
+    let f = f.clamp(0.0, (n - 1) as f32);
+    let k = (f as usize).min(n - 2);
+    (k, f - k as f32)
 }
 
 /// `a + t (b − a)`, entry by entry.
@@ -1601,19 +1605,15 @@ mod tests {
         let kernels = Kernels::new(FluidParams::water().smoothing_radius);
         let quad = SolidQuadrature::new(&kernels, SOLID_RAYS);
         let fine = SolidQuadrature::new(&kernels, 4096);
-        let shapes = [
-            Shape::Ball { radius: 0.05 },
-            Shape::Capsule {
-                half_height: 0.04,
-                radius: 0.03,
-            },
-            Shape::Cylinder {
-                half_height: 0.03,
-                radius: 0.05,
-            },
-        ];
-        for shape in shapes {
-            let profile = SolidProfile::new(&quad, &shape, usize::MAX).expect("a curved shape");
+        for shape in Shape::one_of_each() {
+            let Some(profile) = SolidProfile::new(&quad, &shape, usize::MAX) else {
+                // A box's or a mesh's terms have no symmetry to tabulate.
+                assert!(
+                    matches!(shape, Shape::Cuboid { .. } | Shape::TriMesh { .. }),
+                    "{shape:?}: a curved primitive has a profile"
+                );
+                continue;
+            };
             assert!(
                 SolidProfile::new(&quad, &shape, 100).is_none(),
                 "{shape:?}: a table larger than the nodes it serves is not built"
