@@ -3,7 +3,9 @@
 //! `TimeUpdateStrategy::ManualDuration` (so two runs are identical). Used by `tidepool run`,
 //! `tidepool bench` and the tests; writes the CSV frames and the JSON summary.
 
-use crate::plugin::{FluidClock, FluidReport, FluidState, SceneBody, SpawnError, spawn_scene};
+use crate::plugin::{
+    FluidClock, FluidContainer, FluidReport, FluidState, SceneBody, SpawnError, spawn_scene,
+};
 use crate::scene::Scene;
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
@@ -164,6 +166,13 @@ pub struct Summary {
     /// surface's density deficit, which `density_error_mean_pct` counts, left out), what the
     /// implicit solvers' tolerances bound.
     pub compression_mean_pct: f64,
+    /// The first fluid's particle spacing in metres (the scene's, or the budget's).
+    pub spacing: f32,
+    /// Where the particle count came from: `scene` (its own spacing), `count`
+    /// (`--particles N`) or `auto` (`--particles auto`: this machine measured).
+    pub budget: String,
+    /// The particles the budget asked for (`null` for the scene's own).
+    pub particle_budget: Option<u64>,
 }
 
 /// One particle sensor in the [`Summary`].
@@ -224,6 +233,15 @@ impl Summary {
     }
 }
 
+/// The pressure the files carry for `fluid`: at the walls of its container the water's
+/// pressure, extrapolated from farther in ([`crate::sph::wall_pressure`]).
+fn output_pressure(fluid: &crate::sph::Fluid, container: Option<&FluidContainer>) -> Vec<f32> {
+    match container {
+        Some(c) => crate::sph::wall_pressure::extrapolated_pressure(fluid, &c.0),
+        None => fluid.particles.pressure.clone(),
+    }
+}
+
 /// Writes `particles_KKKKK.csv` for all fluids of the world.
 pub fn write_particles(world: &mut World, path: &Path) -> std::io::Result<usize> {
     let mut w = BufWriter::new(std::fs::File::create(path)?);
@@ -238,14 +256,18 @@ pub fn write_particles(world: &mut World, path: &Path) -> std::io::Result<usize>
 pub fn write_particles_to(world: &mut World, w: &mut impl Write) -> std::io::Result<usize> {
     writeln!(w, "x,y,z,vx,vy,vz,density,pressure,surface")?;
     let mut rows = 0;
-    for s in world.query::<&FluidState>().iter(world) {
+    for (s, c) in world
+        .query::<(&FluidState, Option<&FluidContainer>)>()
+        .iter(world)
+    {
         let p = &s.0.particles;
+        let pressure = output_pressure(&s.0, c);
         for i in 0..p.len() {
             let (x, v) = (p.position[i], p.velocity[i]);
             writeln!(
                 w,
                 "{},{},{},{},{},{},{},{},{}",
-                x.x, x.y, x.z, v.x, v.y, v.z, p.density[i], p.pressure[i], p.surface[i] as u8
+                x.x, x.y, x.z, v.x, v.y, v.z, p.density[i], pressure[i], p.surface[i] as u8
             )?;
             rows += 1;
         }
@@ -342,7 +364,11 @@ pub fn write_surface_to(
     let mut all = SurfaceMesh::default();
     let (mut points, mut density, mut pressure, mut surface) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    for (k, s) in world.query::<&FluidState>().iter(world).enumerate() {
+    for (k, (s, c)) in world
+        .query::<(&FluidState, Option<&FluidContainer>)>()
+        .iter(world)
+        .enumerate()
+    {
         if meshers.len() <= k {
             meshers.push(SurfaceMesher::for_fluid(&s.0));
         }
@@ -355,7 +381,7 @@ pub fn write_surface_to(
         let p = &s.0.particles;
         points.extend_from_slice(&p.position);
         density.extend_from_slice(&p.density);
-        pressure.extend_from_slice(&p.pressure);
+        pressure.extend(output_pressure(&s.0, c));
         surface.extend(p.surface.iter().map(|&b| b as u8 as f32));
     }
     all.write_obj(obj)?;
@@ -517,10 +543,7 @@ pub fn run_with(
     // shorter than a tick has none).
     let (mut fluids, mut particles, mut outside, mut nan) = (0, 0, 0, 0);
     let (mut err_sum, mut err_max, mut compression_sum) = (0.0, 0.0_f64, 0.0);
-    for (s, c) in world
-        .query::<(&FluidState, &crate::plugin::FluidContainer)>()
-        .iter(world)
-    {
+    for (s, c) in world.query::<(&FluidState, &FluidContainer)>().iter(world) {
         let st = crate::sph::FluidStats::measure(&s.0, &c.0);
         fluids += 1;
         particles += s.0.len();
@@ -574,5 +597,134 @@ pub fn run_with(
             .collect(),
         sensors,
         compression_mean_pct: per_particle(compression_sum),
+        spacing: if scene.fluids.is_empty() {
+            scene.solver.spacing
+        } else {
+            crate::scene::fluid_spacing(scene, 0)
+        },
+        budget: "scene".into(),
+        particle_budget: None,
+    })
+}
+
+/// The real-time factor (simulated over wall seconds) that `--particles auto` sizes a scene
+/// for: a margin over real time for the frames' own work and a busier moment of the scene.
+pub const REALTIME_GOAL: f64 = 1.2;
+
+/// One run of [`calibrate`]: a scene at a particle count, timed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Probe {
+    /// Particles of the scene at this budget.
+    pub particles: u64,
+    /// Simulated seconds timed.
+    pub sim_seconds: f64,
+    /// Wall-clock seconds they took.
+    pub wall_seconds: f64,
+}
+
+impl Probe {
+    /// Simulated seconds per wall-clock second.
+    pub fn realtime(&self) -> f64 {
+        self.sim_seconds / self.wall_seconds.max(1e-9)
+    }
+}
+
+/// What [`calibrate`] measured and chose.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Calibration {
+    /// The runs it timed, in order.
+    pub probes: Vec<Probe>,
+    /// The particle count it chose (before the scene's limits, [`crate::scene::budget`]).
+    pub particles: u64,
+    /// Wall-clock seconds the calibration took, spawning included.
+    pub wall_seconds: f64,
+}
+
+impl std::fmt::Display for Calibration {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} particles (", self.particles)?;
+        for (i, p) in self.probes.iter().enumerate() {
+            let sep = if i > 0 { ", " } else { "" };
+            write!(
+                f,
+                "{sep}{} ran at {:.2}x real time",
+                p.particles,
+                p.realtime()
+            )?;
+        }
+        write!(
+            f,
+            "; goal {REALTIME_GOAL}x; measured in {:.1} s)",
+            self.wall_seconds
+        )
+    }
+}
+
+/// Simulated seconds a probe lets the scene start before it is timed (the first ticks build
+/// the bodies' density maps), and the most it times.
+const PROBE_WARMUP: f64 = 0.05;
+const PROBE_SECONDS: f64 = 0.3;
+/// The most wall-clock seconds a probe times (a slow probe stops early).
+const PROBE_WALL: f64 = 1.2;
+/// The cost of a simulated second grows as N^(4/3) under the Courant condition (N particles,
+/// steps ∝ 1/spacing ∝ N^(1/3)): a count scales by the real-time ratio to the power 3/4.
+const COST_EXPONENT: f64 = 4.0 / 3.0;
+
+/// Times `scene` headless on this machine (the plugin's CPU step, the window's schedule;
+/// a scene that fills by emitters with its water already in, [`crate::scene::budget::filled`])
+/// at two particle counts and returns the count that runs at [`REALTIME_GOAL`]: the first
+/// probe at the scene's own count, the second at the count the first predicts, the answer
+/// from the second (within a factor of 2 of it: a prediction, not a measurement, past
+/// that). The caller lays the scene at the count with [`crate::scene::budget::at_particles`].
+pub fn calibrate(scene: &Scene) -> Result<Calibration, RunError> {
+    use crate::scene::budget;
+    let start = Instant::now();
+    let predict =
+        |p: &Probe| p.particles as f64 * (p.realtime() / REALTIME_GOAL).powf(1.0 / COST_EXPONENT);
+    let first = budget::particles(scene).clamp(1_000, 50_000);
+    let mut probes = vec![probe(scene, first)?];
+    let second = (predict(&probes[0]).round() as u64).clamp(first / 8, first * 8);
+    probes.push(probe(scene, second)?);
+    let last = probes[1];
+    let particles = (predict(&last).round() as u64)
+        .clamp(last.particles / 2, last.particles * 2)
+        .max(1);
+    Ok(Calibration {
+        probes,
+        particles,
+        wall_seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// One probe of [`calibrate`]: the scene at about `n` particles.
+fn probe(scene: &Scene, n: u64) -> Result<Probe, RunError> {
+    let b = crate::scene::budget::at_particles(&crate::scene::budget::filled(scene), n);
+    let mut app = app(&b.scene, DEFAULT_TICK)?;
+    let clock = |app: &App| app.world().resource::<FluidClock>().time;
+    while clock(&app) < PROBE_WARMUP {
+        app.update();
+    }
+    let (t0, start) = (clock(&app), Instant::now());
+    let mut ticks = 0;
+    while ticks < 2
+        || (clock(&app) - t0 < PROBE_SECONDS && start.elapsed().as_secs_f64() < PROBE_WALL)
+    {
+        app.update();
+        ticks += 1;
+    }
+    let world = app.world_mut();
+    let particles: u64 = world
+        .query::<&FluidState>()
+        .iter(world)
+        .map(|s| s.0.len() as u64)
+        .sum();
+    Ok(Probe {
+        particles: if particles > 0 {
+            particles
+        } else {
+            b.particles.max(1)
+        },
+        sim_seconds: clock(&app) - t0,
+        wall_seconds: start.elapsed().as_secs_f64(),
     })
 }

@@ -31,6 +31,15 @@ fn main() {
         }
     };
     let mut app = cli::commands::sandbox_app(scene, None);
+    app.insert_resource(tidepool::plugin::ParticleBudget {
+        particles: Some(
+            query
+                .particles
+                .unwrap_or(tidepool::scene::bundled::WEB_PARTICLES),
+        ),
+        source: tidepool::plugin::BudgetSource::Count,
+        ..Default::default()
+    });
     if let Some(e) = &error {
         bevy::log::error!("{e}");
     }

@@ -1,9 +1,11 @@
 """Serves a folder on 127.0.0.1 with the MIME types the web build needs (application/wasm, so
-the browser compiles the wasm while it downloads). Usage: serve.py DIR [PORT]; PORT 0 picks a
-free one and prints it."""
+the browser compiles the wasm while it downloads), and a file's precompressed copy (.br, .gz)
+where the browser accepts it. Usage: serve.py DIR [PORT]; PORT 0 picks a free one and prints
+it."""
 
 import functools
 import http.server
+import os
 import sys
 
 
@@ -14,6 +16,27 @@ class Handler(http.server.SimpleHTTPRequestHandler):
         ".js": "text/javascript",
         ".html": "text/html",
     }
+
+    def send_head(self):
+        """A file with a precompressed copy beside it (FILE.br, FILE.gz: web/build.sh makes
+        them) is sent compressed to a browser that accepts the encoding, brotli first."""
+        path = self.translate_path(self.path)
+        accepted = self.headers.get("Accept-Encoding", "")
+        for suffix, encoding in ((".br", "br"), (".gz", "gzip")):
+            packed = path + suffix
+            if encoding in accepted and os.path.isfile(packed):
+                try:
+                    f = open(packed, "rb")
+                except OSError:
+                    break
+                self.send_response(200)
+                self.send_header("Content-Type", self.guess_type(path))
+                self.send_header("Content-Encoding", encoding)
+                self.send_header("Content-Length", str(os.fstat(f.fileno()).st_size))
+                self.send_header("Vary", "Accept-Encoding")
+                self.end_headers()
+                return f
+        return super().send_head()
 
     def log_message(self, format, *args):  # quiet: one line per request is noise here
         pass

@@ -50,10 +50,10 @@ pub enum RenderMode {
     Particles,
     /// Point splats of the free surface: surface particles (|n| > l) as discs facing −n
     /// (eq. 24), isolated particles as droplets (the paper's figure 4).
-    #[default]
     Splats,
     /// The marching-cubes iso-surface of the colour field c_S (eq. 15), smooth normals from
-    /// its gradient.
+    /// its gradient: the mode that looks like water, the default.
+    #[default]
     Surface,
     /// Every particle, the surface particles highlighted.
     SurfaceParticles,
@@ -295,14 +295,14 @@ fn attach_views(
 
 /// The particle quantity a colour mode shows, mapped to 0..1 (sequential) or −1..1
 /// (diverging), for particle `i`.
-fn colour_value(fluid: &Fluid, settings: &ViewSettings, i: usize) -> f32 {
+fn colour_value(fluid: &Fluid, pressure: &[f32], settings: &ViewSettings, i: usize) -> f32 {
     let p = &fluid.particles;
     let rho0 = fluid.params().rest_density;
     match settings.colour {
         ColourMode::Water => 0.0,
         ColourMode::Speed => p.velocity[i].length() / settings.speed_range,
         ColourMode::DensityError => (p.density[i] - rho0) / rho0 / settings.density_error_range,
-        ColourMode::Pressure => p.pressure[i] / settings.pressure_range,
+        ColourMode::Pressure => pressure[i] / settings.pressure_range,
     }
 }
 
@@ -319,8 +319,36 @@ fn colour_of(settings: &ViewSettings, value: f32) -> [u8; 4] {
 /// a droplet in splat mode (a lone particle's own share is about a fifth of ρ0 at h = 2s).
 pub const DROPLET_DENSITY: f32 = 0.55;
 
-/// The splats `mode` draws for `fluid`, into `out` (cleared first, memory kept).
+/// The splats `mode` draws for `fluid`, into `out` (cleared first, memory kept), the
+/// pressure colour from the particles' own pressure.
 pub fn fill_splats(fluid: &Fluid, settings: &ViewSettings, out: &mut Vec<SplatInstance>) {
+    fill_splats_with(fluid, &fluid.particles.pressure, settings, out);
+}
+
+/// The pressure the colour mode shows for `fluid`: at the walls of its container, the water's
+/// pressure extrapolated from farther in ([`crate::sph::wall_pressure`]); only computed in
+/// the pressure colour mode (else empty).
+fn shown_pressure(
+    fluid: &Fluid,
+    container: Option<&crate::plugin::FluidContainer>,
+    settings: &ViewSettings,
+) -> Vec<f32> {
+    match (settings.colour, container) {
+        (ColourMode::Pressure, Some(c)) => {
+            crate::sph::wall_pressure::extrapolated_pressure(fluid, &c.0)
+        }
+        (ColourMode::Pressure, None) => fluid.particles.pressure.clone(),
+        _ => Vec::new(),
+    }
+}
+
+/// [`fill_splats`] with the pressure colour from `pressure` (one value per particle).
+pub fn fill_splats_with(
+    fluid: &Fluid,
+    pressure: &[f32],
+    settings: &ViewSettings,
+    out: &mut Vec<SplatInstance>,
+) {
     out.clear();
     let p = &fluid.particles;
     let s = fluid.params().spacing;
@@ -339,7 +367,7 @@ pub fn fill_splats(fluid: &Fluid, settings: &ViewSettings, out: &mut Vec<SplatIn
                 ball(
                     i,
                     0.5 * s,
-                    colour_of(settings, colour_value(fluid, settings, i)),
+                    colour_of(settings, colour_value(fluid, pressure, settings, i)),
                 )
             }));
         }
@@ -348,7 +376,7 @@ pub fn fill_splats(fluid: &Fluid, settings: &ViewSettings, out: &mut Vec<SplatIn
                 if p.surface[i] {
                     ball(i, 0.5 * s, colour::SURFACE_HIGHLIGHT)
                 } else {
-                    let c = colour_of(settings, colour_value(fluid, settings, i));
+                    let c = colour_of(settings, colour_value(fluid, pressure, settings, i));
                     // Interior particles dimmed and smaller, so the surface layer stands out.
                     let [r, g, b, _] = c.map(|b| (b as u32 * 3 / 5) as u8);
                     ball(i, 0.3 * s, [r, g, b, c[3]])
@@ -357,7 +385,7 @@ pub fn fill_splats(fluid: &Fluid, settings: &ViewSettings, out: &mut Vec<SplatIn
         }
         RenderMode::Splats => {
             out.par_extend((0..p.len()).into_par_iter().filter_map(|i| {
-                let c = colour_of(settings, colour_value(fluid, settings, i));
+                let c = colour_of(settings, colour_value(fluid, pressure, settings, i));
                 if p.density[i] < DROPLET_DENSITY * rho0 {
                     Some(ball(i, 0.5 * s, c))
                 } else if p.surface[i] {
@@ -380,12 +408,12 @@ pub fn fill_splats(fluid: &Fluid, settings: &ViewSettings, out: &mut Vec<SplatIn
 
 fn update_splats(
     settings: Res<ViewSettings>,
-    fluids: Query<Ref<FluidState>>,
+    fluids: Query<(Ref<FluidState>, Option<&crate::plugin::FluidContainer>)>,
     // Disjoint from the surface views' query (both write Visibility).
     mut views: Query<(&SplatView, &mut SplatInstances, &mut Visibility), Without<SurfaceView>>,
 ) {
     for (view, mut splats, mut visibility) in &mut views {
-        let Ok(state) = fluids.get(view.fluid) else {
+        let Ok((state, container)) = fluids.get(view.fluid) else {
             continue;
         };
         let shown = settings.mode != RenderMode::Surface;
@@ -401,19 +429,20 @@ fn update_splats(
             continue;
         }
         if state.is_changed() || settings.is_changed() || splats.0.is_empty() {
-            fill_splats(&state.0, &settings, &mut splats.0);
+            let pressure = shown_pressure(&state.0, container, &settings);
+            fill_splats_with(&state.0, &pressure, &settings, &mut splats.0);
         }
     }
 }
 
 fn update_surfaces(
     settings: Res<ViewSettings>,
-    fluids: Query<Ref<FluidState>>,
+    fluids: Query<(Ref<FluidState>, Option<&crate::plugin::FluidContainer>)>,
     mut views: Query<(&mut SurfaceView, &Mesh3d, &mut Visibility)>,
     mut meshes: ResMut<Assets<Mesh>>,
 ) {
     for (mut view, mesh3d, mut visibility) in &mut views {
-        let Ok(state) = fluids.get(view.fluid) else {
+        let Ok((state, container)) = fluids.get(view.fluid) else {
             continue;
         };
         if settings.mode != RenderMode::Surface {
@@ -429,7 +458,15 @@ fn update_surfaces(
         view.mesher.mesher.cell = settings.surface_cell * fluid.kernels().h;
         view.mesher.smoothing = settings.smoothing;
         view.mesher.mesh(fluid, &mut view.mesh);
-        surface_values(fluid, &settings, &view.mesher, &view.mesh, &mut view.values);
+        let pressure = shown_pressure(fluid, container, &settings);
+        surface_values(
+            fluid,
+            &pressure,
+            &settings,
+            &view.mesher,
+            &view.mesh,
+            &mut view.values,
+        );
         visibility.set_if_neq(if view.mesh.triangles.is_empty() {
             Visibility::Hidden
         } else {
@@ -445,6 +482,7 @@ fn update_surfaces(
 /// the particles' values (eq. 2 over the colour field's grid).
 fn surface_values(
     fluid: &Fluid,
+    pressure: &[f32],
     settings: &ViewSettings,
     mesher: &SurfaceMesher,
     mesh: &SurfaceMesh,
@@ -458,7 +496,7 @@ fn surface_values(
     out.par_extend(
         mesh.positions
             .par_iter()
-            .map(|&x| field.interpolate(x, |i| colour_value(fluid, settings, i))),
+            .map(|&x| field.interpolate(x, |i| colour_value(fluid, pressure, settings, i))),
     );
 }
 

@@ -10,8 +10,8 @@
 use super::{ColourMode, FluidViewPlugin, RenderMode, StagePlugin, ViewSettings, scene_camera};
 use crate::plugin::tools::{FluidTool, Grab, ThrowShape, Throwable, ToolAction, throw, water_hit};
 use crate::plugin::{
-    ActiveScene, FluidClock, FluidContainer, FluidReport, FluidSceneRoot, FluidSensor,
-    FluidSettings, FluidState, SlowMotion,
+    ActiveScene, BudgetSource, FluidClock, FluidContainer, FluidReport, FluidSceneRoot,
+    FluidSensor, FluidSettings, FluidState, ParticleBudget, SlowMotion,
 };
 use crate::surface::{SurfaceMesh, SurfaceMesher};
 use bevy::input::mouse::{AccumulatedMouseMotion, AccumulatedMouseScroll};
@@ -54,11 +54,11 @@ impl Plugin for SandboxAppPlugin {
             .init_resource::<Grab>()
             .init_resource::<ToolSelection>()
             .init_resource::<ResetRequested>()
-            .init_resource::<SpacingOnReset>()
+            .init_resource::<BudgetOnReset>()
             .init_resource::<Throwable>()
             .init_resource::<Screenshots>()
             .init_resource::<History>()
-            .insert_resource(HelpShown(true))
+            .insert_resource(HelpShown(false))
             .add_systems(Startup, spawn_camera)
             .add_systems(
                 Update,
@@ -79,7 +79,7 @@ impl Plugin for SandboxAppPlugin {
             )
             .add_systems(
                 EguiPrimaryContextPass,
-                (panel, solver_panel, help_overlay).chain(),
+                (panel, solver_panel, help_overlay, frame_beside_panel).chain(),
             );
         #[cfg(target_arch = "wasm32")]
         app.add_systems(Last, super::web::page_status);
@@ -168,6 +168,40 @@ fn frame_new_containers(
         }
         *orbit = OrbitCamera::from_transform(&t, look_at(scene, &c.0));
     }
+}
+
+/// Frames the view in the part of the window that the panel (the "tidepool" window at the
+/// left) leaves free: the camera's image is that of a window wider by the panel's width with
+/// the panel's share cut off on the left ([`bevy::camera::SubCameraView`]), so the point the
+/// camera looks at sits in the middle of the free part and nothing is cropped on the right.
+/// A panel that is collapsed, moved away from the left edge or wider than half the window
+/// leaves the full view.
+fn frame_beside_panel(
+    mut contexts: EguiContexts,
+    windows: Query<&Window, With<bevy::window::PrimaryWindow>>,
+    mut cameras: Query<&mut Camera, With<OrbitCamera>>,
+) -> Result {
+    let Ok(window) = windows.single() else {
+        return Ok(());
+    };
+    let ctx = contexts.ctx_mut()?;
+    let rect = ctx.memory(|m| m.area_rect(egui::Id::new("tidepool")));
+    let (w, h) = (window.physical_width(), window.physical_height());
+    let panel = rect
+        .filter(|r| r.left() < 0.1 * r.width() + 40.0 && r.height() > 80.0)
+        .map(|r| (r.right() * window.scale_factor()).round() as u32)
+        .filter(|&p| p > 0 && p < w / 2);
+    let view = panel.map(|p| bevy::camera::SubCameraView {
+        full_size: UVec2::new(w + p, h),
+        offset: Vec2::ZERO,
+        size: UVec2::new(w, h),
+    });
+    for mut camera in &mut cameras {
+        if camera.sub_camera_view != view {
+            camera.sub_camera_view = view;
+        }
+    }
+    Ok(())
 }
 
 /// What the camera orbits: the scene camera's target, or the container's centre.
@@ -293,7 +327,8 @@ fn solver_panel(
     report: Res<FluidReport>,
     mut history: ResMut<History>,
     mut fluids: Query<(&Name, &mut FluidSettings, &FluidState)>,
-    mut respace: ResMut<SpacingOnReset>,
+    mut respace: ResMut<BudgetOnReset>,
+    budget: Option<Res<ParticleBudget>>,
     mut reset: ResMut<ResetRequested>,
 ) -> Result {
     let t = &report.last_tick;
@@ -319,23 +354,13 @@ fn solver_panel(
             };
             ui.label(format!("fluid \"{name}\" (1 of {count})"));
             let mut p = settings.0.clone();
-            // The lattice is made when the scene spawns: a new spacing takes a reset.
-            ui.horizontal(|ui| {
-                let now = p.spacing;
-                let mut want = respace.spacing.unwrap_or(now);
-                ui.add(
-                    egui::Slider::new(&mut want, 0.5 * now..=2.0 * now)
-                        .text("spacing m")
-                        .fixed_decimals(4),
-                );
-                respace.spacing = ((want - now).abs() > 1e-5 * now).then_some(want);
-                if let Some(w) = respace.spacing {
-                    let n = state.0.len() as f32 * (now / w).powi(3);
-                    if ui.button(format!("reset: ~{n:.0} particles")).clicked() {
-                        reset.0 = true;
-                    }
-                }
-            });
+            budget_row(
+                ui,
+                state.0.len(),
+                budget.as_deref(),
+                &mut respace,
+                &mut reset,
+            );
             if let Some(e) = &respace.error {
                 ui.colored_label(egui::Color32::from_rgb(230, 120, 60), e);
             }
@@ -473,12 +498,24 @@ fn plot(ui: &mut egui::Ui, samples: &std::collections::VecDeque<(f32, f32)>) {
     });
 }
 
-/// The help overlay: every binding of [`KEYS`].
+/// The help overlay: every binding of [`KEYS`]; while it is closed, a one-line hint at the
+/// bottom of the window (the scene stays in view at first start).
 fn help_overlay(mut contexts: EguiContexts, mut help: ResMut<HelpShown>) -> Result {
+    let ctx = contexts.ctx_mut()?;
     if !help.0 {
+        egui::Area::new(egui::Id::new("keys hint"))
+            .anchor(egui::Align2::CENTER_BOTTOM, [0.0, -8.0])
+            .interactable(false)
+            .show(ctx, |ui| {
+                ui.label(
+                    egui::RichText::new(
+                        "H: every key · right drag: orbit · wheel: zoom · B: throw · T: next tool · R: reset",
+                    )
+                    .color(egui::Color32::from_gray(220)),
+                );
+            });
         return Ok(());
     }
-    let ctx = contexts.ctx_mut()?;
     let mut open = true;
     egui::Window::new("Keys (H)")
         .open(&mut open)
@@ -614,63 +651,85 @@ fn reset_requested(r: Res<ResetRequested>) -> bool {
     r.0
 }
 
-/// A particle spacing the Solver panel set, for the next reset (the lattice is made when a
+/// A particle count the Solver panel set, for the next reset (the lattice is made when a
 /// scene spawns).
 #[derive(Resource, Clone, Debug, Default)]
-struct SpacingOnReset {
-    /// The first fluid's new spacing, metres (`None`: the scene's).
-    spacing: Option<f32>,
-    /// Why the last respaced reset was refused (the scene's check).
+struct BudgetOnReset {
+    /// The count the slider holds (`None`: the running one).
+    particles: Option<u64>,
+    /// The slider is at the calibrated count (a reset then records the budget as `auto`).
+    auto: bool,
+    /// Why the last reset at a new count did not spawn.
     error: Option<String>,
 }
 
-/// Spawns the active scene anew ([`crate::plugin::reset_scene`]); with a new spacing from the
-/// panel, the scene scaled to it first ([`respaced`]).
-fn reset(world: &mut World) {
-    world.resource_mut::<ResetRequested>().0 = false;
-    let spacing = world.resource_mut::<SpacingOnReset>().spacing.take();
-    let active = world
-        .get_resource::<crate::plugin::ActiveScene>()
-        .map(|a| a.0.clone());
-    if let (Some(spacing), Some(scene)) = (spacing, active) {
-        let scene = respaced(&scene, spacing);
-        let problems = crate::scene::validate(&scene);
-        let error = match problems.first() {
-            Some(p) => Some(format!(
-                "spacing {spacing} m refused: {}: {}",
-                p.path, p.message
-            )),
-            None => crate::plugin::spawn_scene(world, &scene)
-                .err()
-                .map(|e| e.to_string()),
-        };
-        if let Some(e) = &error {
-            bevy::log::error!("reset: {e}");
-        }
-        world.resource_mut::<SpacingOnReset>().error = error;
-        return;
+/// The panel's budget row: the particles now and where their count came from, a slider for
+/// the count at the next reset (logarithmic, 1 000 to 2 000 000), the calibrated count as a
+/// button when the machine was timed, and the reset that applies it.
+fn budget_row(
+    ui: &mut egui::Ui,
+    now: usize,
+    budget: Option<&ParticleBudget>,
+    respace: &mut BudgetOnReset,
+    reset: &mut ResetRequested,
+) {
+    let source = budget.map_or(BudgetSource::Scene, |b| b.source);
+    let calibrated = budget.and_then(|b| b.calibration.clone());
+    let why = match source {
+        BudgetSource::Scene => "the scene's spacing".to_string(),
+        BudgetSource::Count => "a count asked for".to_string(),
+        BudgetSource::Auto => "auto: this machine at 1.2x real time".to_string(),
+    };
+    ui.label(format!("{now} particles ({why})"));
+    if let Some((_, _, Some(limit))) = budget.and_then(|b| b.last.as_ref()) {
+        ui.colored_label(egui::Color32::from_rgb(230, 170, 60), limit.to_string());
     }
-    if let Err(e) = crate::plugin::reset_scene(world) {
-        bevy::log::error!("reset: {e}");
+    ui.horizontal(|ui| {
+        let mut want = respace.particles.unwrap_or(now as u64).max(1) as f64;
+        let slider = egui::Slider::new(&mut want, 1_000.0..=2_000_000.0)
+            .logarithmic(true)
+            .integer()
+            .text("particles");
+        if ui.add(slider).changed() {
+            respace.particles = Some(want.round() as u64);
+            respace.auto = false;
+        }
+        if let Some((n, account)) = &calibrated
+            && ui
+                .selectable_label(respace.auto, format!("Auto ({n})"))
+                .on_hover_text(account)
+                .clicked()
+        {
+            respace.particles = Some(*n);
+            respace.auto = true;
+        }
+    });
+    if let Some(n) = respace.particles
+        && ui.button(format!("reset at ~{n} particles")).clicked()
+    {
+        reset.0 = true;
     }
 }
 
-/// `scene` with its first fluid at `spacing` and every other length of the lattice scaled
-/// with it: the other fluids' spacings, the solver's spacing and its smoothing radius h, if the
-/// scene sets one (so h / spacing stays the scene's).
-fn respaced(scene: &crate::scene::Scene, spacing: f32) -> crate::scene::Scene {
-    let mut s = scene.clone();
-    if s.fluids.is_empty() {
-        return s;
+/// Spawns the active scene anew ([`crate::plugin::reset_scene`]); with a new count from the
+/// panel, at that budget ([`ParticleBudget`]).
+fn reset(world: &mut World) {
+    world.resource_mut::<ResetRequested>().0 = false;
+    let pending = std::mem::take(&mut *world.resource_mut::<BudgetOnReset>());
+    if let Some(n) = pending.particles {
+        let mut budget = world.get_resource_or_insert_with(ParticleBudget::default);
+        budget.particles = Some(n);
+        budget.source = if pending.auto {
+            BudgetSource::Auto
+        } else {
+            BudgetSource::Count
+        };
     }
-    let f = spacing / crate::scene::fluid_spacing(scene, 0);
-    for i in 0..s.fluids.len() {
-        s.fluids[i].spacing = Some(crate::scene::fluid_spacing(scene, i) * f);
-        s.fluids[i].particles = None;
-    }
-    s.solver.spacing *= f;
-    s.solver.smoothing_radius = s.solver.smoothing_radius.map(|h| h * f);
-    s
+    let error = crate::plugin::reset_scene(world).err().map(|e| {
+        bevy::log::error!("reset: {e}");
+        e.to_string()
+    });
+    world.resource_mut::<BudgetOnReset>().error = error;
 }
 
 /// The scene files the panel offers: the `*.ron` beside the one `tidepool play` opened (the
@@ -1269,8 +1328,9 @@ fn panel(
 
 #[cfg(test)]
 mod tests {
-    use super::{Export, export, respaced};
+    use super::{BudgetOnReset, Export, ResetRequested, export, reset};
     use crate::plugin::FluidState;
+    use crate::plugin::{BudgetSource, ParticleBudget};
     use crate::scene;
     use crate::surface::SurfaceMesh;
     use bevy::prelude::World;
@@ -1327,39 +1387,37 @@ mod tests {
     }
 
     #[test]
-    fn a_new_spacing_on_reset_scales_the_lattice() {
+    fn a_reset_at_a_new_count_lays_the_scene_at_that_budget() {
         let text = scene::bundled::text("pool").expect("the pool is bundled");
         let pool = scene::load_str(text, "pool.ron", &[]).expect("the pool loads");
-        let s0 = scene::fluid_spacing(&pool, 0);
-        let n0 = scene::build(&pool).expect("builds").fluids[0].1.len() as f64;
-        let half = respaced(&pool, 0.5 * s0);
+        let count = |world: &mut World| -> usize {
+            world
+                .query::<&FluidState>()
+                .iter(world)
+                .map(|s| s.0.len())
+                .sum()
+        };
+        let mut world = World::new();
+        world.init_resource::<ResetRequested>();
+        world.init_resource::<BudgetOnReset>();
+        crate::plugin::spawn_scene(&mut world, &pool).expect("the pool spawns");
+        world.flush();
+        let n0 = count(&mut world);
+        let want = 3 * n0 as u64;
+        world.resource_mut::<BudgetOnReset>().particles = Some(want);
+        reset(&mut world);
+        world.flush();
+        let n = count(&mut world) as f64;
         assert!(
-            scene::validate(&half).is_empty(),
-            "the respaced pool validates: {:?}",
-            scene::validate(&half)
-                .first()
-                .map(|p| (&p.path, &p.message))
+            (n / want as f64 - 1.0).abs() < 0.1,
+            "a reset at {want} particles laid {n} (the scene's own: {n0})"
         );
-        let built = scene::build(&half).expect("the respaced pool builds");
-        let fluid = &built.fluids[0].1;
-        let p = fluid.params();
-        assert!(
-            (p.spacing - 0.5 * s0).abs() < 1e-6,
-            "spacing {} m, wanted {} m",
-            p.spacing,
-            0.5 * s0
+        let b = world.resource::<ParticleBudget>();
+        assert_eq!(
+            (b.particles, b.source),
+            (Some(want), BudgetSource::Count),
+            "the world's budget is the panel's count"
         );
-        let n = fluid.len() as f64;
-        assert!(
-            (n / n0 - 8.0).abs() < 0.25 * 8.0,
-            "half the spacing gives ~8x the particles: {n0} -> {n} ({:.2}x)",
-            n / n0
-        );
-        let ratio0 = scene::fluid_params(&pool, 0).smoothing_radius / s0;
-        assert!(
-            (p.smoothing_radius / p.spacing - ratio0).abs() < 1e-4,
-            "h / spacing stays the scene's {ratio0}: {}",
-            p.smoothing_radius / p.spacing
-        );
+        assert!(world.resource::<BudgetOnReset>().error.is_none());
     }
 }

@@ -163,19 +163,21 @@ pub fn solvers() -> Vec<(&'static str, FluidParams)> {
             "Dfsph",
             adaptive(PressureMethod::Dfsph(DfsphParams::default()), 0.005),
         ),
-        // DFSPH with the spiky pair gradient, on which curved bodies give the fluid their
-        // solid (with the default poly6 gradient their samples' sums; see
+        // DFSPH with the poly6 pair gradient, on which curved bodies keep their samples
+        // (with the default spiky gradient they give the fluid their solid; see
         // `crate::sph::rigid`).
         (
-            "DfsphSpiky",
+            "DfsphPoly6",
             adaptive(
                 PressureMethod::Dfsph(DfsphParams {
-                    gradient: DfsphGradient::Spiky,
+                    gradient: DfsphGradient::Poly6,
                     ..DfsphParams::default()
                 }),
                 0.005,
             ),
         ),
+        // The play scenes' setting (`assets/scenes/*.ron`).
+        ("Play", FluidParams::water().with_play_solver()),
         (
             "Pbf",
             adaptive(PressureMethod::Pbf(PbfParams::default()), 0.005),

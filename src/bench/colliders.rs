@@ -145,7 +145,7 @@ pub struct Sweep<'a> {
 pub fn run(sweep: &Sweep) -> Result<Vec<ColliderRow>, BenchError> {
     let dfsph = FluidParams::water().with_play_solver();
     let mut rows = run_solver("Muller2003 (dt 1 ms)", &FluidParams::water(), sweep)?;
-    let play = run_solver("Dfsph (0.3 %, cfl 0.6: the play scenes')", &dfsph, sweep)?;
+    let play = run_solver("Dfsph (0.2 %, cfl 0.6: the play scenes')", &dfsph, sweep)?;
     // The tank alone is every solver's first row (`--only` keeps it).
     let tank_dt = play.first().map_or(dfsph.dt, |r| r.dt_mean as f32);
     rows.extend(play);
@@ -155,7 +155,7 @@ pub fn run(sweep: &Sweep) -> Result<Vec<ColliderRow>, BenchError> {
         ..dfsph
     };
     rows.extend(run_solver(
-        "Dfsph (0.3 %, fixed dt: the tank's mean step at cfl 0.6)",
+        "Dfsph (0.2 %, fixed dt: the tank's mean step at cfl 0.6)",
         &fixed,
         sweep,
     )?);

@@ -50,9 +50,9 @@ pub enum Command {
     },
 }
 
-const RUN_AFTER: &str = "The summary is one JSON object on one line: scene, fluids, bodies, particles, steps, sim_seconds, wall_seconds, particle_steps_per_second, density_error_mean_pct, density_error_max_pct, emitted, drained, particles_outside, nan_count, frames, stage_ms {neighbours, density, forces, pressure, integrate}, solver, dt_min, dt_mean, dt_max, iterations_mean, warnings, sensors, compression_mean_pct (the compression alone: mean max(ρ − ρ0, 0)/ρ0, what the implicit solvers' tolerances bound). Warnings (blow-up, Courant, a solve that did not converge) also go to stderr as `warning: ...` when raised.
+const RUN_AFTER: &str = "The summary is one JSON object on one line: scene, fluids, bodies, particles, steps, sim_seconds, wall_seconds, particle_steps_per_second, density_error_mean_pct, density_error_max_pct, emitted, drained, particles_outside, nan_count, frames, stage_ms {neighbours, density, forces, pressure, integrate}, solver, dt_min, dt_mean, dt_max, iterations_mean, warnings, sensors, compression_mean_pct (the compression alone: mean max(ρ − ρ0, 0)/ρ0, what the implicit solvers' tolerances bound), spacing (the first fluid's, m), budget (scene, count or auto: where the particle count came from), particle_budget (the count asked for; null for the scene's own). Warnings (blow-up, Courant, a solve that did not converge) also go to stderr as `warning: ...` when raised.
 
-With --out: DIR/particles_KKKKK.csv (x,y,z,vx,vy,vz,density,pressure,surface), DIR/bodies_KKKKK.csv (name,x,y,z,qx,qy,qz,qw,vx,vy,vz,wx,wy,wz) and DIR/frames.csv (k,t) at t = 0, every T seconds and at the end.
+With --out: DIR/particles_KKKKK.csv (x,y,z,vx,vy,vz,density,pressure,surface; pressure in Pa, within h of the container's walls extrapolated from the water farther in), DIR/bodies_KKKKK.csv (name,x,y,z,qx,qy,qz,qw,vx,vy,vz,wx,wy,wz) and DIR/frames.csv (k,t) at t = 0, every T seconds and at the end.
 
 Example:
     tidepool run assets/validation/dam_break.ron --seconds 2 --out frames --every 0.05";
@@ -94,6 +94,8 @@ pub struct RunArgs {
     pub surface: bool,
     #[command(flatten)]
     pub common: SceneArgs,
+    #[command(flatten)]
+    pub budget: BudgetArgs,
     /// No progress bar (it is drawn on stderr only when that is a terminal).
     #[arg(long, short)]
     pub quiet: bool,
@@ -109,6 +111,48 @@ pub struct SceneArgs {
     /// Worker threads for the SPH passes [default: all cores].
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
     pub threads: Option<u16>,
+}
+
+/// The particle budget of `run`, `play` and `shot`.
+#[derive(Args, Debug, Clone, Default)]
+pub struct BudgetArgs {
+    /// Lay the scene's water at about N particles (the spacing, h, a step the scene sets and
+    /// the emitters' rates follow; never coarser than 2.5 spacings across the smallest body),
+    /// `auto` (time this machine for a few seconds and take the most particles it steps at
+    /// 1.2x real time) or `scene` (the scene's own spacing) [default: `scene`; for `play`:
+    /// `auto`].
+    #[arg(long, value_name = "N|auto|scene", value_parser = budget)]
+    pub particles: Option<Budget>,
+}
+
+/// A `--particles` value.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Budget {
+    /// The scene's own spacing.
+    Scene,
+    /// Measure this machine.
+    Auto,
+    /// About this many particles.
+    Count(u64),
+}
+
+/// `N` (1 to 20 000 000), `auto` or `scene`.
+fn budget(v: &str) -> Result<Budget, String> {
+    match v {
+        "auto" => Ok(Budget::Auto),
+        "scene" => Ok(Budget::Scene),
+        _ => v
+            .parse::<u64>()
+            .ok()
+            .filter(|n| (1..=tidepool::sph::fluid::MAX_PARTICLES as u64).contains(n))
+            .map(Budget::Count)
+            .ok_or_else(|| {
+                format!(
+                    "expected a particle count from 1 to {}, `auto` or `scene`, got `{v}`",
+                    tidepool::sph::fluid::MAX_PARTICLES
+                )
+            }),
+    }
 }
 
 /// `tidepool check`.
@@ -206,6 +250,8 @@ pub struct PlayArgs {
     /// it. H in the window shows every key.
     #[arg(value_name = "SCENE.ron")]
     pub scene: Option<PathBuf>,
+    #[command(flatten)]
+    pub budget: BudgetArgs,
 }
 
 /// `tidepool shot`.
@@ -237,6 +283,8 @@ pub struct ShotArgs {
     /// Override a scene field (repeatable).
     #[arg(long = "set", value_name = "PATH=VALUE")]
     pub sets: Vec<String>,
+    #[command(flatten)]
+    pub budget: BudgetArgs,
 }
 
 /// `WxH`, 16 to 8192 each.

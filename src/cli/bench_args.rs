@@ -90,13 +90,17 @@ pub enum SolverArg {
     /// Becker & Teschner 2007.
     #[value(name = "Tait")]
     Tait,
-    /// Bender & Koschier 2015.
+    /// Bender & Koschier 2015 (the spiky pair gradient, on which curved bodies give their
+    /// solid).
     #[value(name = "Dfsph")]
     Dfsph,
-    /// Bender & Koschier 2015 with the spiky gradient (Müller et al. 2003, eq. 21) for its
-    /// pairs, on which curved bodies give their solid.
-    #[value(name = "DfsphSpiky")]
-    DfsphSpiky,
+    /// Bender & Koschier 2015 with poly6's gradient for its pairs (curved bodies keep their
+    /// samples).
+    #[value(name = "DfsphPoly6")]
+    DfsphPoly6,
+    /// The play scenes' setting (DFSPH at 0.2 %, Courant number 0.6, steps up to 10 ms).
+    #[value(name = "Play")]
+    Play,
     /// Macklin & Müller 2013.
     #[value(name = "Pbf")]
     Pbf,

@@ -1,7 +1,7 @@
 //! What each subcommand does, once clap has read its flags ([`super::args`]).
 
 use super::args::{
-    BenchArgs, BenchSweep, CheckArgs, Ordering, PlayArgs, RunArgs, SceneArgs, ShotArgs,
+    BenchArgs, BenchSweep, Budget, CheckArgs, Ordering, PlayArgs, RunArgs, SceneArgs, ShotArgs,
 };
 use anyhow::{Context, bail};
 use std::path::Path;
@@ -38,6 +38,54 @@ fn load(path: &Path, sets: &[String]) -> anyhow::Result<scene::Scene> {
     })
 }
 
+/// The particle count `budget` asks of `scene` and where it came from: `auto` times this
+/// machine first ([`headless::calibrate`], its account on stderr).
+fn budget_count(
+    scene: &scene::Scene,
+    budget: Budget,
+) -> anyhow::Result<tidepool::plugin::ParticleBudget> {
+    use tidepool::plugin::{BudgetSource, ParticleBudget};
+    Ok(match budget {
+        Budget::Scene => ParticleBudget::default(),
+        Budget::Count(n) => ParticleBudget {
+            particles: Some(n),
+            source: BudgetSource::Count,
+            ..Default::default()
+        },
+        Budget::Auto => {
+            eprintln!(
+                "budget: timing this machine on \"{}\" (a few seconds) ...",
+                scene.name
+            );
+            let c = headless::calibrate(scene).context("--particles auto")?;
+            eprintln!("budget: auto: {c}");
+            ParticleBudget {
+                particles: Some(c.particles),
+                source: BudgetSource::Auto,
+                calibration: Some((c.particles, c.to_string())),
+                last: None,
+            }
+        }
+    })
+}
+
+/// `scene` at the particle count `budget` asks for (the scene itself for `scene`), with the
+/// count and where it came from; a limit that held the count back goes to stderr.
+fn budgeted(
+    scene: scene::Scene,
+    budget: Budget,
+) -> anyhow::Result<(scene::Scene, Option<u64>, tidepool::plugin::BudgetSource)> {
+    let b = budget_count(&scene, budget)?;
+    let (source, Some(n)) = (b.source, b.particles) else {
+        return Ok((scene, None, b.source));
+    };
+    let b = scene::budget::at_particles(&scene, n);
+    if let Some(l) = &b.limit {
+        eprintln!("budget: {n} particles asked, {} laid: {l}", b.particles);
+    }
+    Ok((b.scene, Some(n), source))
+}
+
 /// `tidepool run`: the JSON summary on stdout, warnings on stderr as they are raised, a
 /// progress bar on stderr if it is a terminal.
 pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
@@ -49,6 +97,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         surface: a.surface,
     };
     let scene = load(&a.scene, &a.common.sets)?;
+    let (scene, asked, source) = budgeted(scene, a.budget.particles.unwrap_or(Budget::Scene))?;
     let bar = if a.quiet {
         indicatif::ProgressBar::hidden()
     } else {
@@ -78,7 +127,9 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         ));
     });
     bar.finish_and_clear();
-    let summary = summary.with_context(|| format!("run {}", a.scene.display()))?;
+    let mut summary = summary.with_context(|| format!("run {}", a.scene.display()))?;
+    summary.budget = source.name().into();
+    summary.particle_budget = asked;
     println!("{}", summary.to_json());
     Ok(ExitCode::SUCCESS)
 }
@@ -284,7 +335,10 @@ pub fn play(a: PlayArgs) -> anyhow::Result<ExitCode> {
         .with_context(|| format!("play: {} is not a file", file.display()))?
         .to_string_lossy()
         .into_owned();
-    sandbox_app(scene, Some((dir, name))).run();
+    let budget = budget_count(&scene, a.budget.particles.unwrap_or(Budget::Auto))?;
+    let mut app = sandbox_app(scene, Some((dir, name)));
+    app.insert_resource(budget);
+    app.run();
     Ok(ExitCode::SUCCESS)
 }
 
@@ -392,6 +446,7 @@ pub fn shot(a: ShotArgs) -> anyhow::Result<ExitCode> {
         height: a.size.1,
     };
     let scene = load(&a.scene, &a.sets)?;
+    let (scene, _, _) = budgeted(scene, a.budget.particles.unwrap_or(Budget::Scene))?;
     let shots = shot::render(&scene, &options).context("shot")?;
     for s in shots {
         let c = s.count(8.0);

@@ -101,9 +101,48 @@ pub struct ContainerWall;
 #[derive(Component, Clone, Debug)]
 pub struct FluidSceneRoot(pub Handle<SceneAsset>);
 
-/// The scene in the world, as last spawned.
+/// The scene in the world, as last spawned (at the [`ParticleBudget`], if there is one).
 #[derive(Resource, Clone, Debug)]
 pub struct ActiveScene(pub Scene);
+
+/// The particle budget every scene is spawned at ([`crate::scene::budget::at_particles`]):
+/// without this resource, or with no count, each scene at its own spacing. The sandbox's
+/// `--particles` and its panel set it; a reset or a new scene applies a new count.
+#[derive(Resource, Clone, Debug, Default)]
+pub struct ParticleBudget {
+    /// The particles a scene is laid at (`None`: the scene's own spacing).
+    pub particles: Option<u64>,
+    /// Where the count came from, for the panel and the summary.
+    pub source: BudgetSource,
+    /// What this machine measured, if it was timed (`--particles auto`): the count it holds
+    /// in real time and the calibration's account.
+    pub calibration: Option<(u64, String)>,
+    /// What the last spawn made of the count: the particles laid, the spacing, a limit.
+    pub last: Option<(u64, f32, Option<crate::scene::budget::BudgetLimit>)>,
+}
+
+/// Where a [`ParticleBudget`]'s count came from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum BudgetSource {
+    /// No budget: the scene's spacing.
+    #[default]
+    Scene,
+    /// A count that was asked for (`--particles N`, the panel's slider).
+    Count,
+    /// This machine measured (`--particles auto`).
+    Auto,
+}
+
+impl BudgetSource {
+    /// `scene`, `count` or `auto` (the JSON summary's `budget`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            BudgetSource::Scene => "scene",
+            BudgetSource::Count => "count",
+            BudgetSource::Auto => "auto",
+        }
+    }
+}
 
 /// Registers the scene asset and its loader (when an `AssetPlugin` is present) and spawns
 /// scenes named by [`FluidSceneRoot`].
@@ -184,6 +223,31 @@ fn v3(a: [f32; 3]) -> Vec3 {
 /// clock. `scene` must have passed [`scene::validate`] (files loaded by [`scene::load_file`] or
 /// the asset loader have).
 pub fn spawn_scene(world: &mut World, scene: &Scene) -> Result<(), SpawnError> {
+    let budgeted;
+    let scene = match world
+        .get_resource::<ParticleBudget>()
+        .and_then(|b| b.particles)
+    {
+        Some(n) => {
+            let b = scene::budget::at_particles(scene, n);
+            info!(
+                "scene \"{}\" at a budget of {n} particles: {} at {:.4} m spacing{}",
+                b.scene.name,
+                b.particles,
+                b.spacing,
+                b.limit
+                    .as_ref()
+                    .map(|l| format!(", {l}"))
+                    .unwrap_or_default()
+            );
+            if let Some(mut r) = world.get_resource_mut::<ParticleBudget>() {
+                r.last = Some((b.particles, b.spacing, b.limit.clone()));
+            }
+            budgeted = b.scene;
+            &budgeted
+        }
+        None => scene,
+    };
     #[cfg(not(feature = "rapier"))]
     if !scene.bodies.is_empty() {
         return Err(SpawnError::NoRapier {

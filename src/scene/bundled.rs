@@ -50,18 +50,26 @@ pub fn names() -> Vec<&'static str> {
 }
 
 /// What a web page's address asks for: `?scene=NAME` (a bundled scene, with or without
-/// `.ron`) and any number of `set=PATH=VALUE` overrides (as `tidepool run --set`), in order.
+/// `.ron`), any number of `set=PATH=VALUE` overrides (as `tidepool run --set`), in order, and
+/// `particles=N`, the scenes' particle budget.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct PageQuery {
     /// The `scene` parameter, if given.
     pub scene: Option<String>,
     /// The `set` parameters, in order.
     pub sets: Vec<String>,
+    /// The `particles` parameter: a particle budget for the scenes (`None`: [`WEB_PARTICLES`]).
+    pub particles: Option<u64>,
 }
+
+/// The particle budget of the web build's scenes when the page asks for none
+/// (`?particles=N` asks): the browser steps the fluid on one thread.
+pub const WEB_PARTICLES: u64 = 2_000;
 
 impl PageQuery {
     /// Parses a URL's query (`?a=b&c=d`, the leading `?` optional; `+` and `%XX` decoded as
-    /// browsers encode them); parameters other than `scene` and `set` are ignored.
+    /// browsers encode them); parameters other than `scene`, `set` and `particles` are
+    /// ignored (so is a `particles` that is not a count).
     pub fn parse(search: &str) -> Self {
         let mut q = PageQuery::default();
         for pair in search.trim_start_matches('?').split('&') {
@@ -69,6 +77,7 @@ impl PageQuery {
             match decode(key).as_str() {
                 "scene" => q.scene = Some(decode(value)),
                 "set" => q.sets.push(decode(value)),
+                "particles" => q.particles = decode(value).parse().ok().filter(|&n| n > 0),
                 _ => {}
             }
         }
@@ -151,6 +160,12 @@ mod tests {
             "the error names the scene and the bundled ones: {error}"
         );
         assert_eq!(PageQuery::parse(""), PageQuery::default());
+        assert_eq!(PageQuery::parse("?particles=4000").particles, Some(4000));
+        assert_eq!(
+            PageQuery::parse("?particles=many").particles,
+            None,
+            "not a count: the web's default budget"
+        );
         assert_eq!(decode("100%"), "100%", "a lone % stays");
         assert_eq!(
             decode("%zz%41"),

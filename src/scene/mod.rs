@@ -7,6 +7,7 @@
 //! `fluids[0].spacing`) and what was expected. `--set PATH=VALUE` overrides are applied to the
 //! text, so an override is checked exactly like the file; its errors name the override.
 
+pub mod budget;
 pub mod bundled;
 pub mod locate;
 pub mod schema;
@@ -400,6 +401,14 @@ pub fn validate(scene: &Scene) -> Vec<Invalid> {
     c.bodies(scene);
     c.fields(scene);
     c.camera(scene);
+    if let Some(v) = scene.water_volume
+        && !(v.is_finite() && v > 0.0)
+    {
+        c.bad(
+            "water_volume".into(),
+            format!("expected a volume in m³ > 0, got {v}"),
+        );
+    }
     c.out
 }
 

@@ -33,6 +33,10 @@ pub struct Scene {
     pub fields: Vec<FieldSpec>,
     /// Where the sandbox camera starts. Default: none (framed on the container).
     pub camera: Option<CameraSpec>,
+    /// The volume of water in m³ that a particle budget (`--particles`) spreads its
+    /// particles over. Default: the fluids' blocks; a scene that fills by emitters gives the
+    /// water it holds (without blocks or this: a quarter of the container).
+    pub water_volume: Option<f32>,
 }
 
 impl Default for Scene {
@@ -49,6 +53,7 @@ impl Default for Scene {
             drains: Vec::new(),
             fields: Vec::new(),
             camera: None,
+            water_volume: None,
         }
     }
 }
@@ -170,18 +175,18 @@ pub struct DfsphSpec {
     pub max_iterations: u32,
     /// Fraction of the last step's pressure that starts the density solve, 0..=1. Default 0.5.
     pub warm_start: f32,
-    /// The fluid pairs' kernel gradient in the solves. Default `Poly6`.
+    /// The fluid pairs' kernel gradient in the solves. Default `Spiky`.
     pub gradient: DfsphGradientSpec,
 }
 
 /// The kernel gradient of DFSPH's fluid pairs (see `sph::DfsphGradient`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Deserialize)]
 pub enum DfsphGradientSpec {
-    /// Poly6's (the density's kernel) beyond its peak, rising like spiky's inside it.
-    #[default]
-    Poly6,
     /// Müller et al. 2003's spiky gradient (eq. 21) throughout.
+    #[default]
     Spiky,
+    /// Poly6's (the density's kernel) beyond its peak, rising like spiky's inside it.
+    Poly6,
 }
 
 impl Default for DfsphSpec {

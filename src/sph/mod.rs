@@ -35,6 +35,7 @@ pub mod scenario;
 pub mod step;
 pub mod tension;
 pub mod timestep;
+pub mod wall_pressure;
 
 pub use boundary::BoxContainer;
 pub use diagnostics::FluidStats;

@@ -170,13 +170,13 @@ impl FluidParams {
     }
 
     /// These parameters with the play scenes' real-time solver setting (`assets/scenes/*.ron`):
-    /// DFSPH at 0.3 % density and divergence error, Courant number 0.6, steps of at most
+    /// DFSPH at 0.2 % density and divergence error, Courant number 0.6, steps of at most
     /// 10 ms (docs/benchmarks.md, "Particles in real time").
     pub fn with_play_solver(self) -> Self {
         Self {
             method: PressureMethod::Dfsph(super::pressure::DfsphParams {
-                density_tolerance_pct: 0.3,
-                divergence_tolerance_pct: 0.3,
+                density_tolerance_pct: 0.2,
+                divergence_tolerance_pct: 0.2,
                 ..Default::default()
             }),
             cfl: Some(0.6),

@@ -9,6 +9,11 @@ use tidepool::bench::buoyancy::{BodyKind, BuoyancyTimes, float_pair, solvers};
 /// Floats `cases` (shape, size in spacings, tolerance in per cent) with solver `name`, long
 /// enough for the pairs to come to rest ([`BuoyancyTimes::converged`]).
 fn check(name: &str, cases: &[(BodyKind, f32, f32)]) {
+    check_still(name, cases, 0.02);
+}
+
+/// [`check`] with the pairs' vertical rms velocity held under `still` m/s.
+fn check_still(name: &str, cases: &[(BodyKind, f32, f32)], still: f32) {
     let (_, params) = solvers()
         .into_iter()
         .find(|(n, _)| *n == name)
@@ -34,10 +39,11 @@ fn check(name: &str, cases: &[(BodyKind, f32, f32)]) {
             row.error_pct()
         );
         assert!(
-            row.rms_velocity < 0.02,
-            "{name}: the {} pair still moves at {:.1} mm/s rms: not afloat at rest",
+            row.rms_velocity < still,
+            "{name}: the {} pair still moves at {:.1} mm/s rms (at most {:.0}): not afloat at rest",
             kind.name(),
-            row.rms_velocity * 1e3
+            row.rms_velocity * 1e3,
+            still * 1e3
         );
         // Settled: Δz no longer creeping (the heavy bodies sank by 0.3-0.6 mm/s in the
         // study's old 1.5-2.5 s window; 0.5 mm/s at most from 4 s on).
@@ -97,12 +103,32 @@ fn balls_cubes_and_hulls_float_by_archimedes_under_dfsph() {
     );
 }
 
-/// DFSPH with the spiky pair gradient, on which the balls give their solid.
+/// DFSPH with the poly6 pair gradient, on which the balls keep their samples.
 #[test]
-fn balls_float_by_archimedes_under_dfsph_with_the_spiky_gradient() {
+fn balls_float_by_archimedes_under_dfsph_with_the_poly6_gradient() {
     check(
-        "DfsphSpiky",
+        "DfsphPoly6",
         &[(BodyKind::Ball, 2.5, 10.0), (BodyKind::Ball, 5.0, 5.0)],
+    );
+}
+
+/// The play scenes' setting (DFSPH at 0.2 %, Courant number 0.6, steps up to 10 ms): what a
+/// player sees float. Its solves stop at a looser density error than the other rows', which
+/// leaves the light bodies of 5 spacings bobbing by about a millimetre (15-20 mm/s rms; at
+/// 0.3 % 26 mm/s, at 0.1 % 15), at the same mean height.
+#[test]
+fn balls_cubes_and_capsules_float_by_archimedes_at_the_play_setting() {
+    check_still(
+        "Play",
+        &[
+            (BodyKind::Ball, 2.5, 10.0),
+            (BodyKind::Cube, 2.5, 10.0),
+            (BodyKind::Capsule, 2.5, 10.0),
+            (BodyKind::Ball, 5.0, 5.0),
+            (BodyKind::Cube, 5.0, 5.0),
+            (BodyKind::Capsule, 5.0, 5.0),
+        ],
+        0.03,
     );
 }
 

@@ -452,3 +452,89 @@ fn version_and_completions_come_from_the_same_definitions() {
         "{err}"
     );
 }
+
+#[test]
+fn particles_lays_the_scene_at_a_budget_and_the_summary_says_so() {
+    let pool = "assets/scenes/pool.ron";
+    for n in [2_500u64, 12_000] {
+        let arg = n.to_string();
+        let out = tidepool(&["run", pool, "--seconds", "0.02", "--particles", &arg]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let json = String::from_utf8(out.stdout).unwrap();
+        let got = field(&json, "particles");
+        assert!(
+            (got / n as f64 - 1.0).abs() < 0.1,
+            "--particles {n}: {got} particles ({json})"
+        );
+        assert_eq!(text_field(&json, "budget"), "count", "{json}");
+        assert_eq!(field(&json, "particle_budget"), n as f64, "{json}");
+        // The lattice's spacing for n particles in the pool's 0.6 × 0.28 × 0.39 m of water.
+        let want = (0.6 * 0.28 * 0.39 / n as f64).cbrt();
+        let spacing = field(&json, "spacing");
+        assert!(
+            (spacing / want - 1.0).abs() < 0.05,
+            "spacing {spacing} m for {n} particles, expected about {want:.4} m"
+        );
+    }
+    // The scene's own spacing: no budget.
+    let out = tidepool(&["run", pool, "--seconds", "0.02"]);
+    let json = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(text_field(&json, "budget"), "scene", "{json}");
+    assert!(json.contains("\"particle_budget\":null"), "{json}");
+    assert!((field(&json, "spacing") - 0.02).abs() < 1e-6, "{json}");
+    // Too few for the smallest body: the pool's capsule (8 cm across) holds the spacing at
+    // 3.2 cm, and the run says so.
+    let out = tidepool(&["run", pool, "--seconds", "0.02", "--particles", "100"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json = String::from_utf8(out.stdout).unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        (field(&json, "spacing") - 0.032).abs() < 1e-4,
+        "the capsule's limit: {json}"
+    );
+    assert!(stderr.contains("capsule"), "the limit is named: {stderr}");
+    // A bad value is refused with what was expected.
+    let out = tidepool(&["run", pool, "--seconds", "0.02", "--particles", "lots"]);
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("`auto` or `scene`"), "{stderr}");
+}
+
+#[test]
+fn particles_auto_times_the_machine_and_picks_a_count_within_the_scene_limits() {
+    let out = tidepool(&[
+        "run",
+        "assets/scenes/dam_break.ron",
+        "--seconds",
+        "0.02",
+        "--particles",
+        "auto",
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let json = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(text_field(&json, "budget"), "auto", "{json}");
+    let asked = field(&json, "particle_budget");
+    let got = field(&json, "particles");
+    assert!(
+        (got / asked - 1.0).abs() < 0.1,
+        "auto asked {asked} and laid {got}"
+    );
+    // The calibration's probes start at the scene's count and move by at most 8x, then 2x.
+    assert!(
+        (500.0..=1_000_000.0).contains(&asked),
+        "auto picked {asked} particles: {stderr}"
+    );
+    assert!(
+        stderr.contains("ran at") && stderr.contains("real time"),
+        "the calibration says what it measured: {stderr}"
+    );
+}

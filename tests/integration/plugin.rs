@@ -553,7 +553,7 @@ fn a_slow_scene_runs_in_slow_motion_instead_of_stalling() {
 /// particle finite, inside its container and accounted for (initial + poured − drained),
 /// none faster than 5 m/s (nothing in these scenes falls more than 40 cm or is pushed).
 #[test]
-fn every_play_scene_runs_a_simulated_second_healthy() {
+fn every_play_scene_runs_a_simulated_second_healthy_at_a_small_budget() {
     use tidepool::plugin::FluidReport;
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes");
     let mut files: Vec<_> = std::fs::read_dir(&dir)
@@ -566,6 +566,9 @@ fn every_play_scene_runs_a_simulated_second_healthy() {
     for file in &files {
         let name = file.file_name().unwrap().to_string_lossy().into_owned();
         let s = scene::load_file(file, &[]).unwrap_or_else(|e| panic!("{name}: {e}"));
+        // At a small budget: the scenes scale (their reference budgets are run by
+        // `play_scenes_at_their_reference_budget_float_their_floaters_and_sink_their_sinkers`).
+        let s = scene::budget::at_particles(&s, 2_000).scene;
         let (lo, hi) = (
             Vec3::from_array(s.container.min),
             Vec3::from_array(s.container.max),
@@ -626,6 +629,8 @@ fn the_zero_gravity_droplet_pulls_itself_round() {
             &[format!("solver.surface_tension_model={model}")],
         )
         .unwrap();
+        // At 2 cm spacing (a budget of 512 particles, 8 across the cube).
+        let s = scene::budget::at_particles(&s, 512).scene;
         let spacing = s.solver.spacing;
         let mut app = headless::app(&s, TICK).unwrap();
         app.update();
@@ -727,4 +732,101 @@ fn the_fluid_plugin_alone_steps_a_bare_fluid_entity() {
         "a resting block under DFSPH at 0.1 %: compression {:.3} %",
         stats.compression_mean_pct
     );
+}
+
+/// A play scene's file, as shipped.
+fn play_scene(name: &str) -> Scene {
+    scene::load_file(
+        &Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("assets/scenes")
+            .join(name),
+        &[],
+    )
+    .unwrap()
+}
+
+/// The radius of the smallest ball about a shape's centre that holds it, metres.
+fn bounding_radius(shape: &scene::ShapeSpec) -> f32 {
+    use scene::ShapeSpec::*;
+    let v = |e: [f32; 3]| Vec3::from_array(e).length();
+    match *shape {
+        Cuboid { half_extents } => v(half_extents),
+        Ball { radius } => radius,
+        Capsule {
+            half_height,
+            radius,
+        } => half_height + radius,
+        Cylinder {
+            half_height,
+            radius,
+        } => Vec3::new(radius, half_height, 0.0).length(),
+        Glass { radius, height, .. } => Vec3::new(radius, 0.5 * height, 0.0).length(),
+        HollowBox {
+            inner_half_extents: e,
+            wall,
+        }
+        | Hull {
+            inner_half_extents: e,
+            wall,
+        } => v(e) + wall * 3f32.sqrt(),
+    }
+}
+
+/// Every play scene with free bodies, at its reference budget (the scene's own spacing,
+/// about 8 000 particles), after 4 s: each body lighter than water (or carried by one)
+/// clear of the floor by more than a spacing whatever its attitude, each heavier one on the
+/// floor.
+#[test]
+fn play_scenes_at_their_reference_budget_float_their_floaters_and_sink_their_sinkers() {
+    for file in ["pool.ron", "boat.ron"] {
+        let s = play_scene(file);
+        let n = scene::budget::particles(&s);
+        assert!(
+            (6_500..=9_500).contains(&n),
+            "{file}: laid out at about 8 000 particles, holds {n}"
+        );
+        let spacing = scene::fluid_spacing(&s, 0);
+        let rho0 = s.solver.rest_density;
+        let mut app = headless::app(&s, TICK).unwrap();
+        run_ticks(&mut app, 240);
+        let world = app.world_mut();
+        let bodies: Vec<(String, f32)> = world
+            .query::<(&tidepool::plugin::SceneBody, &Transform)>()
+            .iter(world)
+            .map(|(b, t)| (b.name.clone(), t.translation.y))
+            .collect();
+        let mut floaters = 0;
+        for b in s
+            .bodies
+            .iter()
+            .filter(|b| !b.fixed && b.sensor == scene::SensorSpec::Off)
+        {
+            let name = b.name.clone();
+            let (_, y) = bodies
+                .iter()
+                .find(|(n, _)| *n == name)
+                .unwrap_or_else(|| panic!("{file}: no body {name}"));
+            let r = bounding_radius(&b.shape);
+            let density = b.density.unwrap_or(500.0);
+            if density < rho0 {
+                floaters += 1;
+                assert!(
+                    y - r > spacing,
+                    "{file}: {name} ({density} kg/m³) should float clear of the floor: centre \
+                     at {:.1} cm, bounding radius {:.1} cm",
+                    y * 100.0,
+                    r * 100.0
+                );
+            } else {
+                assert!(
+                    *y < r + spacing,
+                    "{file}: {name} ({density} kg/m³) should rest on the floor: centre at \
+                     {:.1} cm, bounding radius {:.1} cm",
+                    y * 100.0,
+                    r * 100.0
+                );
+            }
+        }
+        assert!(floaters >= 2, "{file}: {floaters} floaters");
+    }
 }

@@ -109,6 +109,98 @@ fn hydrostatic_slope(fluid: &Fluid, c: &BoxContainer, margin: f32) -> (f64, f64)
     ((n * sxy - sx * sy) / (n * sxx - sx * sx), rho / n)
 }
 
+/// Layers of the profile of [`pressure_layers`] (enough for the 28 cm tank at 2 cm).
+const LAYERS: usize = 16;
+
+/// What [`pressure_layers`] returns: four rows of [`LAYERS`] values.
+const PROFILE: usize = 4 * LAYERS;
+
+/// The exported pressure ([`tidepool::sph::wall_pressure`], what the CSV carries) of the
+/// layers of particles one spacing thick from the floor up, beside the hydrostatic pressure
+/// there: the weight of the water above each particle over the floor's area (the particles
+/// higher than it, half its own, `m g` each), which is `ρ0 g d` with `d` the depth that water
+/// fills at rest density, whatever the free surface's shape. Rows: the exported pressure of
+/// every particle of the layer, its hydrostatic pressure, the same two of the layer's
+/// particles within h of a side wall.
+fn pressure_layers(fluid: &Fluid, c: &BoxContainer) -> [f64; PROFILE] {
+    let pressure = tidepool::sph::wall_pressure::extrapolated_pressure(fluid, c);
+    let (s, h) = (fluid.params().spacing, fluid.params().smoothing_radius);
+    let floor = (c.max.x - c.min.x) as f64 * (c.max.z - c.min.z) as f64;
+    let weight = fluid.particle_mass() as f64 * 9.81 / floor;
+    let position = &fluid.particles.position;
+    let mut order: Vec<usize> = (0..position.len()).collect();
+    order.sort_by(|&a, &b| position[b].y.total_cmp(&position[a].y));
+    let mut sum = [0.0; PROFILE];
+    let mut count = [0.0; PROFILE];
+    for (above, &i) in order.iter().enumerate() {
+        let x = position[i];
+        let k = ((x.y - c.min.y) / s) as usize;
+        if k >= LAYERS {
+            continue;
+        }
+        let hydrostatic = (above as f64 + 0.5) * weight;
+        let side = (x.x - c.min.x)
+            .min(c.max.x - x.x)
+            .min(x.z - c.min.z)
+            .min(c.max.z - x.z);
+        let rows: &[usize] = if side < h { &[0, 2] } else { &[0] };
+        for &row in rows {
+            sum[row * LAYERS + k] += pressure[i] as f64;
+            sum[(row + 1) * LAYERS + k] += hydrostatic;
+            count[row * LAYERS + k] += 1.0;
+            count[(row + 1) * LAYERS + k] += 1.0;
+        }
+    }
+    std::array::from_fn(|i| {
+        if count[i] > 0.0 {
+            sum[i] / count[i]
+        } else {
+            f64::NAN
+        }
+    })
+}
+
+/// Every layer of a settled tank whose water above is at least 2h deep (beyond the reach of
+/// the free surface's missing neighbours), the floor's included, and the particles along its
+/// side walls alone, read their hydrostatic pressure within `tolerance` (the time means
+/// `mean` of [`pressure_layers`]).
+fn exported_pressure_profile(name: &str, fluid: &Fluid, mean: &[f64], tolerance: f64) {
+    let (s, h) = (
+        fluid.params().spacing as f64,
+        fluid.params().smoothing_radius as f64,
+    );
+    let shallowest = fluid.params().rest_density as f64 * 9.81 * 2.0 * h;
+    let mut rows = Vec::new();
+    let mut worst: (f64, String) = (0.0, String::new());
+    for k in 0..LAYERS {
+        let y = (k as f64 + 0.5) * s;
+        for (what, row) in [("layer", 0), ("side walls", 2)] {
+            let (p, want) = (mean[row * LAYERS + k], mean[(row + 1) * LAYERS + k]);
+            if !(want >= shallowest) {
+                continue;
+            }
+            let ratio = p / want;
+            rows.push(format!("y {:.0} mm {what}: {ratio:.3}", y * 1e3));
+            if !ratio.is_finite() || (ratio - 1.0).abs() > worst.0 {
+                worst = (
+                    (ratio - 1.0).abs(),
+                    format!("{what} at y = {:.0} mm", y * 1e3),
+                );
+            }
+        }
+    }
+    eprintln!("{name}: exported pressure / ρ0 g d: {}", rows.join(", "));
+    assert!(
+        worst.0 <= tolerance,
+        "{name}: the exported pressure of the {} reads {:.1} % off ρ0 g d (at most {:.0} %); \
+         layer by layer: {}",
+        worst.1,
+        worst.0 * 100.0,
+        tolerance * 100.0,
+        rows.join(", ")
+    );
+}
+
 /// The checks every extreme case must pass, whatever its warnings.
 fn assert_contained(name: &str, case: &str, fluid: &Fluid, c: &BoxContainer, n0: usize) {
     let st = FluidStats::measure(fluid, c);
@@ -119,7 +211,7 @@ fn assert_contained(name: &str, case: &str, fluid: &Fluid, c: &BoxContainer, n0:
 
 /// The tests, instantiated once per solver below.
 macro_rules! solver_tests {
-    ($($module:ident: $params:expr, density_limit_pct: $limit:expr, hydrostatic_tolerance: $tol:expr;)*) => {$(
+    ($($module:ident: $params:expr, density_limit_pct: $limit:expr, hydrostatic_tolerance: $tol:expr, wall_pressure_tolerance: $wall:expr;)*) => {$(
         mod $module {
             use super::*;
 
@@ -129,7 +221,7 @@ macro_rules! solver_tests {
 
             #[test]
             fn resting_tank_holds_rest_density_with_hydrostatic_pressure() {
-                resting_tank(stringify!($module), params(), $limit, $tol);
+                resting_tank(stringify!($module), params(), $limit, $tol, $wall);
             }
 
             #[test]
@@ -161,7 +253,10 @@ macro_rules! solver_tests {
 }
 
 solver_tests! {
-    muller2003: FluidParams::water(), density_limit_pct: 2.0, hydrostatic_tolerance: 0.05;
+    // Müller's stored pressure reads 4-9 % above the weight of the water at every depth (the
+    // lattice's gradient factor, taken at rest, is not the settled tank's).
+    muller2003: FluidParams::water(), density_limit_pct: 2.0, hydrostatic_tolerance: 0.05,
+    wall_pressure_tolerance: 0.12;
     tait: FluidParams {
         method: PressureMethod::Tait(TaitParams::default()),
         cfl: Some(0.4),
@@ -170,34 +265,39 @@ solver_tests! {
     },
     // Tait damps the tank's sloshing mode (T ≈ 0.6 s, excited by the release from the
     // lattice) least: its 0.5 s mean slope measured 0.92-1.11 ρ0 g across runs and settings.
-    density_limit_pct: 1.0, hydrostatic_tolerance: 0.15;
+    density_limit_pct: 1.0, hydrostatic_tolerance: 0.15, wall_pressure_tolerance: 0.10;
     dfsph: FluidParams {
         method: PressureMethod::Dfsph(DfsphParams::default()),
         cfl: Some(0.4),
         dt: 0.005,
         ..FluidParams::water()
-    }, density_limit_pct: 0.5, hydrostatic_tolerance: 0.05;
-    // DFSPH with the spiky pair gradient it had first (`dfsph.gradient: Spiky`).
-    dfsph_spiky: FluidParams {
+    }, density_limit_pct: 0.5, hydrostatic_tolerance: 0.05, wall_pressure_tolerance: 0.10;
+    // DFSPH with the poly6 pair gradient (`dfsph.gradient: Poly6`).
+    dfsph_poly6: FluidParams {
         method: PressureMethod::Dfsph(DfsphParams {
-            gradient: DfsphGradient::Spiky,
+            gradient: DfsphGradient::Poly6,
             ..DfsphParams::default()
         }),
         cfl: Some(0.4),
         dt: 0.005,
         ..FluidParams::water()
-    }, density_limit_pct: 0.5, hydrostatic_tolerance: 0.05;
+    }, density_limit_pct: 0.5, hydrostatic_tolerance: 0.05, wall_pressure_tolerance: 0.10;
+    // The play scenes' setting (`FluidParams::with_play_solver`): what a player sees.
+    play: FluidParams::water().with_play_solver(),
+    density_limit_pct: 0.5, hydrostatic_tolerance: 0.05, wall_pressure_tolerance: 0.10;
     pbf: FluidParams {
         method: PressureMethod::Pbf(PbfParams::default()),
         cfl: Some(0.4),
         dt: 0.005,
         ..FluidParams::water()
     },
-    // Four Jacobi iterations (the paper's real-time setting) leave about 2 % compression.
-    density_limit_pct: 4.0, hydrostatic_tolerance: 0.05;
+    // Four Jacobi iterations (the paper's real-time setting) leave about 2 % compression; the
+    // stored pressure is the λ's, without the tensile term's push, which holds up part of
+    // the upper layers (they read up to 15 % low).
+    density_limit_pct: 4.0, hydrostatic_tolerance: 0.05, wall_pressure_tolerance: 0.20;
 }
 
-fn resting_tank(name: &str, params: FluidParams, limit_pct: f64, tolerance: f64) {
+fn resting_tank(name: &str, params: FluidParams, limit_pct: f64, tolerance: f64, wall: f64) {
     // 3000 particles, 28 cm of water: settle for 1 s, then measure over 1.5 s.
     let mut s = scenario::resting_tank(params, 3000, 1.0).unwrap();
     let n0 = s.fluid.len();
@@ -216,16 +316,22 @@ fn resting_tank(name: &str, params: FluidParams, limit_pct: f64, tolerance: f64)
     // noisy (its instantaneous slope ±15 %; the mean over 0.5 s 1.047 ρ g, over 1.5 s 1.038,
     // over 3 s 1.037). Measured over 1.5 s (2026-12-18): Müller 1.038, Tait 1.040, DFSPH
     // 1.034 (spiky pair gradient 0.990), PBF 1.037.
-    let [slope, rho] = time_mean(
+    let m: [f64; 2 + PROFILE] = time_mean(
         &mut solver,
         &mut s,
         &mut monitor,
         (1.0, 30),
         |fluid, container| {
             let (k, r) = hydrostatic_slope(fluid, container, 0.06);
-            [k, r]
+            let mut out = [0.0; 2 + PROFILE];
+            out[0] = k;
+            out[1] = r;
+            out[2..].copy_from_slice(&pressure_layers(fluid, container));
+            out
         },
     );
+    let (slope, rho) = (m[0], m[1]);
+    exported_pressure_profile(name, &s.fluid, &m[2..], wall);
     assert_contained(name, "resting tank", &s.fluid, &s.container, n0);
     assert!(
         monitor.is_healthy(),
@@ -550,7 +656,7 @@ fn too_long_fixed_step(name: &str, base: FluidParams) {
     );
 }
 
-/// DFSPH at the play scenes' setting (0.3 %, Courant 0.6, steps up to 10 ms) in a tank 32 cm
+/// DFSPH at the play scenes' setting (0.2 %, Courant 0.6, steps up to 10 ms) in a tank 32 cm
 /// deep: the step controller's force criterion must keep reading DFSPH's pressure
 /// acceleration (its running mean, `timestep::acceleration_mean_weight`), which is what
 /// holds deep water at long steps. Measured: 30 mm/s rms and 0.43 % compression over the

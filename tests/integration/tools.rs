@@ -403,6 +403,9 @@ fn soak_ten_thousand_tool_actions_on_the_pool_lose_nothing() {
     use tidepool::plugin::{FluidClock, FluidReport, SceneBody};
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/pool.ron");
     let s = scene::load_file(&path, &[]).expect("the pool loads");
+    // A minute of simulated time: at the pool's smallest budget (the capsule holds it at
+    // 3.2 cm spacing, about 1 700 particles).
+    let s = scene::budget::at_particles(&s, 800).scene;
     let (lo, hi) = (
         Vec3::from_array(s.container.min),
         Vec3::from_array(s.container.max),
@@ -448,7 +451,8 @@ fn soak_ten_thousand_tool_actions_on_the_pool_lose_nothing() {
                     *world.resource_mut::<FluidTool>() = FluidTool {
                         action: ToolAction::Pour,
                         held: true,
-                        point: point.with_y(0.15),
+                        // The nozzle above the water, 2 cm under the lid.
+                        point: point.with_y(hi.y - tidepool::plugin::tools::POUR_HEIGHT - 0.02),
                         radius: 0.03 + 0.05 * unit(4),
                         strength: 40.0,
                     }
@@ -553,6 +557,7 @@ fn the_boat_floats_upright_and_capsizes_when_loaded_on_one_side() {
     use tidepool::plugin::tools::{ThrowShape, Throwable, throw};
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/boat.ron");
     let s = scene::load_file(&path, &[]).expect("the boat loads");
+    let spacing = scene::fluid_spacing(&s, 0);
     let mut app = headless::app(&s, TICK).expect("app");
     for _ in 0..120 {
         app.update();
@@ -580,7 +585,7 @@ fn the_boat_floats_upright_and_capsizes_when_loaded_on_one_side() {
             .collect();
         ys.sort_by(f32::total_cmp);
         let top = &ys[ys.len() * 9 / 10..];
-        top.iter().sum::<f32>() / top.len() as f32 + 0.5 * 0.03
+        top.iter().sum::<f32>() / top.len() as f32 + 0.5 * spacing
     };
     let (t, level) = (pose(&app), surface(&mut app));
     let rim = t.translation.y + 0.04; // inner half height 0.04 above the centre

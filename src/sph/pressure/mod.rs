@@ -80,7 +80,7 @@ pub struct DfsphParams {
     /// 8 with poly6's); 1 overshoots (the clamped solve cannot pull the expanded particles
     /// back) and stalls at the iteration limit.
     pub warm_start: f32,
-    /// The fluid pairs' kernel gradient in both solves. Default [`DfsphGradient::Poly6`].
+    /// The fluid pairs' kernel gradient in both solves. Default [`DfsphGradient::Spiky`].
     pub gradient: DfsphGradient,
 }
 
@@ -98,23 +98,24 @@ impl Default for DfsphParams {
 }
 
 /// The kernel gradient `∇W_ij` of fluid pairs in DFSPH's solves (their prediction of the
-/// density change, α and the pressure force alike). Measured on a resting 2744-particle tank
-/// at 2 cm, 3 s (docs/benchmarks.md, "DFSPH's pair gradient").
+/// density change, α and the pressure force alike). Measured in docs/benchmarks.md ("DFSPH's
+/// pair gradient", "Buoyancy").
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum DfsphGradient {
+    /// The spiky gradient (Müller et al. 2003, eq. 21) throughout. The default: the mean
+    /// compression follows the tolerance down, curved free bodies give the fluid their solid
+    /// (so small balls float by Archimedes), and a dam break's surge front keeps the
+    /// experiment's pace; it takes more iterations than poly6's and leaves a resting tank
+    /// more restless.
+    #[default]
+    Spiky,
     /// Poly6's gradient (eq. 20's: the kernel of the density the solve corrects) beyond its
     /// peak at h/√5, rising like spiky's inside it. The prediction agrees with the density
-    /// where the neighbours are: a third fewer iterations at 0.1 % (8.4 against 12.6 a step)
-    /// and a calmer tank (rms 12 against 29 mm/s), but pairs closer than the peak, where it
-    /// departs from poly6's, leave a compression the solve does not see (0.13 % at any
-    /// tolerance below 0.05 %). The default.
-    #[default]
+    /// where the neighbours are: fewer iterations and a calmer tank, but pairs closer than
+    /// the peak, where it departs from poly6's, leave a compression the solve does not see;
+    /// curved bodies keep their samples, and a dam break's front runs ahead of the
+    /// experiment's.
     Poly6,
-    /// The spiky gradient (Müller et al. 2003, eq. 21) throughout, as the solver had it
-    /// first: half again the iterations and a restless tank (more so the tighter the
-    /// tolerance: 43 mm/s at 0.005 %), but the mean compression follows the tolerance further
-    /// down (0.045 % at a tolerance of 0.02 %).
-    Spiky,
 }
 
 /// Knobs of [`PressureMethod::Pbf`] (Macklin & Müller 2013, "Position based fluids", ACM
@@ -194,8 +195,8 @@ impl PressureMethod {
                     "off".into()
                 },
                 match d.gradient {
-                    DfsphGradient::Poly6 => "",
-                    DfsphGradient::Spiky => ", spiky gradient",
+                    DfsphGradient::Spiky => "",
+                    DfsphGradient::Poly6 => ", poly6 gradient",
                 }
             ),
             PressureMethod::Pbf(b) => format!(
