@@ -262,12 +262,12 @@ pub fn write_particles_to(world: &mut World, w: &mut impl Write) -> std::io::Res
     {
         let p = &s.0.particles;
         let pressure = output_pressure(&s.0, c);
-        for i in 0..p.len() {
+        for (i, pr) in pressure.iter().enumerate() {
             let (x, v) = (p.position[i], p.velocity[i]);
             writeln!(
                 w,
                 "{},{},{},{},{},{},{},{},{}",
-                x.x, x.y, x.z, v.x, v.y, v.z, p.density[i], pressure[i], p.surface[i] as u8
+                x.x, x.y, x.z, v.x, v.y, v.z, p.density[i], pr, p.surface[i] as u8
             )?;
             rows += 1;
         }

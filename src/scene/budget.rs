@@ -158,10 +158,10 @@ pub fn coarsest_spacing(scene: &Scene) -> Option<(f32, String)> {
                 format!("bodies[{i}] \"{name}\""),
             )
         });
-    let nozzles = scene.emitters.iter().enumerate().filter_map(|(i, e)| {
+    let nozzles = scene.emitters.iter().enumerate().map(|(i, e)| {
         let own = fluid_spacing(scene, e.fluid.min(scene.fluids.len() - 1));
         // The scene check asks a nozzle radius of at least half a spacing.
-        Some((2.0 * e.radius * first / own, format!("emitters[{i}]")))
+        (2.0 * e.radius * first / own, format!("emitters[{i}]"))
     });
     bodies
         .chain(nozzles)

@@ -176,7 +176,7 @@ fn exported_pressure_profile(name: &str, fluid: &Fluid, mean: &[f64], tolerance:
         let y = (k as f64 + 0.5) * s;
         for (what, row) in [("layer", 0), ("side walls", 2)] {
             let (p, want) = (mean[row * LAYERS + k], mean[(row + 1) * LAYERS + k]);
-            if !(want >= shallowest) {
+            if want.is_nan() || want < shallowest {
                 continue;
             }
             let ratio = p / want;
