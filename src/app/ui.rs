@@ -171,9 +171,9 @@ fn frame_new_containers(
 }
 
 /// Frames the view in the part of the window that the panel (the "tidepool" window at the
-/// left) leaves free: the camera's image is that of a window wider by the panel's width with
-/// the panel's share cut off on the left ([`bevy::camera::SubCameraView`]), so the point the
-/// camera looks at sits in the middle of the free part and nothing is cropped on the right.
+/// left) leaves free: the camera's image is the left part of the image of a window wider by
+/// the panel's width ([`bevy::camera::SubCameraView`]), so the point the camera looks at sits
+/// in the middle of the free part, at the scale the full window would show it.
 /// A panel that is collapsed, moved away from the left edge or wider than half the window
 /// leaves the full view.
 fn frame_beside_panel(
@@ -185,7 +185,7 @@ fn frame_beside_panel(
         return Ok(());
     };
     let ctx = contexts.ctx_mut()?;
-    let rect = ctx.memory(|m| m.area_rect(egui::Id::new("tidepool")));
+    let rect = ctx.data(|d| d.get_temp::<Option<egui::Rect>>(panel_rect_id()).flatten());
     let (w, h) = (window.physical_width(), window.physical_height());
     let panel = rect
         .filter(|r| r.left() < 0.1 * r.width() + 40.0 && r.height() > 80.0)
@@ -1123,7 +1123,7 @@ fn panel(
         };
     }
     let ctx = contexts.ctx_mut()?;
-    egui::Window::new("tidepool")
+    let shown = egui::Window::new("tidepool")
         .default_pos([12.0, 12.0])
         .resizable(false)
         .show(ctx, |ui| {
@@ -1323,7 +1323,15 @@ fn panel(
             }
             ui.small("H: every key");
         });
+    let rect = shown.map(|r| r.response.rect);
+    ctx.data_mut(|d| d.insert_temp(panel_rect_id(), rect));
     Ok(())
+}
+
+/// Where [`panel`] leaves the rectangle it drew this frame (egui's temporary data), for
+/// [`frame_beside_panel`].
+fn panel_rect_id() -> egui::Id {
+    egui::Id::new("tidepool panel rect")
 }
 
 #[cfg(test)]

@@ -946,7 +946,10 @@ mod tests {
                 crate::bench::colliders::box_mesh(Vec3::splat(0.05)),
             ),
             (
-                PressureMethod::Dfsph(DfsphParams::default()),
+                PressureMethod::Dfsph(DfsphParams {
+                    gradient: crate::sph::pressure::DfsphGradient::Poly6,
+                    ..DfsphParams::default()
+                }),
                 Shape::Ball { radius: 0.05 },
             ),
         ];
