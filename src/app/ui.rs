@@ -1101,7 +1101,7 @@ fn panel(
     mut settings: ResMut<ViewSettings>,
     mut clock: ResMut<FluidClock>,
     mut export: ResMut<Export>,
-    report: Res<FluidReport>,
+    (report, budget): (Res<FluidReport>, Option<Res<ParticleBudget>>),
     slow: Res<SlowMotion>,
     mut selection: ResMut<ToolSelection>,
     mut tool: ResMut<FluidTool>,
@@ -1195,6 +1195,15 @@ fn panel(
                 "t = {:.2} s   {particles} particles (poured {}, drained {})   {:.0} fps",
                 report.time, report.emitted, report.drained, *fps
             ));
+            // The budget that laid the water (the Solver window changes it).
+            ui.label(match budget.as_deref() {
+                Some(ParticleBudget {
+                    particles: Some(n),
+                    source,
+                    ..
+                }) => format!("budget: {n} particles ({}; Solver window to change)", source.name()),
+                _ => "budget: the scene's spacing (Solver window to change)".to_string(),
+            });
             // Particle sensors (a bucket's counter, a drain of any shape): the water inside
             // as a count and a volume (a particle holds mass / ρ0).
             let litres = fluids.iter().next().map_or(0.0, |f| {
