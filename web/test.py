@@ -411,8 +411,7 @@ def main():
                 f"the page took the WebGPU build ({chosen}) and draws through {s.get('renderer')}",
             )
         c.check(s["particles"] > 500, f"the pool has water: {s['particles']} particles")
-        # H hides the key overlay, which covers the middle of the page at first.
-        page.key("h", "KeyH", 72)
+        # The key overlay is hidden at first (a one-line hint instead): nothing covers the water.
         page.wait("a second of simulated time", lambda: page.stats()["time"] > 1.0, 120)
         before = png_rgb(page.screenshot())
         open(os.path.join(shots, "web_pool.png"), "wb").write(page.screenshot())
@@ -498,9 +497,9 @@ def main():
         # A screen of device pixel ratio 2: the canvas draws in device pixels.
         console += device_pixel_ratio_check(base, shots, downloads, a.timeout, c, a.webgpu)
         if a.bench:
-            # The dam break's 0.3 x 0.36 x 0.24 m column at ~1k, 2k, 4k and 10k particles.
-            for spacing in ("0.03", "0.0235", "0.0186", "0.0137"):
-                q = f"?scene=dam_break&set=solver.spacing={spacing}"
+            # The dam break at budgets of 1k, 2k, 4k and 10k particles.
+            for budget in ("1000", "2000", "4000", "10000"):
+                q = f"?scene=dam_break&particles={budget}"
                 page, loaded = open_scene(browser, base, q, width, height, downloads, a.timeout)
                 end = time.time() + 90
                 page.wait(
@@ -510,7 +509,7 @@ def main():
                 )
                 s = page.stats()
                 print(
-                    f"     bench: dam break at {spacing} m: {s['particles']} particles, "
+                    f"     bench: dam break at a budget of {budget}: {s['particles']} particles, "
                     f"{s['step_ms']:.2f} ms per step, real time x{s['real_time_mean']:.2f} "
                     f"(SPH stages only; the clock ran at x{s['clock_speed']:.2f}), "
                     f"first frames {loaded:.1f} s"
