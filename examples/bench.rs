@@ -1,5 +1,5 @@
 //! The core's benchmarks of `tidepool bench trade` and `tidepool bench models`, without
-//! building Bevy: `cargo run --release --no-default-features --example bench -- trade
+//! building Bevy: `cargo run --release --no-default-features --features bench --example bench -- trade
 //! [--quick] [--out DIR] [--realtime]`, `... -- models [--particles N] [--steps K]`,
 //! `... -- buoyancy [--size S] [--solver M] [--shape K] [--float S] [--average S]` or
 //! `... -- colliders [--particles N] [--steps K] [--settle S] [--rounds R] [--only TEXT]`.

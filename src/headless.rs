@@ -81,10 +81,10 @@ pub fn app(scene: &Scene, tick: f64) -> Result<App, SpawnError> {
     app.finish();
     app.cleanup();
     // One thread runs the systems: the fluid's stages are chained and take rayon's threads
-    // while they run, and the multi-threaded executor's hand-offs between systems only
-    // competed with them (measured on 2 cores: `tidepool run` of the play scenes 14-47 %
-    // faster, the same steps; docs/benchmarks.md). The windowed sandbox does this for the
-    // fixed-timestep schedules only (`fixed_schedules_on_one_thread`), the fluid plugin for
+    // while they run, and the multi-threaded executor's hand-offs between systems only competed
+    // with them (measured on 2 cores: `tidepool run` of the play scenes 14-47 % faster, the
+    // same steps; docs/journal/2026-12-13-benchmarks.md). The windowed sandbox does this for
+    // the fixed-timestep schedules only (`fixed_schedules_on_one_thread`), the fluid plugin for
     // its substep schedule in every app.
     let mut schedules = app.world_mut().resource_mut::<Schedules>();
     for (_, schedule) in schedules.iter_mut() {

@@ -11,8 +11,8 @@
 //!   ([`scene::build`]). No Bevy import.
 //! - [`surface`]: the fluid's surface by marching cubes on the colour field, OBJ/PLY export.
 //!   No Bevy import.
-//! - [`bench`](mod@bench): the benchmarks behind `tidepool bench` (the step, the solvers' trade, each
-//!   model's price).
+//! - `bench` (feature `bench`, which `cli` turns on): the benchmark harness behind
+//!   `tidepool bench` (the step, the solvers' trade, each model's price); not the engine's API.
 //! - `plugin` (feature `bevy`): `FluidPlugin`, the SPH stages as Bevy systems in
 //!   `FluidSystems` sets, scenes as assets, the player's tools, diagnostics; with the feature
 //!   `rapier`, two-way coupling with bevy_rapier3d bodies and `SandboxPlugins`.
@@ -22,19 +22,20 @@
 //! - `app` (feature `app`, on by default): the render layer (splats, marching-cubes surface,
 //!   colour modes, bodies), the windowed sandbox's panels and keys, offscreen screenshots.
 //!
-//! Features: none builds the core, scene, surface and bench modules (glam, rayon, serde, ron);
-//! `bevy` the headless plugin; `rapier` adds the rigid bodies; `cli` the `tidepool` binary;
-//! `app` (default) the window. `examples/` shows each way of using the crate.
+//! Features: none builds the core, scene and surface modules (glam, rayon, serde, ron);
+//! `bench` the benchmark harness; `bevy` the headless plugin; `rapier` adds the rigid bodies;
+//! `cli` the `tidepool` binary; `app` (default) the window. `examples/` shows each way of using the crate.
 //!
 //! Errors are typed: the core's (`sph::FluidError`, `sph::ParamError`, `sph::step::StepError`,
 //! `sph::rigid::ShapeError` ...), [`scene::SceneErrors`] and [`scene::BuildError`],
-//! `plugin::SpawnError`, `headless::RunError`, [`bench::BenchError`]; none names a command-line
+//! `plugin::SpawnError`, `headless::RunError`, `bench::BenchError`; none names a command-line
 //! flag.
 
 #![warn(missing_docs)]
 
 #[cfg(feature = "app")]
 pub mod app;
+#[cfg(feature = "bench")]
 pub mod bench;
 #[cfg(feature = "bevy")]
 pub mod headless;

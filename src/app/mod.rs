@@ -25,7 +25,7 @@ mod ui;
 #[cfg(target_arch = "wasm32")]
 pub mod web;
 
-pub use stage::{BodyView, StagePlugin, frame_camera, scene_camera, shape_mesh};
+pub use stage::{BodyView, StagePlugin, frame_camera, scene_camera, shape_mesh, tonemapping};
 pub use ui::{HelpShown, KEYS, SandboxAppPlugin, SceneFiles};
 
 use crate::plugin::FluidState;
@@ -41,6 +41,25 @@ use splat::{SplatInstance, SplatInstances};
 /// The types a user of the render layer needs.
 pub mod prelude {
     pub use super::{ColourMode, FluidViewPlugin, RenderMode, SandboxAppPlugin, ViewSettings};
+}
+
+/// The renderer's name as a user knows it: WebGL2 or WebGPU in the browser, the native API
+/// (Vulkan, Metal, ...) elsewhere, with the adapter (e.g. `llvmpipe` for Mesa's software one).
+pub(crate) fn backend_name(info: &bevy::render::renderer::RenderAdapterInfo) -> String {
+    let api = match info.backend.to_str() {
+        "gl" if cfg!(target_arch = "wasm32") => "WebGL2",
+        "gl" => "OpenGL",
+        "webgpu" => "WebGPU",
+        "vulkan" => "Vulkan",
+        "metal" => "Metal",
+        "dx12" => "DirectX 12",
+        other => other,
+    };
+    if info.name.is_empty() {
+        api.to_string()
+    } else {
+        format!("{api} ({})", info.name)
+    }
 }
 
 /// How the fluids are drawn.

@@ -237,6 +237,7 @@ pub fn render(scene: &Scene, options: &ShotOptions) -> Result<Vec<Shot>, ShotErr
     let camera = world
         .spawn((
             Camera3d::default(),
+            super::tonemapping(),
             RenderTarget::Image(image.clone().into()),
             transform,
             Projection::Perspective(PerspectiveProjection { fov, ..default() }),

@@ -257,3 +257,15 @@ pub fn scene_camera(
         }
     }
 }
+
+/// The cameras' display transform: TonyMcMapface where Bevy's lookup tables are built in
+/// (the `tonemapping_luts` feature, native builds), SomewhatBoringDisplayTransform (by the same
+/// author, no table) where they are not (the web build).
+pub fn tonemapping() -> bevy::render::view::Tonemapping {
+    use bevy::render::view::Tonemapping;
+    if cfg!(feature = "tonemapping_luts") {
+        Tonemapping::TonyMcMapface
+    } else {
+        Tonemapping::SomewhatBoringDisplayTransform
+    }
+}

@@ -7,7 +7,9 @@
 //! the container; drag with the right mouse button (or the left one without a tool) to orbit,
 //! wheel to zoom.
 
-use super::{ColourMode, FluidViewPlugin, RenderMode, StagePlugin, ViewSettings, scene_camera};
+use super::{
+    ColourMode, FluidViewPlugin, RenderMode, StagePlugin, ViewSettings, scene_camera, tonemapping,
+};
 use crate::plugin::tools::{FluidTool, Grab, ThrowShape, Throwable, ToolAction, throw, water_hit};
 use crate::plugin::{
     ActiveScene, BudgetSource, FluidClock, FluidContainer, FluidReport, FluidSceneRoot,
@@ -17,7 +19,9 @@ use crate::surface::{SurfaceMesh, SurfaceMesher};
 use bevy::input::mouse::{AccumulatedMouseMotion, AccumulatedMouseScroll};
 use bevy::prelude::*;
 use bevy::render::view::NoIndirectDrawing;
-use bevy_egui::{EguiContexts, EguiPlugin, EguiPrimaryContextPass, egui};
+use bevy_egui::{
+    EguiContext, EguiContexts, EguiPlugin, EguiPreUpdateSet, EguiPrimaryContextPass, egui,
+};
 use bevy_rapier3d::prelude::{QueryFilter, ReadRapierContext, RigidBody};
 use std::path::PathBuf;
 
@@ -60,6 +64,13 @@ impl Plugin for SandboxAppPlugin {
             .init_resource::<History>()
             .insert_resource(HelpShown(false))
             .add_systems(Startup, spawn_camera)
+            // Before the context's first pass, so that no pass lays text out without a font.
+            .add_systems(
+                PreUpdate,
+                panel_fonts
+                    .after(EguiPreUpdateSet::InitContexts)
+                    .before(EguiPreUpdateSet::BeginPass),
+            )
             .add_systems(
                 Update,
                 (
@@ -83,25 +94,6 @@ impl Plugin for SandboxAppPlugin {
             );
         #[cfg(target_arch = "wasm32")]
         app.add_systems(Last, super::web::page_status);
-    }
-}
-
-/// The renderer's name as a user knows it: WebGL2 or WebGPU in the browser, the native API
-/// (Vulkan, Metal, ...) elsewhere, with the adapter (e.g. `llvmpipe` for Mesa's software one).
-pub(crate) fn backend_name(info: &bevy::render::renderer::RenderAdapterInfo) -> String {
-    let api = match info.backend.to_str() {
-        "gl" if cfg!(target_arch = "wasm32") => "WebGL2",
-        "gl" => "OpenGL",
-        "webgpu" => "WebGPU",
-        "vulkan" => "Vulkan",
-        "metal" => "Metal",
-        "dx12" => "DirectX 12",
-        other => other,
-    };
-    if info.name.is_empty() {
-        api.to_string()
-    } else {
-        format!("{api} ({})", info.name)
     }
 }
 
@@ -140,10 +132,37 @@ impl OrbitCamera {
     }
 }
 
+/// The name the panel's font is registered under.
+const PANEL_FONT: &str = "Ubuntu-Light";
+
+/// The panel's fonts: egui's Ubuntu Light alone, for both families (egui's `default_fonts` adds
+/// Hack and two emoji fonts that no label uses).
+fn panel_font_definitions() -> egui::FontDefinitions {
+    let mut fonts = egui::FontDefinitions::empty();
+    fonts.font_data.insert(
+        PANEL_FONT.to_owned(),
+        std::sync::Arc::new(egui::FontData::from_static(
+            epaint_default_fonts::UBUNTU_LIGHT,
+        )),
+    );
+    for family in [egui::FontFamily::Proportional, egui::FontFamily::Monospace] {
+        fonts.families.insert(family, vec![PANEL_FONT.to_owned()]);
+    }
+    fonts
+}
+
+/// Gives each new egui context the panel's fonts.
+fn panel_fonts(mut contexts: Query<&mut EguiContext, Added<EguiContext>>) {
+    for mut context in &mut contexts {
+        context.get_mut().set_fonts(panel_font_definitions());
+    }
+}
+
 fn spawn_camera(mut commands: Commands) {
     let t = Transform::from_xyz(0.4, 0.8, 2.0).looking_at(Vec3::new(0.0, 0.2, 0.0), Vec3::Y);
     commands.spawn((
         Camera3d::default(),
+        tonemapping(),
         t,
         OrbitCamera::from_transform(&t, Vec3::new(0.0, 0.2, 0.0)),
         // The splats draw with plain (not indirect) instanced draws.
@@ -1328,7 +1347,7 @@ fn panel(
                 ui.label(m);
             }
             if let Some(a) = &adapter {
-                ui.small(format!("renderer: {}", backend_name(a)));
+                ui.small(format!("renderer: {}", super::backend_name(a)));
             }
             ui.small("H: every key");
         });
@@ -1351,6 +1370,49 @@ mod tests {
     use crate::scene;
     use crate::surface::SurfaceMesh;
     use bevy::prelude::World;
+    use bevy_egui::egui;
+
+    /// The panel's one font (egui's Ubuntu Light) for both families, and a glyph in it for
+    /// every character outside ASCII in the code (not the comments) of the panel and of the
+    /// solver and health texts it shows. Read from the font's character map: egui's own
+    /// `has_glyph` cannot tell with one font, whose face is also its replacement glyph's.
+    #[test]
+    fn the_panel_font_has_every_symbol_the_labels_use() {
+        use skrifa::MetadataProvider;
+        let fonts = super::panel_font_definitions();
+        for family in [egui::FontFamily::Proportional, egui::FontFamily::Monospace] {
+            assert_eq!(
+                fonts.families.get(&family),
+                Some(&vec![super::PANEL_FONT.to_owned()]),
+                "{family:?} uses the panel font alone"
+            );
+        }
+        let data: &[u8] = &fonts.font_data[super::PANEL_FONT].font;
+        let font = skrifa::FontRef::new(data).expect("the panel font parses");
+        let charmap = font.charmap();
+        let sources = [
+            include_str!("ui.rs"),
+            include_str!("../sph/pressure/mod.rs"),
+            include_str!("../sph/health.rs"),
+        ];
+        let mut used = std::collections::BTreeSet::new();
+        for text in sources {
+            for line in text.lines().filter(|l| !l.trim_start().starts_with("//")) {
+                let code = line.split(" // ").next().unwrap_or(line);
+                used.extend(code.chars().filter(|c| !c.is_ascii()));
+            }
+        }
+        assert!(
+            used.contains(&'Δ') && used.contains(&'ρ'),
+            "the panel's labels name Δ and ρ, found only {used:?}"
+        );
+        let missing: String = used.iter().filter(|&&c| charmap.map(c).is_none()).collect();
+        assert!(
+            missing.is_empty(),
+            "the panel font has no glyph for {missing:?} (of {:?})",
+            used.iter().collect::<String>()
+        );
+    }
 
     #[test]
     fn export_writes_the_surface_and_the_particles_in_two_formats() {

@@ -61,7 +61,7 @@ pub fn page_status(
         "density_error_mean_pct": report.density_error_mean_pct,
         "compression_mean_pct": report.compression_mean_pct,
         "solver": report.solver,
-        "renderer": adapter.as_deref().map(super::ui::backend_name),
+        "renderer": adapter.as_deref().map(super::backend_name),
         "warnings": report.warnings,
     });
     let _ = js_sys::Reflect::set(

@@ -242,10 +242,11 @@ impl Default for BuoyancyTimes {
 }
 
 impl BuoyancyTimes {
-    /// Long enough for the pairs to have come to rest: afloat 6 s, Δz averaged over the last
-    /// 2. The default's window (1.5-2.5 s) comes before that: the heavy bodies still sink by
-    /// 0.3-0.6 mm/s there and settle over the next 2-3 s (a 5-spacing ball pair under Tait:
-    /// 5.3 % at 2.5 s, 6.3 % from 4 s on, unchanged to 12 s; docs/benchmarks.md).
+    /// Long enough for the pairs to have come to rest: afloat 6 s, Δz averaged over the last 2.
+    /// The default's window (1.5-2.5 s) comes before that: the heavy bodies still sink by
+    /// 0.3-0.6 mm/s there and settle over the next 2-3 s (a 5-spacing ball pair under Tait: 5.3
+    /// % at 2.5 s, 6.3 % from 4 s on, unchanged to 12 s;
+    /// docs/journal/2026-12-13-benchmarks.md).
     pub fn converged() -> Self {
         Self {
             float: 6.0,

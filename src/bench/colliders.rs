@@ -35,9 +35,9 @@ pub struct ColliderRow {
     /// body can make the solve iterate more, which is the water's cost, not the collider's
     /// passes.
     pub iterations: f64,
-    /// The water's rms speed at the end, m/s: whether it had settled (water that keeps
-    /// moving cannot reuse its neighbour lists, and its row measures that too; the Müller
-    /// glass can keep boiling at ~0.19 m/s, docs/benchmarks.md).
+    /// The water's rms speed at the end, m/s: whether it had settled (water that keeps moving
+    /// cannot reuse its neighbour lists, and its row measures that too; the Müller glass can
+    /// keep boiling at ~0.19 m/s, docs/journal/2026-12-13-benchmarks.md).
     pub v_rms: f64,
     /// The timed steps' mean time step, s: an adaptive solver's water that is calmer takes
     /// longer steps, each of more iterations, so its cost a simulated second is the fairer
@@ -54,36 +54,6 @@ impl ColliderRow {
     /// Nanoseconds per particle and simulated millisecond.
     pub fn ns_per_particle_sim_ms(&self) -> f64 {
         self.ns_per_particle_step() / (1e3 * self.dt_mean).max(1e-9)
-    }
-}
-
-/// A box as a closed triangle mesh (12 triangles, wound outward): what a convex hull or a
-/// mesh collider of that box is to the fluid.
-pub fn box_mesh(half: Vec3) -> Shape {
-    let vertices = (0..8)
-        .map(|k| {
-            Vec3::new(
-                if k & 1 == 0 { -half.x } else { half.x },
-                if k & 2 == 0 { -half.y } else { half.y },
-                if k & 4 == 0 { -half.z } else { half.z },
-            )
-        })
-        .collect();
-    let quads: [[u32; 4]; 6] = [
-        [0, 4, 6, 2],
-        [1, 3, 7, 5],
-        [0, 1, 5, 4],
-        [2, 6, 7, 3],
-        [0, 2, 3, 1],
-        [4, 5, 7, 6],
-    ];
-    let triangles = quads
-        .iter()
-        .flat_map(|&[a, b, c, d]| [[a, b, c], [a, c, d]])
-        .collect();
-    Shape::TriMesh {
-        vertices,
-        triangles,
     }
 }
 
@@ -212,7 +182,7 @@ fn run_solver(
         ),
         (
             "+ the box as a triangle mesh (a convex hull)",
-            body(box_mesh(Vec3::splat(r))),
+            body(Shape::box_mesh(Vec3::splat(r))),
         ),
         (
             "the water in a fixed mesh glass instead (its samples alone)",

@@ -1,5 +1,5 @@
 //! The step benchmark: particle-steps per second of the whole step and of each stage, for a
-//! dam break of N particles (what `tidepool bench` prints and docs/benchmarks.md records), and
+//! dam break of N particles (what `tidepool bench` prints and docs/performance.md records), and
 //! the speed-versus-accuracy sweep of the pressure solvers ([`trade`]) and the price of each
 //! model ([`models`]).
 

@@ -68,7 +68,7 @@ impl TradeConfig {
         }
     }
 
-    /// `tidepool bench trade`: the numbers of docs/benchmarks.md.
+    /// `tidepool bench trade`: the numbers of docs/performance.md.
     pub fn full() -> Self {
         Self {
             particles: 3000,
@@ -565,8 +565,8 @@ pub fn run(
     Ok(rows)
 }
 
-/// The headline of docs/benchmarks.md: for each solver and scene, the cheapest setting whose
-/// mean compression (the solver's density error, see [`csv`]) is at most each limit, in
+/// The table of docs/performance.md's trade: for each solver and scene, the cheapest setting
+/// whose mean compression (the solver's density error, see [`csv`]) is at most each limit, in
 /// per cent, as a Markdown table.
 pub fn cheapest_markdown(rows: &[TradeRow], limits: &[f64]) -> String {
     let mut s = String::from(
@@ -621,11 +621,12 @@ pub(crate) fn adaptive(method: PressureMethod, dt: f32) -> FluidParams {
     }
 }
 
-/// The real-time setting of each solver: the cheapest of the sweep at ≤ 1 % mean compression
-/// on the resting tank that stays healthy over 3 s (docs/benchmarks.md), and DFSPH's default
-/// (whose dam-break front is right), as (name, parameters), after Müller's paper setting
-/// without the neighbour-list skin (the step as it was when the solver issue was filed).
-/// DFSPH at 0.5 % is left out: its tank blows up after 1.4 s (the energy watch says so).
+/// The real-time setting of each solver: the cheapest of the sweep at ≤ 1 % mean compression on
+/// the resting tank that stays healthy over 3 s (docs/journal/2026-12-13-benchmarks.md), and
+/// DFSPH's default (whose dam-break front is right), then the play scenes' setting with each of
+/// DFSPH's pair gradients, as (name, parameters), after Müller's paper setting without the
+/// neighbour-list skin (the step as it was when the solver issue was filed). DFSPH at 0.5 % is
+/// left out: its tank blows up after 1.4 s (the energy watch says so).
 pub fn realtime_settings() -> Vec<(&'static str, FluidParams)> {
     vec![
         (
@@ -664,7 +665,24 @@ pub fn realtime_settings() -> Vec<(&'static str, FluidParams)> {
             "Pbf (4 iterations, dt 5 ms, cfl 0.4)",
             adaptive(PressureMethod::Pbf(PbfParams::default()), PBF_DT),
         ),
+        (
+            "Dfsph (the play setting: tolerance 0.2 %, cfl 0.6, spiky pairs)",
+            FluidParams::water().with_play_solver(),
+        ),
+        (
+            "Dfsph (the play setting with poly6 pairs)",
+            play_with(DfsphGradient::Poly6),
+        ),
     ]
+}
+
+/// The play setting ([`FluidParams::with_play_solver`]) with `gradient` for its fluid pairs.
+fn play_with(gradient: DfsphGradient) -> FluidParams {
+    let mut params = FluidParams::water().with_play_solver();
+    if let PressureMethod::Dfsph(d) = &mut params.method {
+        d.gradient = gradient;
+    }
+    params
 }
 
 /// What one real-time probe found: the wall seconds per simulated second, or why the count

@@ -25,7 +25,8 @@
 //! With no collider in the world none of these systems runs.
 
 use super::components::{FluidState, FluidWorkspace};
-use crate::sph::rigid::{BodyForce, MassProperties, contact};
+use crate::sph::rigid::{BodyForce, MassProperties};
+use crate::sph::world;
 use crate::sph::{BodyMotion, RigidBoundary, Shape};
 use bevy::prelude::*;
 use bevy_rapier3d::geometry::ColliderView;
@@ -361,14 +362,7 @@ pub(crate) fn pose_bodies(
     for (fe, state, mut w, ignore) in &mut fluids {
         let mut want: Posed = Vec::new();
         if ignore.is_none() && !state.0.is_empty() {
-            let p = &state.0.particles;
-            let (lo, hi) = p.position.iter().zip(&p.velocity_half).fold(
-                (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-                |(lo, hi), (x, v)| {
-                    let next = *x + *v * state.0.params().dt;
-                    (lo.min(*x).min(next), hi.max(*x).max(next))
-                },
-            );
+            let reach = world::reach(&state.0, state.0.params().dt);
             let h = state.0.kernels().h;
             // Dynamic bodies first: the safety net resolves in this order, so a particle
             // caught between a moving body and a fixed wall ends on the wall's side.
@@ -377,11 +371,9 @@ pub(crate) fn pose_bodies(
                     if b.kind != pass {
                         continue;
                     }
-                    if let Some((_, rb)) = b.samples.iter().find(|(f, _)| *f == fe) {
-                        let (blo, bhi) = rb.bounds(&b.motion, h);
-                        if blo.cmpgt(hi).any() || bhi.cmplt(lo).any() {
-                            continue;
-                        }
+                    if let Some((_, rb)) = b.samples.iter().find(|(f, _)| *f == fe)
+                        && world::within_reach(rb, &b.motion, reach, h)
+                    {
                         want.push((be, rb.clone(), b.motion, b.kind));
                     }
                 }
@@ -463,35 +455,30 @@ pub(crate) fn take_forces(
             b.impulse += force * dt;
             b.angular_impulse += torque * dt;
         }
-        let kind = b.kind;
         let props = MassProperties {
             mass: b.mass,
             inertia: b.inertia,
             inertia_frame: b.inertia_frame,
         };
-        let m = &mut b.motion;
-        // The core's one integrator of free bodies; driven bodies move on with their velocity
-        // (kinematic, velocity-based).
-        match kind {
-            BodyKind::Dynamic => props.integrate(m, BodyForce { force, torque }, g, dt),
-            BodyKind::Driven => m.advance(dt),
-        }
-        if m.is_still() {
-            continue;
-        }
-        // The prediction knows no contacts; rapier will stop a dynamic body at the container's
-        // walls and at fixed and kinematic colliders (a mesh tank's floor), so the prediction
-        // does too (the core's contact clamps).
-        let step = m.linear_velocity * dt;
         let b = &mut *b;
-        if let (BodyKind::Dynamic, Some((_, rb))) = (kind, b.samples.first()) {
-            let m = &mut b.motion;
-            if let Some((lo, hi)) = walls {
-                contact::clamp_to_box(m, rb.points(), lo, hi);
+        // The core's prediction of free bodies, with the contacts rapier will resolve at the
+        // container's walls and at fixed and kinematic colliders (a mesh tank's floor); driven
+        // bodies move on with their velocity (kinematic, velocity-based).
+        match (b.kind, b.samples.first()) {
+            (BodyKind::Dynamic, Some((_, rb))) => world::predict_free_body(
+                &mut b.motion,
+                &props,
+                BodyForce { force, torque },
+                g,
+                dt,
+                rb.points(),
+                walls,
+                &driven,
+            ),
+            (BodyKind::Dynamic, None) => {
+                props.integrate(&mut b.motion, BodyForce { force, torque }, g, dt)
             }
-            for (other, pose) in &driven {
-                contact::clamp_out_of(m, rb.points(), step, other, pose);
-            }
+            (BodyKind::Driven, _) => b.motion.advance(dt),
         }
     }
 }

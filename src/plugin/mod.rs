@@ -312,16 +312,16 @@ impl Plugin for FluidPlugin {
     }
 }
 
-/// Puts the fixed-timestep schedules (`FixedFirst` to `FixedLast`, where the plugin's tick
-/// and rapier's step run) on Bevy's single-threaded executor, as [`FluidPlugin`] does for
-/// its own [`FluidSubstep`] schedule. The plugin's and rapier's systems there run one after
-/// another (their sets are chained), and the fluid's stages spread their passes over rayon's
-/// pool themselves; on a machine of few cores the multi-threaded executor's hand-offs
-/// between systems only compete with rayon's threads.
-/// Measured on 2 cores (headless, the play scenes, docs/benchmarks.md, real time ×): the
-/// substep schedule on one thread +3-14 %, with these +7-36 %, every schedule on one thread
-/// (which the headless app does) +7-39 %. `tidepool play` calls it; an app whose other
-/// fixed-timestep systems are heavy and independent may prefer not to.
+/// Puts the fixed-timestep schedules (`FixedFirst` to `FixedLast`, where the plugin's tick and
+/// rapier's step run) on Bevy's single-threaded executor, as [`FluidPlugin`] does for its own
+/// [`FluidSubstep`] schedule. The plugin's and rapier's systems there run one after another
+/// (their sets are chained), and the fluid's stages spread their passes over rayon's pool
+/// themselves; on a machine of few cores the multi-threaded executor's hand-offs between
+/// systems only compete with rayon's threads. Measured on 2 cores (headless, the play scenes,
+/// docs/journal/2026-12-13-benchmarks.md, real time ×): the substep schedule on one thread
+/// +3-14 %, with these +7-36 %, every schedule on one thread (which the headless app does)
+/// +7-39 %. `tidepool play` calls it; an app whose other fixed-timestep systems are heavy and
+/// independent may prefer not to.
 pub fn fixed_schedules_on_one_thread(app: &mut App) {
     app.edit_schedule(FixedFirst, on_one_thread)
         .edit_schedule(FixedPreUpdate, on_one_thread)

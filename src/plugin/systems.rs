@@ -3,10 +3,11 @@
 use super::FluidSubstep;
 use super::components::*;
 use super::diagnostic_paths as paths;
+use crate::sph::fields::{self, TimedField};
 use crate::sph::health::{self, HealthInput, HealthMonitor};
 use crate::sph::{
-    DtChoice, Fluid, FluidStats, ForceField, Solver, StageTimings, for_each_with_others,
-    max_dt_with,
+    CommonStep, DtChoice, Fluid, FluidStats, ForceField, Solver, StageTimings, Stages,
+    for_each_with_others,
 };
 use bevy::diagnostic::Diagnostics;
 use bevy::prelude::*;
@@ -15,7 +16,8 @@ use bevy::prelude::*;
 #[derive(Resource, Clone, Copy, Debug)]
 pub(crate) struct MaxSubsteps(pub u32);
 
-/// Which stages some fluid needs this tick (the stages' run conditions).
+/// Which stages some fluid needs this tick (the stages' run conditions): the union of the
+/// fluids' [`Stages`], and whether there is an emitter or drain.
 #[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct FluidModelsInUse {
     /// Some fluid needs densities (and so neighbours): pressure, viscosity or colour field.
@@ -195,39 +197,15 @@ pub(crate) fn apply_settings(
     }
 }
 
-/// The common step of the fluids of `world`: the smallest of their dt, or of their
-/// adaptive steps for those with a `cfl`; the choice that set it; whether any is adaptive and
-/// the smallest dt_min.
-fn world_dt(world: &mut World) -> (f32, Option<DtChoice>, bool, f32) {
-    let (mut dt, mut choice, mut adaptive, mut dt_min) =
-        (f32::INFINITY, None, false, f32::INFINITY);
-    let timed: Vec<_> = world
+/// The common step of the fluids of `world` ([`CommonStep::of`]) with its force fields.
+fn world_step(world: &mut World) -> CommonStep {
+    let timed: Vec<TimedField> = world
         .query::<&FluidForceField>()
         .iter(world)
-        .filter(|f| f.0.field.validate().is_ok())
         .map(|f| f.0.clone())
         .collect();
-    let mut fields = Vec::new();
-    for s in world.query::<&FluidState>().iter(world) {
-        // The fields active at the fluid's time limit its step too (`max_dt_with`).
-        fields.clear();
-        fields.extend(
-            timed
-                .iter()
-                .filter(|f| f.active(s.0.time()))
-                .map(|f| f.field),
-        );
-        let c = max_dt_with(&s.0, &fields);
-        if s.0.params().cfl.is_some() {
-            adaptive = true;
-            dt_min = dt_min.min(s.0.params().dt_min);
-        }
-        if c.dt < dt {
-            dt = c.dt;
-            choice = Some(c);
-        }
-    }
-    (dt, choice, adaptive, dt_min)
+    let mut fluids = world.query::<&FluidState>();
+    CommonStep::of(fluids.iter(world).map(|s| &s.0), &timed)
 }
 
 /// Runs as many SPH steps as fit in this tick: all fluids step together with the smallest of
@@ -236,15 +214,13 @@ fn world_dt(world: &mut World) -> (f32, Option<DtChoice>, bool, f32) {
 pub(crate) fn run_substeps(world: &mut World) {
     let delta = world.resource::<Time>().delta_secs_f64();
     let max = world.resource::<MaxSubsteps>().0;
-    let mut use_ = FluidModelsInUse::default();
+    let mut stages = Stages::default();
     let mut fixed_dt = f32::INFINITY;
     let mut methods: Vec<&'static str> = Vec::new();
     for s in world.query::<&FluidState>().iter(world) {
         let p = s.0.params();
         fixed_dt = fixed_dt.min(p.dt);
-        use_.density |= p.models.needs_density();
-        use_.forces |= p.models.pressure || p.models.viscosity || p.models.needs_colour_field();
-        use_.implicit |= p.models.pressure && p.method.is_implicit();
+        stages = stages.union(Stages::of(p));
         if !methods.contains(&p.method.name()) {
             methods.push(p.method.name());
         }
@@ -253,8 +229,13 @@ pub(crate) fn run_substeps(world: &mut World) {
     if world.resource::<FluidReport>().solver != solver {
         world.resource_mut::<FluidReport>().solver = solver;
     }
-    use_.emitters = world.query::<&FluidEmitter>().iter(world).next().is_some()
-        || world.query::<&FluidDrain>().iter(world).next().is_some();
+    let use_ = FluidModelsInUse {
+        density: stages.density,
+        forces: stages.forces,
+        implicit: stages.implicit,
+        emitters: world.query::<&FluidEmitter>().iter(world).next().is_some()
+            || world.query::<&FluidDrain>().iter(world).next().is_some(),
+    };
     if *world.resource::<FluidModelsInUse>() != use_ {
         world.insert_resource(use_);
     }
@@ -273,18 +254,11 @@ pub(crate) fn run_substeps(world: &mut World) {
         return;
     }
     while clock.substeps < max {
-        let (mut dt, choice, adaptive, dt_min) = world_dt(world);
-        let remaining = clock.target - clock.time;
-        if adaptive {
-            if remaining < 0.5 * dt_min as f64 {
-                break;
-            }
-            // Equal steps that end on the tick: n = ⌈remaining / dt⌉.
-            let n = (remaining / dt as f64).ceil().max(1.0);
-            dt = ((remaining / n) as f32).max(dt_min).min(dt);
-        } else if clock.time + 0.5 * dt as f64 > clock.target {
+        let step = world_step(world);
+        let Some(dt) = step.fit(clock.target - clock.time) else {
             break;
-        }
+        };
+        let choice = step.choice;
         clock.dt = dt;
         world.insert_resource(clock);
         world.run_schedule(FluidSubstep);
@@ -486,15 +460,9 @@ pub(crate) fn forces(
     for_each_with_others(&mut slots, |f, s, others| s.forces(f, others));
 }
 
-/// The valid force fields active at time `t`, into `out`.
+/// The force fields acting at time `t` ([`TimedField::acts_at`]), into `out`.
 fn active_fields(fields: &Query<&FluidForceField>, t: f64, out: &mut Vec<ForceField>) {
-    out.clear();
-    out.extend(
-        fields
-            .iter()
-            .filter(|f| f.0.active(t) && f.0.field.validate().is_ok())
-            .map(|f| f.0.field),
-    );
+    fields::active_fields(fields.iter().map(|f| &f.0), t, out);
 }
 
 /// [`super::FluidSystems::Pressure`]: the implicit methods' pressure solve (gravity and the
@@ -563,9 +531,7 @@ pub(crate) fn report(
     // The energy watch needs a fluid that nothing does work on: one fluid, no rigid body
     // and no active force field.
     let alone = q.iter().count() == 1;
-    let no_fields = !fields
-        .iter()
-        .any(|f| f.0.active(clock.time) && f.0.field.validate().is_ok());
+    let no_fields = !fields.iter().any(|f| f.0.acts_at(clock.time));
     for (s, w, c) in &q {
         let st = FluidStats::measure(&s.0, &c.0);
         if clock.substeps > 0 {

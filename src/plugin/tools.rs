@@ -1,4 +1,4 @@
-//! The player's hand in the water (issue 11): push, pull and stir as a force field that
+//! The player's hand in the water: push, pull and stir as a force field that
 //! follows the cursor while the tool is held — the paper's mouse interaction (Müller et al.
 //! 2003, section 3.3 and figure 4: "the user can interact with the fluid ... by applying
 //! forces") and its stirred glass (figure 3) — pour and drain as an emitter or a drain

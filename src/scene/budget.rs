@@ -10,8 +10,8 @@
 //!
 //! Two limits keep a budget physical: no spacing coarser than the smallest body needs
 //! ([`MIN_SPACINGS_ACROSS`] spacings across it, where buoyancy and drag are still resolved:
-//! `docs/benchmarks.md`, "Buoyancy") or than an emitter's nozzle takes (two spacings across),
-//! and no scene finer than [`super::validate`] accepts.
+//! `docs/journal/2026-12-13-benchmarks.md`, "Buoyancy") or than an emitter's nozzle takes (two
+//! spacings across), and no scene finer than [`super::validate`] accepts.
 
 use super::{Scene, SensorSpec, ShapeSpec, block_count, fluid_spacing, v3};
 

@@ -14,6 +14,8 @@ pub mod schema;
 
 use crate::sph::drain::Drain;
 use crate::sph::emitter::Emitter;
+/// A force field with its time window: the core's, which scenes build ([`BuiltScene::fields`]).
+pub use crate::sph::fields::TimedField;
 use crate::sph::fluid::MAX_PARTICLES;
 use crate::sph::{
     BoxContainer, CellOrdering, DfsphGradient, DfsphParams, FieldKind, Fluid, FluidParams,
@@ -847,24 +849,6 @@ fn to_field(f: &FieldSpec) -> ForceField {
         position: v3(f.position),
         radius: f.radius,
         strength: f.strength,
-    }
-}
-
-/// A force field with the time window in which it acts.
-#[derive(Clone, Debug, PartialEq)]
-pub struct TimedField {
-    /// The field.
-    pub field: ForceField,
-    /// Start time in seconds.
-    pub start: f64,
-    /// Stop time in seconds (`None`: never).
-    pub stop: Option<f64>,
-}
-
-impl TimedField {
-    /// Whether the field acts at time `t`.
-    pub fn active(&self, t: f64) -> bool {
-        t >= self.start && self.stop.is_none_or(|s| t < s)
     }
 }
 

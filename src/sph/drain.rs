@@ -1,4 +1,4 @@
-//! Drains: the only way particles leave a fluid (issue 11's pour and drain). A drain removes
+//! Drains: the only way particles leave a fluid. A drain removes
 //! every particle inside its sphere while it is open and counts them, so that a run's
 //! particle count is always initial + emitted − drained.
 

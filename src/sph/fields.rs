@@ -119,6 +119,49 @@ impl ForceField {
     }
 }
 
+/// A force field with the time window in which it acts (times are the fluids' own).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TimedField {
+    /// The field.
+    pub field: ForceField,
+    /// Start time in seconds.
+    pub start: f64,
+    /// Stop time in seconds (`None`: never).
+    pub stop: Option<f64>,
+}
+
+impl TimedField {
+    /// A field that acts at every time.
+    pub fn always(field: ForceField) -> Self {
+        Self {
+            field,
+            start: f64::NEG_INFINITY,
+            stop: None,
+        }
+    }
+
+    /// Whether the field's window holds time `t`.
+    pub fn active(&self, t: f64) -> bool {
+        t >= self.start && self.stop.is_none_or(|s| t < s)
+    }
+
+    /// Whether the field acts on the fluid at time `t`: in its window and valid (an invalid
+    /// field, such as one edited to a zero radius, acts nowhere and is reported instead).
+    pub fn acts_at(&self, t: f64) -> bool {
+        self.active(t) && self.field.validate().is_ok()
+    }
+}
+
+/// The fields of `timed` that act at time `t` ([`TimedField::acts_at`]), into `out`.
+pub fn active_fields<'a>(
+    timed: impl IntoIterator<Item = &'a TimedField>,
+    t: f64,
+    out: &mut Vec<ForceField>,
+) {
+    out.clear();
+    out.extend(timed.into_iter().filter(|f| f.acts_at(t)).map(|f| f.field));
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -7,14 +7,10 @@ use glam::Vec3;
 use std::fmt;
 
 /// Below this many particles a fluid steps on one thread whatever
-/// [`FluidParams::parallel`] says: a parallel pass costs a few µs of dispatch and wake-up on
-/// this 2-core machine, and a step has 10-50 of them. Measured on resting tanks (release, a
-/// step run on rayon's pool, see `Solver::step`; one thread against two): Müller's method
-/// (dt 1 ms) 0.129 against 0.145 ms a step at 343 particles, 0.214 against 0.163 at 512,
-/// 0.416 against 0.249 at 1000; DFSPH at the play scenes' setting 0.287 against 0.330 ms at
-/// 343, 0.473 against 0.433 at 512. (Before the steps ran on the pool, each pass waking it
-/// from outside, one thread was as fast up to 1000 particles.) The solver counts rigid-body
-/// boundary samples with the particles.
+/// [`FluidParams::parallel`] says: a parallel pass costs its dispatch and wake-up, and a step
+/// has 10-50 of them, so below a few hundred particles one thread is as fast as two (the
+/// crossing is measured in docs/journal/2026-12-13-benchmarks.md). The solver counts
+/// rigid-body boundary samples with the particles.
 pub const PARALLEL_MIN_PARTICLES: usize = 500;
 
 /// Whether rayon has more than one thread to give: not in the browser (wasm32 without
@@ -47,7 +43,7 @@ pub struct Fluid {
     pub(crate) colour_field_valid: bool,
     /// What the implicit methods' last steps tell the time-step controller's force criterion
     /// (set by their pressure stage; `None` where no solve ran).
-    pub(crate) implicit_acceleration: Option<super::timestep::ImplicitAcceleration>,
+    pub(crate) implicit_acceleration: Option<ImplicitAcceleration>,
 }
 
 /// Why a fluid could not be made.
@@ -353,6 +349,35 @@ pub fn lattice_gradient_factor(params: &FluidParams, kernels: &Kernels, mass: f3
         }
     });
     (sum * mass as f64 / params.rest_density as f64 / 3.0) as f32
+}
+
+/// What the implicit methods' last steps tell the force criterion, m/s².
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ImplicitAcceleration {
+    /// The largest acceleration the last solve was given: non-pressure forces, gravity,
+    /// fields.
+    pub driving: f32,
+    /// A running mean of the steps' largest acceleration, pressure included (the newest
+    /// weighted by
+    /// [`acceleration_mean_weight`](super::timestep::acceleration_mean_weight)); `None` where the method keeps none.
+    pub mean: Option<f32>,
+}
+
+impl ImplicitAcceleration {
+    /// After a step whose solve was given `driving` and whose largest acceleration was
+    /// `largest`, following `previous`, with the mean's `weight` (none: no mean). The mean
+    /// starts at `largest` where the last step kept none (the first step, or a switch from
+    /// PBF).
+    pub fn after(previous: Option<Self>, driving: f32, largest: f32, weight: Option<f32>) -> Self {
+        let last = previous.and_then(|p| p.mean);
+        let mean = weight.map(|w| last.map_or(largest, |m| w * largest + (1.0 - w) * m));
+        Self { driving, mean }
+    }
+
+    /// The acceleration the force criterion reads.
+    pub fn criterion(&self) -> f32 {
+        self.mean.map_or(self.driving, |m| self.driving.max(m))
+    }
 }
 
 #[cfg(test)]

@@ -23,10 +23,23 @@
 //!
 //! [`brute_force_neighbours`] is the O(n²) oracle the tests compare against.
 
-use super::params::CellOrdering;
 use super::particles::{ParticleSet, PermuteScratch};
 use glam::{Vec3, Vec3A};
 use rayon::prelude::*;
+
+/// How the cells of the neighbour grid are laid out in memory (paper section 5: particles are
+/// stored as copies in cell order; a space-filling curve improves locality).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum CellOrdering {
+    /// Cells sorted along the Z-order (Morton) curve; particle arrays reordered each step.
+    #[default]
+    ZOrder,
+    /// Cells sorted row by row (x fastest, then y, then z); particle arrays reordered each step.
+    RowMajor,
+    /// Particle arrays left in their original order; the grid refers to them by index.
+    /// Kept as the baseline that measures what reordering buys.
+    Unsorted,
+}
 
 /// Particles per neighbour-list chunk (the unit of parallel work).
 const CHUNK: usize = 512;

@@ -15,6 +15,10 @@
 //! assert_eq!(s.fluid.len(), 1024);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
+//!
+//! Several fluids of one world step together ([`step_coupled`]); what they decide together,
+//! the common time step and how a frame is cut into steps, is [`world`]'s, and which stages a
+//! step runs is [`Stages`]'.
 
 pub mod boundary;
 pub mod diagnostics;
@@ -28,6 +32,7 @@ pub mod health;
 pub mod kernel;
 pub mod params;
 pub mod particles;
+pub mod pass;
 pub mod pressure;
 pub mod region;
 pub mod rigid;
@@ -35,20 +40,23 @@ pub mod scenario;
 pub mod step;
 pub mod tension;
 pub mod timestep;
+pub mod validate;
 pub mod wall_pressure;
+pub mod world;
 
 pub use boundary::BoxContainer;
 pub use diagnostics::FluidStats;
 pub use drain::Drain;
 pub use emitter::Emitter;
-pub use fields::{FieldKind, ForceField};
+pub use fields::{FieldKind, ForceField, TimedField};
 pub use fluid::{Fluid, FluidError};
-pub use forces::FluidNeighbour;
 pub use grid::NeighbourGrid;
 pub use health::{EnergyWatch, HealthMonitor, Warning, WarningKind};
 pub use kernel::Kernels;
-pub use params::{CellOrdering, FluidParams, Models, ParamError};
+pub use params::TensionModel;
+pub use params::{CellOrdering, FluidParams, Models, ParamError, Stages};
 pub use particles::ParticleSet;
+pub use pass::FluidNeighbour;
 pub use pressure::{DfsphGradient, DfsphParams, PbfParams, PressureMethod, SolveStats, TaitParams};
 pub use region::Region;
 pub use rigid::{
@@ -57,5 +65,5 @@ pub use rigid::{
 pub use step::{
     Solver, StageTimings, StepError, for_each_with_others, step_coupled, validate_inputs,
 };
-pub use tension::TensionModel;
 pub use timestep::{DtChoice, max_dt, max_dt_with};
+pub use world::CommonStep;

@@ -4,23 +4,34 @@
 //! stable out of the box; each default says where it comes from. Invalid values are reported as
 //! a [`ParamError`] naming the field, never a panic.
 
+pub use super::grid::CellOrdering;
 use super::pressure::PressureMethod;
-use super::tension::TensionModel;
+pub use super::validate::ParamError;
+use super::validate::{non_negative, positive};
 use glam::Vec3;
-use std::fmt;
 
-/// How the cells of the neighbour grid are laid out in memory (paper section 5: particles are
-/// stored as copies in cell order; a space-filling curve improves locality).
+/// Which surface-tension force acts when `models.surface_tension` is on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub enum CellOrdering {
-    /// Cells sorted along the Z-order (Morton) curve; particle arrays reordered each step.
+pub enum TensionModel {
+    /// Müller, Charypar & Gross 2003, eq. 19: `−σ ∇²c_S n/|n|` on each surface particle. Not a
+    /// pair force: its sum over a drop does not vanish. The default (the paper's model).
     #[default]
-    ZOrder,
-    /// Cells sorted row by row (x fastest, then y, then z); particle arrays reordered each step.
-    RowMajor,
-    /// Particle arrays left in their original order; the grid refers to them by index.
-    /// Kept as the baseline that measures what reordering buys.
-    Unsorted,
+    Muller2003,
+    /// Akinci, Akinci & Teschner 2013: cohesion and curvature pair forces
+    /// ([`super::tension`]);
+    /// conserves momentum, and `γ` follows from σ
+    /// ([`akinci_coefficient`](super::tension::akinci_coefficient)).
+    Akinci2013,
+}
+
+impl TensionModel {
+    /// The model's name as the scene files spell it.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Muller2003 => "Muller2003",
+            Self::Akinci2013 => "Akinci2013",
+        }
+    }
 }
 
 /// Which physical models act on a fluid. An off model's pass does not run at all.
@@ -60,6 +71,41 @@ impl Models {
     /// Whether any model needs densities (and so the neighbour search).
     pub fn needs_density(&self) -> bool {
         self.pressure || self.viscosity || self.needs_colour_field()
+    }
+}
+
+/// The stages of a step that a fluid (or, by [`Stages::union`], some fluid of a world) needs;
+/// a stage none needs does not run. The one place this is decided: the core's step and the
+/// plugin's run conditions both read it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Stages {
+    /// The neighbour search and the density pass: pressure, viscosity or the colour field.
+    pub density: bool,
+    /// The pair-force pass (pressure, viscosity, surface tension, the colour field).
+    pub forces: bool,
+    /// The implicit pressure solve: an implicit method with pressure on.
+    pub implicit: bool,
+}
+
+impl Stages {
+    /// The stages a fluid with `params` needs.
+    pub fn of(params: &FluidParams) -> Self {
+        let m = &params.models;
+        let density = m.needs_density();
+        Self {
+            density,
+            forces: density,
+            implicit: m.pressure && params.method.is_implicit(),
+        }
+    }
+
+    /// The stages either needs.
+    pub fn union(self, other: Self) -> Self {
+        Self {
+            density: self.density || other.density,
+            forces: self.forces || other.forces,
+            implicit: self.implicit || other.implicit,
+        }
     }
 }
 
@@ -120,10 +166,10 @@ pub struct FluidParams {
     /// Which models act.
     pub models: Models,
     /// Skin of the neighbour lists, as a fraction of h (Verlet lists, see [`super::grid`]):
-    /// lists of radius h (1 + skin) serve later steps until a particle has moved skin h / 2,
-    /// so slow flows skip most of the cell sort and the search; the passes see the same exact
-    /// lists. 0 turns it off. Default 0.2 (measured in docs/benchmarks.md, "Neighbour lists
-    /// with a skin").
+    /// lists of radius h (1 + skin) serve later steps until a particle has moved skin h / 2, so
+    /// slow flows skip most of the cell sort and the search; the passes see the same exact
+    /// lists. 0 turns it off. Default 0.2 (measured in docs/journal/2026-12-13-benchmarks.md,
+    /// "Neighbour lists with a skin").
     pub neighbour_skin: f32,
     /// Memory layout of the neighbour grid.
     pub ordering: CellOrdering,
@@ -171,7 +217,7 @@ impl FluidParams {
 
     /// These parameters with the play scenes' real-time solver setting (`assets/scenes/*.ron`):
     /// DFSPH at 0.2 % density and divergence error, Courant number 0.6, steps of at most
-    /// 10 ms (docs/benchmarks.md, "Particles in real time").
+    /// 10 ms (docs/performance.md, "Particles in real time").
     pub fn with_play_solver(self) -> Self {
         Self {
             method: PressureMethod::Dfsph(super::pressure::DfsphParams {
@@ -257,12 +303,6 @@ impl FluidParams {
         self.method.validate()?;
         Ok(())
     }
-
-    /// The physical pressure (Pa) at density `rho` under the state equation of the method,
-    /// for the explicit methods; 0 for the implicit ones (their pressure comes from the solve).
-    pub fn eos_pressure(&self, rho: f32) -> f32 {
-        super::pressure::eos::pressure(self, rho)
-    }
 }
 
 impl Default for FluidParams {
@@ -270,53 +310,6 @@ impl Default for FluidParams {
         Self::water()
     }
 }
-
-pub(crate) fn positive(field: &'static str, v: f32, unit: &str) -> Result<(), ParamError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(ParamError {
-            field,
-            value: v.to_string(),
-            expected: format!("a finite number > 0 (in {unit})"),
-        })
-    }
-}
-
-fn non_negative(field: &'static str, v: f32, unit: &str) -> Result<(), ParamError> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err(ParamError {
-            field,
-            value: v.to_string(),
-            expected: format!("a finite number >= 0 (in {unit})"),
-        })
-    }
-}
-
-/// An invalid parameter: which field, the value given, and what was expected.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ParamError {
-    /// The field's name, as in [`FluidParams`].
-    pub field: &'static str,
-    /// The value that was refused, as text.
-    pub value: String,
-    /// What would have been accepted.
-    pub expected: String,
-}
-
-impl fmt::Display for ParamError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "invalid fluid parameter `{}` = {}: expected {}",
-            self.field, self.value, self.expected
-        )
-    }
-}
-
-impl std::error::Error for ParamError {}
 
 #[cfg(test)]
 mod tests {

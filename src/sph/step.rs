@@ -5,13 +5,18 @@
 //! whose models are all off does not run.
 
 use super::boundary::{BoxContainer, ContainerError};
-use super::fields::{FieldError, ForceField};
+use super::fields::{FieldError, ForceField, TimedField};
 use super::fluid::Fluid;
-use super::forces::{FluidNeighbour, PassScratch, coupling_force_pass, density_pass, force_pass};
+use super::forces::{coupling_force_pass, density_pass, force_pass};
 use super::grid::NeighbourGrid;
+use super::params::Stages;
 use super::particles::PermuteScratch;
-use super::pressure::{DfsphState, PbfState, PressureMethod, SolveStats};
+use super::pass::{FluidNeighbour, PassScratch};
+use super::pressure::{
+    ImplicitSolver, PressureMethod, SolveInput, SolveStats, SolverState, state_in,
+};
 use super::rigid::BoundarySet;
+use super::world::CommonStep;
 use glam::Vec3;
 use rayon::prelude::*;
 use std::fmt;
@@ -77,8 +82,8 @@ pub struct Solver {
     scratch: PermuteScratch,
     passes: PassScratch,
     bodies: BoundarySet,
-    dfsph: DfsphState,
-    pbf: PbfState,
+    /// The fluid's implicit solver's state between steps (none for the explicit methods).
+    implicit: Option<Box<dyn SolverState>>,
     /// Whether the density stage of the current step has run (the packed data are current).
     density_done: bool,
     /// Whether this step's passes run on rayon's pool ([`Fluid::threads`], set by
@@ -166,15 +171,16 @@ impl Solver {
     /// [`Solver::forces`] after its [`Solver::density`] (before, its contribution is left
     /// out). `None` if the fluid does not take part in the particle interactions.
     pub fn neighbour<'a>(&'a self, fluid: &Fluid) -> Option<FluidNeighbour<'a>> {
-        let models = fluid.params().models;
-        models.needs_density().then_some(FluidNeighbour {
-            grid: &self.grid,
-            passes: &self.passes,
-            mass: fluid.particle_mass(),
-            kernels: *fluid.kernels(),
-            viscosity: fluid.params().viscosity,
-            has_density: self.density_done,
-        })
+        Stages::of(fluid.params())
+            .density
+            .then_some(FluidNeighbour {
+                grid: &self.grid,
+                passes: &self.passes,
+                mass: fluid.particle_mass(),
+                kernels: *fluid.kernels(),
+                viscosity: fluid.params().viscosity,
+                has_density: self.density_done,
+            })
     }
 
     /// Stage 1, neighbours: sorts the particles into cell order and builds the grid and the
@@ -189,7 +195,7 @@ impl Solver {
     /// [`Solver::neighbours`] on the calling thread.
     fn neighbours_here(&mut self, fluid: &mut Fluid) {
         let params = fluid.params();
-        if !params.models.needs_density() {
+        if !Stages::of(params).density {
             return;
         }
         let (h, ordering, parallel) = (fluid.kernels().h, params.ordering, self.threads);
@@ -207,10 +213,9 @@ impl Solver {
         if sorted {
             self.bodies.follow(self.grid.order());
         }
-        if implicit {
+        if implicit && let Some(state) = &mut self.implicit {
             // The solver's warm start follows the cell sort.
-            self.dfsph
-                .follow(fluid.particles.len(), sorted.then(|| self.grid.order()));
+            state.follow(fluid.particles.len(), sorted.then(|| self.grid.order()));
         }
         self.last.neighbours = t0.elapsed();
         self.total.neighbours += self.last.neighbours;
@@ -233,7 +238,7 @@ impl Solver {
         container: &BoxContainer,
         others: &[FluidNeighbour],
     ) {
-        if !fluid.params().models.needs_density() {
+        if !Stages::of(fluid.params()).density {
             return;
         }
         let t0 = Instant::now();
@@ -265,9 +270,7 @@ impl Solver {
 
     /// [`Solver::forces`] on the calling thread.
     fn forces_here(&mut self, fluid: &mut Fluid, others: &[FluidNeighbour]) {
-        let models = fluid.params().models;
-        let runs_forces = models.pressure || models.viscosity || models.needs_colour_field();
-        if runs_forces && self.density_done {
+        if Stages::of(fluid.params()).forces && self.density_done {
             let t0 = Instant::now();
             let (kernels, mass) = (*fluid.kernels(), fluid.particle_mass());
             let params = self.run_params(fluid);
@@ -318,7 +321,7 @@ impl Solver {
                 .for_each(|a| *a = Vec3::ZERO);
             self.bodies.zero_forces();
         }
-        if models.needs_colour_field() {
+        if fluid.params.models.needs_colour_field() {
             fluid.colour_field_valid = true;
         } else if fluid.colour_field_valid {
             // The model was switched off: clear its outputs once rather than leave stale flags.
@@ -351,7 +354,8 @@ impl Solver {
         });
     }
 
-    /// [`Solver::pressure`] on the calling thread.
+    /// [`Solver::pressure`] on the calling thread: the one place that names the implicit
+    /// solvers.
     fn pressure_here(
         &mut self,
         fluid: &mut Fluid,
@@ -361,11 +365,33 @@ impl Solver {
     ) {
         self.last_solve = SolveStats::default();
         let previous = fluid.implicit_acceleration.take();
-        let method = fluid.params.method;
-        if !(method.is_implicit() && fluid.params.models.pressure && self.density_done) {
+        if !(Stages::of(&fluid.params).implicit && self.density_done) {
             return;
         }
+        match fluid.params.method {
+            PressureMethod::Dfsph(knobs) => {
+                self.implicit_step(&knobs, fluid, fields, dt, others, previous)
+            }
+            PressureMethod::Pbf(knobs) => {
+                self.implicit_step(&knobs, fluid, fields, dt, others, previous)
+            }
+            PressureMethod::Muller2003 | PressureMethod::Tait(_) => {}
+        }
+    }
+
+    /// One implicit pressure step with `solver`: what every implicit method shares around
+    /// its solve (see [`ImplicitSolver`]).
+    fn implicit_step<S: ImplicitSolver>(
+        &mut self,
+        solver: &S,
+        fluid: &mut Fluid,
+        fields: &[ForceField],
+        dt: f32,
+        others: &[FluidNeighbour],
+        previous: Option<super::fluid::ImplicitAcceleration>,
+    ) {
         let t0 = Instant::now();
+        let method = fluid.params.method;
         let (kernels, mass) = (*fluid.kernels(), fluid.particle_mass());
         let c = fluid.gradient_factor();
         let params = &self.run_params(fluid);
@@ -376,38 +402,18 @@ impl Solver {
         };
         let p = &mut fluid.particles;
         let mut stats = SolveStats::default();
-        let gradient = match method {
-            PressureMethod::Dfsph(knobs) => knobs.gradient,
-            _ => Default::default(),
-        };
-        let dfsph_input = super::pressure::dfsph::DfsphInput {
+        let input = SolveInput {
             grid: &self.grid,
             kernels: &kernels,
             mass,
             rest_density: params.rest_density,
+            spacing: params.spacing,
             walls: &self.passes.walls,
+            others,
             parallel: params.parallel,
-            s_floor: super::pressure::dfsph::DfsphInput::floor_for(
-                gradient,
-                &kernels,
-                mass,
-                params.spacing,
-            ),
-            gradient,
         };
-        if let PressureMethod::Dfsph(knobs) = method {
-            self.dfsph.prepare(&dfsph_input, p, others);
-            if knobs.divergence {
-                self.dfsph.divergence_solve(
-                    &dfsph_input,
-                    &mut p.velocity,
-                    dt,
-                    knobs.divergence_tolerance_pct,
-                    knobs.max_iterations,
-                    &mut stats,
-                );
-            }
-        }
+        let state = state_in::<S>(&mut self.implicit);
+        solver.before_prediction(state, &input, p, dt, &mut stats);
         // v* = v + dt (a_non-pressure + g + fields); `velocity_half` keeps v(t) meanwhile.
         // What drove the step (the force criterion's first part): the largest |v* − v| / dt.
         let driving = max_over_particles(p, params.parallel, |x, v, vh, a| {
@@ -421,40 +427,10 @@ impl Solver {
         })
         .sqrt()
             / dt;
+        solver.solve(state, &input, &p.density, &mut p.velocity, dt, &mut stats);
         // κ = p/ρ² per particle, of what the solve applied.
-        let kappa: Box<dyn Fn(usize) -> f32 + '_> = match method {
-            PressureMethod::Dfsph(knobs) => {
-                self.dfsph.density_solve(
-                    &dfsph_input,
-                    &p.density,
-                    &mut p.velocity,
-                    dt,
-                    &knobs,
-                    &mut stats,
-                );
-                let dfsph = &self.dfsph;
-                Box::new(move |i| dfsph.kappa_total(i))
-            }
-            PressureMethod::Pbf(knobs) => {
-                let input = super::pressure::pbf::PbfInput {
-                    grid: &self.grid,
-                    kernels: &kernels,
-                    mass,
-                    rest_density: params.rest_density,
-                    walls: &self.passes.walls,
-                    density: &p.density,
-                    s_rest: super::pressure::pbf::rest_s(&kernels, mass, params.spacing),
-                    parallel: params.parallel,
-                };
-                self.pbf
-                    .solve(&input, others, &mut p.velocity, dt, &knobs, &mut stats);
-                // Δx = −dt² Σ m (κ_i + κ_j) ∇W_ij against Δx = Σ m (λ_i + λ_j) ∇W_ij / ρ0.
-                let pbf = &self.pbf;
-                let scale = -1.0 / (params.rest_density * dt * dt);
-                Box::new(move |i| pbf.lambda_total(i) * scale)
-            }
-            PressureMethod::Muller2003 | PressureMethod::Tait(_) => unreachable!("explicit"),
-        };
+        let state = &*state;
+        let kappa = |i: usize| solver.kappa(state, &input, dt, i);
         // The step's acceleration, everything included (v(t) was kept in `velocity_half`),
         // and the physical pressure p = κ ρ² of what the solve applied.
         let inv_dt = 1.0 / dt;
@@ -492,7 +468,7 @@ impl Solver {
             );
         }
         self.last_solve = stats;
-        fluid.implicit_acceleration = Some(super::timestep::ImplicitAcceleration::after(
+        fluid.implicit_acceleration = Some(super::fluid::ImplicitAcceleration::after(
             previous,
             driving,
             a_max2.sqrt(),
@@ -528,7 +504,7 @@ impl Solver {
         fields: &[ForceField],
         dt: f32,
     ) {
-        if fluid.params.method.is_implicit() && fluid.params.models.pressure && self.density_done {
+        if Stages::of(&fluid.params).implicit && self.density_done {
             self.drift(fluid, container, dt);
             return;
         }
@@ -683,10 +659,8 @@ pub fn step_coupled(
     validate_inputs(container, fields)?;
     let parallel = slots.iter().any(|(f, s)| s.wants_threads(f));
     on_pool(parallel, || {
-        let dt = slots
-            .iter()
-            .map(|(f, _)| super::timestep::max_dt_with(f, fields).dt)
-            .fold(f32::INFINITY, f32::min);
+        let timed: Vec<TimedField> = fields.iter().copied().map(TimedField::always).collect();
+        let dt = CommonStep::of(slots.iter().map(|(f, _)| &**f), &timed).dt;
         for (fluid, solver) in slots.iter_mut() {
             solver.neighbours(fluid);
         }
@@ -700,13 +674,13 @@ pub fn step_coupled(
     Ok(())
 }
 
-/// Runs `f` on a thread of rayon's pool when `parallel` and the calling thread is not one
-/// of its (the main thread, a Bevy system's): a pass started from outside the pool hands
-/// all its work to the pool and sleeps until it is done, so every pass costs a wake-up of
-/// a pool thread and one back, and the serial code between passes leaves the pool idle;
-/// started on a pool thread, the pass runs there too and only the other threads need
-/// waking. Measured (a resting tank at the play scenes' setting, 2 threads): the step
-/// 7-20 % faster with the same results (docs/benchmarks.md).
+/// Runs `f` on a thread of rayon's pool when `parallel` and the calling thread is not one of
+/// its (the main thread, a Bevy system's): a pass started from outside the pool hands all its
+/// work to the pool and sleeps until it is done, so every pass costs a wake-up of a pool thread
+/// and one back, and the serial code between passes leaves the pool idle; started on a pool
+/// thread, the pass runs there too and only the other threads need waking. Measured (a resting
+/// tank at the play scenes' setting, 2 threads): the step 7-20 % faster with the same results
+/// (docs/journal/2026-12-13-benchmarks.md).
 fn on_pool<R: Send>(parallel: bool, f: impl FnOnce() -> R + Send) -> R {
     if parallel && rayon::current_thread_index().is_none() {
         rayon::scope(|_| f())

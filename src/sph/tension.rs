@@ -3,8 +3,9 @@
 //!
 //! Müller et al.'s colour-field force (eq. 19, in [`super::forces`]) acts on each surface
 //! particle alone, so its sum over a drop is not zero: a splash's own tension pushes the water
-//! (measured: 3-4 % of a thrown ball's momentum over 0.3 s, docs/benchmarks.md). Akinci's
-//! forces act between pairs, equal and opposite, so the fluid's momentum is kept to rounding:
+//! (measured: 3-4 % of a thrown ball's momentum over 0.3 s,
+//! docs/journal/2026-12-13-benchmarks.md). Akinci's forces act between pairs, equal and
+//! opposite, so the fluid's momentum is kept to rounding:
 //!
 //! `a_i = Σ_j K_ij (−γ m C(|x_ij|) x_ij/|x_ij| − γ (ñ_i − ñ_j))`, `K_ij = 2ρ0/(ρ_i + ρ_j)`
 //!
@@ -29,34 +30,12 @@
 //! SPlisHSPlasH. Adhesion to walls and bodies (their eq. 6) is left out: bodies exchange no
 //! tension with the fluid, which keeps fluid and bodies' momentum balance exact.
 
-use super::forces::{PassScratch, add_each};
 use super::grid::NeighbourGrid;
 use super::kernel::Kernels;
 use super::params::FluidParams;
 use super::particles::ParticleSet;
+use super::pass::{PassScratch, add_each};
 use glam::{Vec3, Vec3A};
-
-/// Which surface-tension force acts when `models.surface_tension` is on.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub enum TensionModel {
-    /// Müller, Charypar & Gross 2003, eq. 19: `−σ ∇²c_S n/|n|` on each surface particle. Not a
-    /// pair force: its sum over a drop does not vanish. The default (the paper's model).
-    #[default]
-    Muller2003,
-    /// Akinci, Akinci & Teschner 2013: cohesion and curvature pair forces (this module);
-    /// conserves momentum, and `γ` follows from σ ([`akinci_coefficient`]).
-    Akinci2013,
-}
-
-impl TensionModel {
-    /// The model's name as the scene files spell it.
-    pub fn name(&self) -> &'static str {
-        match self {
-            Self::Muller2003 => "Muller2003",
-            Self::Akinci2013 => "Akinci2013",
-        }
-    }
-}
 
 /// `∫₀¹ x⁴ c(x) dx` for the cohesion spline in units of `h` (`c = C h³ π/32`), exactly.
 const COHESION_R4_MOMENT: f64 = 21.0 / 28160.0;
@@ -160,7 +139,7 @@ fn pass_with<const COHESION: bool, const CURVATURE: bool>(
 mod tests {
     use super::*;
     use crate::sph::forces::force_pass;
-    use crate::sph::{BoxContainer, Fluid, FluidParams, Solver};
+    use crate::sph::{BoxContainer, Fluid, FluidParams, Solver, TensionModel};
 
     /// `∫₀ʰ r⁴ C(r) dr` by the midpoint rule against the closed form the coefficient uses.
     #[test]

@@ -8,35 +8,35 @@
 //!   flow speed (Bender & Koschier 2017, section 4);
 //! - forces: `dt ≤ 0.25 √(h / a_max)` with the last step's largest acceleration (Monaghan
 //!   1992, "Smoothed particle hydrodynamics", ARAA 30, eq. 4.12; Becker & Teschner 2007,
-//!   eq. 9), for the implicit methods too (a force field of 10⁴ g otherwise throws particles
-//!   500 m/s in one 5 ms step), and of the force fields acting on the coming step
-//!   ([`max_dt_with`]: the first step from rest has no last acceleration). For the implicit
-//!   methods `a_max` is what drove their last step (non-pressure forces, gravity, fields),
-//!   for DFSPH at least a running mean of its steps' largest acceleration, pressure included
-//!   ([`ImplicitAcceleration`]): DFSPH's pressure acceleration holds a deep tank at long
-//!   steps (without it a 40 cm tank at the play scenes' setting boiled at 0.9 m/s rms), but
-//!   a step that follows its peaks down and up pumps the water under a heavy floating body
-//!   (40 cm bodies bobbed at 140-825 mm/s rms; docs/benchmarks.md);
+//!   eq. 9), for the implicit methods too (a strong force field would otherwise throw
+//!   particles across the tank in one step), and of the force fields acting on the coming
+//!   step ([`max_dt_with`]: the first step from rest has no last acceleration). For the
+//!   implicit methods `a_max` is what drove their last step (non-pressure forces, gravity,
+//!   fields), for DFSPH at least a running mean of its steps' largest acceleration, pressure
+//!   included ([`ImplicitAcceleration`]): DFSPH's pressure acceleration is what holds a deep
+//!   tank, so it bounds the step too, but a step that followed its peaks down and up would
+//!   pump the water under a heavy floating body;
 //! - viscosity: `dt ≤ 0.04 h² ρ0 / μ`, the explicit diffusion limit of eq. 14: the viscosity
 //!   kernel's Laplacian (eq. 22) summed over a full neighbourhood is `15 ν / h²`, a pair's
-//!   stiffest mode decays at up to twice that, and explicit Euler needs `dt λ < 2` (measured:
-//!   0.125 h² ρ0/μ, Monaghan's usual constant, blows up at μ = 2000 Pa·s);
+//!   stiffest mode decays at up to twice that, and explicit Euler needs `dt λ < 2` (Monaghan's
+//!   usual 0.125 h² ρ0/μ is beyond that bound for very viscous fluids);
 //! - surface tension: `dt ≤ √(ρ0 h³ / (2π σ))` (Brackbill, Kothe & Zemach 1992, eq. 61).
 
 use super::fields::ForceField;
 use super::fluid::Fluid;
+pub use super::fluid::ImplicitAcceleration;
 use super::params::FluidParams;
 use super::pressure::PressureMethod;
 use super::pressure::eos::sound_speed;
 use glam::Vec3;
 use rayon::prelude::*;
 
-/// The weight of the newest step in DFSPH's [`ImplicitAcceleration::mean`] (a memory of
-/// about ten steps). Measured (docs/benchmarks.md, "Buoyancy"): the buoyancy study's 40 cm
-/// cube pair bobbed at 140 mm/s rms following the last step's acceleration and floats at
-/// 2.5 mm/s with this mean; a 40 cm deep tank at the play scenes' setting stays at 40 mm/s
-/// rms (52 before; 0.9 m/s on the driving acceleration alone); 0.05 moved PBF's and DFSPH's
-/// small bodies' rows by 2-6 points, 0.2 let the cube bob again (31 mm/s).
+/// The weight of the newest step in DFSPH's [`ImplicitAcceleration::mean`] (a memory of about
+/// ten steps). Measured (docs/journal/2026-12-13-benchmarks.md, "Buoyancy"): the buoyancy
+/// study's 40 cm cube pair bobbed at 140 mm/s rms following the last step's acceleration and
+/// floats at 2.5 mm/s with this mean; a 40 cm deep tank at the play scenes' setting stays at 40
+/// mm/s rms (52 before; 0.9 m/s on the driving acceleration alone); 0.05 moved PBF's and
+/// DFSPH's small bodies' rows by 2-6 points, 0.2 let the cube bob again (31 mm/s).
 pub const DFSPH_ACCELERATION_MEAN_WEIGHT: f32 = 0.1;
 
 /// The weight of the newest step in the running mean of `method`'s largest acceleration,
@@ -49,34 +49,6 @@ pub fn acceleration_mean_weight(method: &PressureMethod) -> Option<f32> {
     match method {
         PressureMethod::Dfsph(_) => Some(DFSPH_ACCELERATION_MEAN_WEIGHT),
         _ => None,
-    }
-}
-
-/// What the implicit methods' last steps tell the force criterion, m/s².
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ImplicitAcceleration {
-    /// The largest acceleration the last solve was given: non-pressure forces, gravity,
-    /// fields.
-    pub driving: f32,
-    /// A running mean of the steps' largest acceleration, pressure included (the newest
-    /// weighted by [`acceleration_mean_weight`]); `None` where the method keeps none.
-    pub mean: Option<f32>,
-}
-
-impl ImplicitAcceleration {
-    /// After a step whose solve was given `driving` and whose largest acceleration was
-    /// `largest`, following `previous`, with the mean's `weight` (none: no mean). The mean
-    /// starts at `largest` where the last step kept none (the first step, or a switch from
-    /// PBF).
-    pub fn after(previous: Option<Self>, driving: f32, largest: f32, weight: Option<f32>) -> Self {
-        let last = previous.and_then(|p| p.mean);
-        let mean = weight.map(|w| last.map_or(largest, |m| w * largest + (1.0 - w) * m));
-        Self { driving, mean }
-    }
-
-    /// The acceleration the force criterion reads.
-    pub fn criterion(&self) -> f32 {
-        self.mean.map_or(self.driving, |m| self.driving.max(m))
     }
 }
 
@@ -100,8 +72,8 @@ pub fn extremes(fluid: &Fluid) -> (f32, f32) {
 }
 
 /// The largest `f(x)` over `xs` (0 for none), on rayon's pool if `parallel` and there are
-/// enough to split: a pass of one piece would only pay the pool's wake-up (a few µs inside
-/// it, ~30 µs from a thread outside it, where the plugin's clock asks for the step).
+/// enough to split: a pass of one piece would only pay the pool's wake-up (dearer from a
+/// thread outside the pool, where the plugin's clock asks for the step).
 fn largest<T: Sync>(xs: &[T], parallel: bool, f: impl Fn(&T) -> f32 + Sync + Send) -> f32 {
     const PIECE: usize = 4096;
     if parallel && xs.len() >= 2 * PIECE {

@@ -1,8 +1,8 @@
 //! Buoyancy that converges (issue 12): pairs of floating bodies, a quarter and three quarters
 //! of their displacement in mass, against Archimedes under every pressure solver, measured by
-//! the difference of their heights (no free-surface estimate: `tidepool::bench::buoyancy`).
-//! The full study (four shapes, 2.5, 5 and 10 spacings) is `tidepool bench buoyancy`,
-//! recorded in docs/benchmarks.md; these are its cases at game resolution.
+//! the difference of their heights (no free-surface estimate: `tidepool::bench::buoyancy`). The
+//! full study (four shapes, 2.5, 5 and 10 spacings) is `tidepool bench buoyancy`, recorded in
+//! docs/journal/2026-12-13-benchmarks.md; these are its cases at game resolution.
 
 use tidepool::bench::buoyancy::{BodyKind, BuoyancyTimes, float_pair, solvers};
 
@@ -56,16 +56,16 @@ fn check_still(name: &str, cases: &[(BodyKind, f32, f32)], still: f32) {
     }
 }
 
-// The issue's goal is ≤ 10 % at 2.5 spacings and ≤ 5 % from 5 up. Settled (6 s afloat),
-// with the curved bodies' solid maps and the other free bodies' tabulated samples, and water
-// under the heavy body twice its size deep, every row of the study at 2.5 and 5 spacings
-// meets it under every solver (docs/benchmarks.md "Buoyancy"). With the water under it as
-// deep as the body, DFSPH's boxes with its default poly6 gradient were 3-6 % off at every
-// size from 4 to 10 spacings, of either sign: between a level bottom and the floor a layer
-// of that depth held the body by more or less than its pressure. Its small bodies' rows move
-// by ±2 points with details of the boundary (its ball of 2.5: 10.1 % through the samples
-// themselves, 8.5 % through their map at h/12, 12.1 % at h/8). The balls here are on their
-// solid maps except under DFSPH's poly6 gradient.
+// The issue's goal is ≤ 10 % at 2.5 spacings and ≤ 5 % from 5 up. Settled (6 s afloat), with
+// the curved bodies' solid maps and the other free bodies' tabulated samples, and water under
+// the heavy body twice its size deep, every row of the study at 2.5 and 5 spacings meets it
+// under every solver (docs/journal/2026-12-13-benchmarks.md "Buoyancy"). With the water under
+// it as deep as the body, DFSPH's boxes with its default poly6 gradient were 3-6 % off at every
+// size from 4 to 10 spacings, of either sign: between a level bottom and the floor a layer of
+// that depth held the body by more or less than its pressure. Its small bodies' rows move by ±2
+// points with details of the boundary (its ball of 2.5: 10.1 % through the samples themselves,
+// 8.5 % through their map at h/12, 12.1 % at h/8). The balls here are on their solid maps
+// except under DFSPH's poly6 gradient.
 
 #[test]
 fn balls_and_cubes_float_by_archimedes_under_muller2003() {

@@ -55,16 +55,16 @@ fn fluid_momentum(app: &mut App) -> Vec3 {
     f.particles.velocity_half.iter().copied().sum::<Vec3>() * f.particle_mass()
 }
 
-/// Zero gravity (the scene's, which rapier follows): a 20 cm cube of water floats still in
-/// the middle of an 80 cm box, and a ball of 4 cm radius and 800 kg/m³ flies into it at
-/// 1.5 m/s. Over the splash (0.3 s) the ball gives the water momentum through its boundary
-/// samples' pressure and viscosity (and the safety net), and rapier takes the opposite from
-/// the fluid's impulses: the total must stay what the ball brought, within 1 % of it (it
-/// stays within 0.05 %), while no particle touches the box's walls (they would take momentum
-/// too). Each solver runs without surface tension and with Akinci et al. 2013's pair forces
-/// (σ = 0.5 N/m, seven times water's, so that the tension matters at 2 cm). Müller et al.'s
-/// eq. 19 is no pair force: with it the splashed water's own tension drifts 3-4 % of the
-/// ball's momentum with any solver (docs/benchmarks.md), so it is not run here.
+/// Zero gravity (the scene's, which rapier follows): a 20 cm cube of water floats still in the
+/// middle of an 80 cm box, and a ball of 4 cm radius and 800 kg/m³ flies into it at 1.5 m/s.
+/// Over the splash (0.3 s) the ball gives the water momentum through its boundary samples'
+/// pressure and viscosity (and the safety net), and rapier takes the opposite from the fluid's
+/// impulses: the total must stay what the ball brought, within 1 % of it (it stays within 0.05
+/// %), while no particle touches the box's walls (they would take momentum too). Each solver
+/// runs without surface tension and with Akinci et al. 2013's pair forces (σ = 0.5 N/m, seven
+/// times water's, so that the tension matters at 2 cm). Müller et al.'s eq. 19 is no pair
+/// force: with it the splashed water's own tension drifts 3-4 % of the ball's momentum with any
+/// solver (docs/journal/2026-12-13-benchmarks.md), so it is not run here.
 #[test]
 fn a_splash_conserves_the_momentum_of_fluid_and_body_for_every_solver() {
     let text = "Scene(container: (min: (0, 0, 0), max: (0.8, 0.8, 0.8)), gravity: (0, 0, 0),

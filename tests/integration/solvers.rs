@@ -375,6 +375,9 @@ fn dam_break(name: &str, params: FluidParams) {
     let mut monitor = HealthMonitor::default();
     let mut solver = Solver::new();
     let mut t = 0.0;
+    // The surge's leading edge (half a spacing beyond its front particles) every 0.02 s.
+    let edge = 0.5 * s.fluid.params().spacing;
+    let mut fronts = vec![(0.0, (surge_front(&s.fluid) + edge) as f64)];
     for _ in 0..50 {
         t += 0.02;
         run_with(
@@ -395,10 +398,18 @@ fn dam_break(name: &str, params: FluidParams) {
             e / e0
         );
         let front = s.fluid.particles.highest().x;
+        fronts.push((t, (surge_front(&s.fluid) + edge) as f64));
         if t_wall.is_none() && front >= wall - 1e-4 {
             t_wall = Some(t);
         }
     }
+    let rms = martin_moyce_rms(&fronts, fronts[0].1, wall as f64);
+    eprintln!("{name}: surge front against Martin & Moyce (1952): RMS dZ {rms:.3}");
+    assert!(
+        rms < MARTIN_MOYCE_RMS,
+        "{name}: the surge front is RMS dZ {rms:.3} off Martin & Moyce's (1952) measured \
+         front, expected below {MARTIN_MOYCE_RMS}"
+    );
     assert_contained(name, "dam break", &s.fluid, &s.container, n0);
     assert!(
         monitor.is_healthy(),
@@ -414,6 +425,65 @@ fn dam_break(name: &str, params: FluidParams) {
         0.5 * c,
         2.0 * c
     );
+}
+
+/// Martin & Moyce (1952), "An experimental study of the collapse of liquid columns on a rigid
+/// horizontal plane", Phil. Trans. R. Soc. A 244, fig. 3: the surge front of a column of width
+/// a = 2.25 in and height 2a (n² = 2), as (T, Z) = (t √(2g/a), z/a), z the front's distance
+/// from the column's back wall.
+const MARTIN_MOYCE: [(f64, f64); 15] = [
+    (0.832, 1.217),
+    (1.219, 1.474),
+    (1.997, 2.292),
+    (2.547, 2.995),
+    (3.345, 4.134),
+    (4.034, 4.944),
+    (4.418, 5.881),
+    (5.091, 6.980),
+    (5.685, 7.945),
+    (6.306, 8.966),
+    (6.822, 9.986),
+    (7.439, 10.963),
+    (8.031, 11.977),
+    (8.633, 13.005),
+    (9.237, 13.970),
+];
+
+/// The most RMS dZ a solver's dam-break front may stray from [`MARTIN_MOYCE`] (the solvers'
+/// own figures are in docs/physics.md, "A dam break").
+const MARTIN_MOYCE_RMS: f64 = 0.2;
+
+/// The surge front of a dam break: the 99th percentile of the particles' x, so that the few
+/// particles sprayed ahead of the surge do not count as its front.
+fn surge_front(fluid: &Fluid) -> f32 {
+    let mut xs: Vec<f32> = fluid.particles.position.iter().map(|p| p.x).collect();
+    xs.sort_by(f32::total_cmp);
+    xs[(xs.len() - 1) * 99 / 100]
+}
+
+/// The RMS of the front's `Z` against [`MARTIN_MOYCE`]'s at their `T`, over the points whose
+/// front is still short of the far wall (a quarter column width before it). `fronts` holds
+/// (t, front x) from the release, `a` is the column's width and `wall` the far wall's x.
+fn martin_moyce_rms(fronts: &[(f64, f64)], a: f64, wall: f64) -> f64 {
+    let scale = (2.0 * 9.81 / a).sqrt();
+    let z_at = |tt: f64| {
+        let t = tt / scale;
+        let i = fronts
+            .partition_point(|&(ti, _)| ti <= t)
+            .clamp(1, fronts.len() - 1);
+        let ((t0, x0), (t1, x1)) = (fronts[i - 1], fronts[i]);
+        (x0 + (x1 - x0) * (t - t0) / (t1 - t0)) / a
+    };
+    let points: Vec<f64> = MARTIN_MOYCE
+        .iter()
+        .filter(|&&(_, z)| z < wall / a - 0.25)
+        .map(|&(tt, z)| z_at(tt) - z)
+        .collect();
+    assert!(
+        points.len() >= 3,
+        "too few of Martin & Moyce's points in the tank"
+    );
+    (points.iter().map(|d| d * d).sum::<f64>() / points.len() as f64).sqrt()
 }
 
 /// A small tank for the extreme cases: about 500 particles, 16 cm deep.

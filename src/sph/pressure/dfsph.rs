@@ -27,33 +27,27 @@
 //! follows the cell sort), scaled by the `warm_start` knob. Rigid bodies receive the reaction of their part of `κ_i P_i`
 //! through [`crate::sph::BoundarySet`]'s pressure gather.
 
-use super::DfsphGradient;
-use crate::sph::boundary::WallTerms;
-use crate::sph::forces::{FluidNeighbour, fill, fill_segments, fill2, pair_offsets};
-use crate::sph::grid::NeighbourGrid;
+use super::{DfsphGradient, DfsphParams, ImplicitSolver, SolveInput, SolveStats, SolverState};
 use crate::sph::kernel::Kernels;
 use crate::sph::particles::ParticleSet;
+use crate::sph::pass::{fill, fill_segments, fill2, pair_offsets};
 use crate::sph::rigid::free_body_push;
 use glam::{Vec3, Vec3A};
 
-/// `∇W_ij` of the fluid pairs for `r = x_i − x_j`. [`DfsphGradient::Spiky`]: spiky's
-/// (eq. 21's) throughout. [`DfsphGradient::Poly6`], the default: poly6's gradient (eq. 20's,
-/// the kernel of the density the solve corrects) beyond its peak at `r_p = h/√5`, and inside
-/// `r_p` the spiky gradient's shape (eq. 21's `(h − r)²`) scaled to meet it, so it keeps
-/// rising as a pair closes in.
+/// `∇W_ij` of the fluid pairs for `r = x_i − x_j`. [`DfsphGradient::Spiky`], the default:
+/// spiky's (eq. 21's) throughout. [`DfsphGradient::Poly6`]: poly6's gradient (eq. 20's, the
+/// kernel of the density the solve corrects) beyond its peak at `r_p = h/√5`, and inside `r_p`
+/// the spiky gradient's shape (eq. 21's `(h − r)²`) scaled to meet it, so it keeps rising as a
+/// pair closes in.
 ///
-/// Why: the solve predicts the density change with this gradient and corrects the poly6
-/// density, so the two should agree where the neighbours are (at h = 2 spacings the nearest
-/// shell sits at 0.5 h, beyond `r_p`); spiky's disagrees by 1.35 × at one spacing, 0.74 × at
-/// √2, 0.5 × at √3, and took half again the iterations and left the tank restless (a resting
-/// 2744-particle tank at 0.1 %: 12.6 against 8.4 iterations a step, rms 29 against 12 mm/s;
-/// docs/benchmarks.md). Poly6's own gradient vanishes as two particles meet, so under
-/// compression pairs clump, their α grows without bound and the solve explodes (measured:
-/// 10⁴ m/s bursts in a resting tank at dt = 5 ms; held flat at its peak instead of rising,
-/// the tank at 0.3 % jittered at 65 mm/s): inside `r_p` it rises like spiky's (Müller et al.
-/// 2003, section 3.5). Where it departs from poly6's, the prediction does too: the pairs
-/// closer than `r_p` at the walls leave a compression floor of about 0.13 % that tighter
-/// tolerances do not remove (spiky's: 0.04 %). Boundaries keep their poly6 `∇D`.
+/// Why two: the solve predicts the density change with this gradient and corrects the poly6
+/// density, so poly6's agrees with the prediction where the neighbours are (at h = 2 spacings
+/// the nearest shell sits at 0.5 h, beyond `r_p`) and takes fewer iterations in a resting tank;
+/// spiky's is the same gradient the bodies' pressure reaction uses, which keeps small bodies'
+/// buoyancy and the dam-break front right (docs/physics.md). Poly6's own gradient vanishes as
+/// two particles meet, so under compression pairs would clump and their α grow without bound:
+/// inside `r_p` it rises like spiky's (Müller et al. 2003, section 3.5). Boundaries keep their
+/// poly6 `∇D`.
 #[inline(always)]
 fn grad(kind: DfsphGradient, kernels: &Kernels, r: Vec3A) -> Vec3A {
     let (d2, h2) = (r.length_squared(), kernels.h * kernels.h);
@@ -90,29 +84,14 @@ pub(crate) fn grad_magnitude(kind: DfsphGradient, kernels: &Kernels, d: f32) -> 
 }
 
 /// A solve stops when its mean error is within the tolerance and no particle's error is above
-/// this many tolerances (PCISPH's criterion is the largest error alone). With the gradient of
-/// `grad`, the mean alone let a 1000-particle dam break at the loosest tolerance (0.5 %) take
-/// one iteration a step while its most compressed particles were 9-12 % above ρ0, and blow
-/// up within 25 ms; with this bound it takes one or two and holds.
+/// this many tolerances (PCISPH's criterion is the largest error alone). The mean alone can be
+/// met while the most compressed particles of a surge are far above ρ0, which at a loose
+/// tolerance lets a dam break blow up; with this bound it takes an iteration or two more and
+/// holds.
 const MAX_ERROR_FACTOR: f64 = 10.0;
 
 /// Fewer neighbours than this: the divergence solve leaves the particle alone (free surface).
 const MIN_NEIGHBOURS_DIVERGENCE: usize = 20;
-
-/// What one step's solves did.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct SolveStats {
-    /// Iterations of the constant-density solve (0 for explicit methods).
-    pub density_iterations: u32,
-    /// Iterations of the divergence-free solve.
-    pub divergence_iterations: u32,
-    /// The mean predicted compression when the density solve stopped, per cent of ρ0.
-    pub density_residual_pct: f32,
-    /// The mean compression rate × dt when the divergence solve stopped, per cent of ρ0.
-    pub divergence_residual_pct: f32,
-    /// Whether a solve stopped at its iteration limit before reaching its tolerance.
-    pub hit_iteration_limit: bool,
-}
 
 /// The per-particle state DFSPH owns, in the fluid's cell order (reordered with it).
 #[derive(Clone, Debug, Default)]
@@ -145,20 +124,12 @@ pub struct DfsphState {
     pair_start: Vec<u32>,
 }
 
-/// What the solves read, fixed for the step.
+/// What DFSPH's solves read, fixed for the step: the shared input and what DFSPH derives
+/// from it.
+#[derive(Clone, Copy)]
 pub struct DfsphInput<'a> {
-    /// The fluid's neighbour grid (lists of this step).
-    pub grid: &'a NeighbourGrid,
-    /// Kernels of the fluid.
-    pub kernels: &'a Kernels,
-    /// Particle mass in kg.
-    pub mass: f32,
-    /// ρ0 in kg/m³.
-    pub rest_density: f32,
-    /// The wall terms of the density pass (box and bodies).
-    pub walls: &'a [WallTerms],
-    /// Run on rayon's pool.
-    pub parallel: bool,
+    /// What every implicit solve reads.
+    pub base: SolveInput<'a>,
     /// The smallest `S_i` (see the module documentation) a particle may have, in kg²/m⁸:
     /// that of a pair at one spacing. Coincident or isolated particles have a vanishing
     /// `S_i`, and `α_i = 1/S_i` would turn a small density error into an unbounded κ.
@@ -167,11 +138,74 @@ pub struct DfsphInput<'a> {
     pub gradient: DfsphGradient,
 }
 
-impl DfsphInput<'_> {
+impl<'a> DfsphInput<'a> {
+    /// DFSPH's input for the step `base` with the pairs' `gradient`.
+    pub fn new(base: SolveInput<'a>, gradient: DfsphGradient) -> Self {
+        Self {
+            s_floor: Self::floor_for(gradient, base.kernels, base.mass, base.spacing),
+            base,
+            gradient,
+        }
+    }
+
     /// [`DfsphInput::s_floor`] for particles of mass `mass` at `spacing`, with `gradient`.
     pub fn floor_for(gradient: DfsphGradient, kernels: &Kernels, mass: f32, spacing: f32) -> f32 {
         let g = mass * grad_magnitude(gradient, kernels, spacing);
         2.0 * g * g
+    }
+}
+
+impl ImplicitSolver for DfsphParams {
+    type State = DfsphState;
+
+    /// α, B and F at the step's positions, then the divergence-free solve (if on).
+    fn before_prediction(
+        &self,
+        state: &mut DfsphState,
+        input: &SolveInput,
+        particles: &mut ParticleSet,
+        dt: f32,
+        stats: &mut SolveStats,
+    ) {
+        let input = DfsphInput::new(*input, self.gradient);
+        state.prepare(&input, particles);
+        if self.divergence {
+            state.divergence_solve(
+                &input,
+                &mut particles.velocity,
+                dt,
+                self.divergence_tolerance_pct,
+                self.max_iterations,
+                stats,
+            );
+        }
+    }
+
+    fn solve(
+        &self,
+        state: &mut DfsphState,
+        input: &SolveInput,
+        density: &[f32],
+        velocity: &mut [Vec3],
+        dt: f32,
+        stats: &mut SolveStats,
+    ) {
+        let input = DfsphInput::new(*input, self.gradient);
+        state.density_solve(&input, density, velocity, dt, self, stats);
+    }
+
+    fn kappa(&self, state: &DfsphState, _input: &SolveInput, _dt: f32, i: usize) -> f32 {
+        state.kappa_total(i)
+    }
+}
+
+impl SolverState for DfsphState {
+    fn follow(&mut self, n: usize, order: Option<&[u32]>) {
+        DfsphState::follow(self, n, order);
+    }
+
+    fn clone_box(&self) -> Box<dyn SolverState> {
+        Box::new(self.clone())
     }
 }
 
@@ -222,21 +256,21 @@ impl DfsphState {
 
     /// α_i, B_i and F_i at the step's positions (one neighbour loop), with the other fluids'
     /// particles counted as moving boundaries.
-    pub fn prepare(
-        &mut self,
-        input: &DfsphInput,
-        particles: &ParticleSet,
-        others: &[FluidNeighbour],
-    ) {
+    pub fn prepare(&mut self, input: &DfsphInput, particles: &ParticleSet) {
         let n = particles.len();
         self.follow(n, None);
         let DfsphInput {
-            grid,
-            kernels,
-            mass,
-            rest_density: rho0,
-            walls,
-            parallel,
+            base:
+                SolveInput {
+                    grid,
+                    kernels,
+                    mass,
+                    rest_density: rho0,
+                    walls,
+                    others,
+                    parallel,
+                    ..
+                },
             s_floor,
             gradient,
         } = *input;
@@ -297,7 +331,7 @@ impl DfsphState {
         let range = self.pair_start[i] as usize..self.pair_start[i + 1] as usize;
         // Σ_j (v_i − v_j)·g_ij as a vector sum reduced once (a scalar sum of dot products
         // waits on a horizontal add per pair), in two chains for the adder's latency.
-        let (g, nb) = (&self.pair_gradient[range], input.grid.neighbours(i));
+        let (g, nb) = (&self.pair_gradient[range], input.base.grid.neighbours(i));
         let mut acc = [Vec3A::ZERO; 2];
         for (g2, j2) in g.chunks_exact(2).zip(nb.chunks_exact(2)) {
             acc[0] += (vi - v[j2[0] as usize]) * g2[0];
@@ -314,10 +348,10 @@ impl DfsphState {
     fn apply(&mut self, input: &DfsphInput, dt: f32, density: bool) {
         let (kappa, bgrad, v) = (&self.kappa, &self.push_gradient, &self.velocity);
         let (pg, start) = (&self.pair_gradient, &self.pair_start);
-        fill(input.parallel, &mut self.next_velocity, |i| {
+        fill(input.base.parallel, &mut self.next_velocity, |i| {
             let ki = kappa[i];
             let range = start[i] as usize..start[i + 1] as usize;
-            let (g, nb) = (&pg[range], input.grid.neighbours(i));
+            let (g, nb) = (&pg[range], input.base.grid.neighbours(i));
             // Two chains, as in `density_rate`.
             let mut a = [Vec3A::ZERO; 2];
             for (g2, j2) in g.chunks_exact(2).zip(nb.chunks_exact(2)) {
@@ -363,7 +397,7 @@ impl DfsphState {
         loop {
             let mut kappa = std::mem::take(&mut self.kappa);
             let mut err = std::mem::take(&mut self.error);
-            fill2(input.parallel, &mut err, &mut kappa, |i| {
+            fill2(input.base.parallel, &mut err, &mut kappa, |i| {
                 let e = error(self, &self.velocity, i).max(0.0);
                 (e, e * self.alpha[i] * scale)
             });
@@ -403,7 +437,7 @@ impl DfsphState {
         }
         // Error: the compression rate Dρ/Dt (kg/(m³ s)); tolerance: its mean × dt, per cent
         // of ρ0.
-        let tolerance = tolerance_pct as f64 / 100.0 * input.rest_density as f64 / dt as f64;
+        let tolerance = tolerance_pct as f64 / 100.0 * input.base.rest_density as f64 / dt as f64;
         let (iterations, mean) = self.jacobi(
             input,
             dt,
@@ -413,14 +447,14 @@ impl DfsphState {
             max_iterations,
             false,
             |s, v, i| {
-                if input.grid.neighbours(i).len() < MIN_NEIGHBOURS_DIVERGENCE {
+                if input.base.grid.neighbours(i).len() < MIN_NEIGHBOURS_DIVERGENCE {
                     0.0
                 } else {
                     s.density_rate(input, v, i)
                 }
             },
         );
-        let residual = (mean * dt as f64 / input.rest_density as f64 * 100.0) as f32;
+        let residual = (mean * dt as f64 / input.base.rest_density as f64 * 100.0) as f32;
         stats.divergence_iterations = iterations;
         stats.divergence_residual_pct = residual;
         stats.hit_iteration_limit |= residual > tolerance_pct;
@@ -439,7 +473,7 @@ impl DfsphState {
         density: &[f32],
         velocity: &mut [Vec3],
         dt: f32,
-        knobs: &crate::sph::pressure::DfsphParams,
+        knobs: &DfsphParams,
         stats: &mut SolveStats,
     ) {
         let (tolerance_pct, max_iterations) = (knobs.density_tolerance_pct, knobs.max_iterations);
@@ -457,7 +491,7 @@ impl DfsphState {
         self.kappa.iter_mut().for_each(|k| *k *= w);
         self.kappa_density.iter_mut().for_each(|k| *k = 0.0);
         self.apply(input, dt, true);
-        let rho0 = input.rest_density;
+        let rho0 = input.base.rest_density;
         // Error: the predicted compression ρ* − ρ0 (kg/m³); at least one correction (Bender
         // & Koschier iterate at least twice).
         let (iterations, mean) = self.jacobi(

@@ -33,10 +33,119 @@ pub mod dfsph;
 pub mod eos;
 pub mod pbf;
 
-pub use dfsph::{DfsphState, SolveStats};
+pub use dfsph::DfsphState;
 pub use pbf::PbfState;
 
-use super::params::{ParamError, positive};
+use super::boundary::WallTerms;
+use super::grid::NeighbourGrid;
+use super::kernel::Kernels;
+use super::particles::ParticleSet;
+use super::pass::FluidNeighbour;
+use super::validate::{ParamError, positive};
+use glam::Vec3;
+use std::any::Any;
+
+/// What one step's solves did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SolveStats {
+    /// Iterations of the constant-density solve (0 for explicit methods).
+    pub density_iterations: u32,
+    /// Iterations of the divergence-free solve.
+    pub divergence_iterations: u32,
+    /// The mean predicted compression when the density solve stopped, per cent of ρ0.
+    pub density_residual_pct: f32,
+    /// The mean compression rate × dt when the divergence solve stopped, per cent of ρ0.
+    pub divergence_residual_pct: f32,
+    /// Whether a solve stopped at its iteration limit before reaching its tolerance.
+    pub hit_iteration_limit: bool,
+}
+
+/// What an implicit pressure solve reads of the step: one input for every solver.
+#[derive(Clone, Copy, Debug)]
+pub struct SolveInput<'a> {
+    /// The fluid's neighbour grid (lists and positions of this step).
+    pub grid: &'a NeighbourGrid,
+    /// Kernels of the fluid.
+    pub kernels: &'a Kernels,
+    /// Particle mass in kg.
+    pub mass: f32,
+    /// ρ0 in kg/m³.
+    pub rest_density: f32,
+    /// The particle spacing in metres (the lattice the solvers' rest sums are taken on).
+    pub spacing: f32,
+    /// The wall terms of the density pass (box and bodies).
+    pub walls: &'a [WallTerms],
+    /// The other fluids of the world, as moving boundaries.
+    pub others: &'a [FluidNeighbour<'a>],
+    /// Run on rayon's pool.
+    pub parallel: bool,
+}
+
+/// What an implicit solver keeps from one step to the next, in the fluid's cell order: the
+/// one solver slot of [`crate::sph::Solver`] holds the state of the fluid's solver.
+pub trait SolverState: Any + Send + Sync + std::fmt::Debug {
+    /// Follows the fluid to `n` particles, reordered by `order` (new index k holds old
+    /// particle `order[k]`) if the cell sort moved them.
+    fn follow(&mut self, n: usize, order: Option<&[u32]>);
+    /// A copy of this state.
+    fn clone_box(&self) -> Box<dyn SolverState>;
+}
+
+impl Clone for Box<dyn SolverState> {
+    fn clone(&self) -> Self {
+        self.clone_box()
+    }
+}
+
+/// An implicit pressure solver, implemented by its knob type ([`DfsphParams`], [`PbfParams`]).
+/// Gravity, the force fields and the non-pressure forces predict the velocities at `t + dt`;
+/// the solve corrects them. [`crate::sph::Solver::pressure`] runs the solver and does what
+/// every implicit method shares: the prediction, the step's acceleration, the physical
+/// pressure `p = κ ρ²` of what the solve applied and the rigid bodies' reaction to it.
+pub trait ImplicitSolver {
+    /// What the solver keeps between steps.
+    type State: SolverState + Default;
+
+    /// Runs before the prediction, on the velocities at `t`: DFSPH's divergence-free solve.
+    /// Does nothing by default.
+    fn before_prediction(
+        &self,
+        _state: &mut Self::State,
+        _input: &SolveInput,
+        _particles: &mut ParticleSet,
+        _dt: f32,
+        _stats: &mut SolveStats,
+    ) {
+    }
+
+    /// Corrects the predicted `velocity` (at `t + dt`) so that the density stays at ρ0;
+    /// `density` is the density pass's.
+    fn solve(
+        &self,
+        state: &mut Self::State,
+        input: &SolveInput,
+        density: &[f32],
+        velocity: &mut [Vec3],
+        dt: f32,
+        stats: &mut SolveStats,
+    );
+
+    /// `κ_i = p_i / ρ_i²` of the pressure the last solve applied to particle `i`, in
+    /// m⁵/(kg s²).
+    fn kappa(&self, state: &Self::State, input: &SolveInput, dt: f32, i: usize) -> f32;
+}
+
+/// The state of solver `S` in `slot`, made anew if the slot holds another solver's or none.
+pub fn state_in<S: ImplicitSolver>(slot: &mut Option<Box<dyn SolverState>>) -> &mut S::State {
+    let fits = slot
+        .as_deref()
+        .is_some_and(|s| (s as &dyn Any).is::<S::State>());
+    if !fits {
+        *slot = Some(Box::new(S::State::default()));
+    }
+    let state: &mut dyn Any = slot.as_deref_mut().expect("filled above");
+    state.downcast_mut().expect("of this solver")
+}
 
 /// Knobs of [`PressureMethod::Tait`] (Becker & Teschner 2007, "Weakly compressible SPH for
 /// free surface flows", eq. 7).
@@ -75,10 +184,9 @@ pub struct DfsphParams {
     /// The most iterations of each solve. Default 100. A solve that stops here reports it.
     pub max_iterations: u32,
     /// The fraction of the last step's κ that starts the constant-density solve, in [0, 1]
-    /// (Bender & Koschier 2017, section 4.3, warm start). Default 0.5: measured on a resting
-    /// 3000-particle tank at dt = 5 ms, 0.5 takes 12 iterations a step (spiky's pair gradient;
-    /// 8 with poly6's); 1 overshoots (the clamped solve cannot pull the expanded particles
-    /// back) and stalls at the iteration limit.
+    /// (Bender & Koschier 2017, section 4.3, warm start). Default 0.5: 1 overshoots (the
+    /// clamped solve cannot pull the expanded particles back) and stalls at the iteration
+    /// limit, 0 starts every solve cold.
     pub warm_start: f32,
     /// The fluid pairs' kernel gradient in both solves. Default [`DfsphGradient::Spiky`].
     pub gradient: DfsphGradient,
@@ -98,8 +206,8 @@ impl Default for DfsphParams {
 }
 
 /// The kernel gradient `∇W_ij` of fluid pairs in DFSPH's solves (their prediction of the
-/// density change, α and the pressure force alike). Measured in docs/benchmarks.md ("DFSPH's
-/// pair gradient", "Buoyancy").
+/// density change, α and the pressure force alike). Measured in
+/// docs/journal/2026-12-13-benchmarks.md ("DFSPH's pair gradient", "Buoyancy").
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum DfsphGradient {
     /// The spiky gradient (Müller et al. 2003, eq. 21) throughout. The default: the mean
@@ -136,10 +244,10 @@ pub struct PbfParams {
     /// Δq of eq. 13 as a fraction of h, in (0, 1). Default 0.2 (the paper: 0.1-0.3 h).
     pub tensile_dq: f32,
     /// XSPH viscosity c (eq. 17), the fraction of each particle's velocity relative to its
-    /// neighbourhood's removed per step, in [0, 1]. Default 0.05: measured on a resting
-    /// 3000-particle tank at dt = 8 ms and 4 iterations, the unconverged projections keep it
-    /// jittering at 0 and 0.01 (kinetic energy 0.1-0.25 J after 1.5 s, 20 × DFSPH's) and
-    /// settle it at 0.05 (0.012 J, as DFSPH). The paper's c = 0.01 is for its unnormalised sum.
+    /// neighbourhood's removed per step, in [0, 1]. Default 0.05: at the default's long steps
+    /// and few iterations the unconverged projections keep a resting tank jittering at 0 and
+    /// 0.01, and 0.05 settles it as DFSPH settles. The paper's c = 0.01 is for its
+    /// unnormalised sum.
     pub xsph: f32,
 }
 
@@ -238,8 +346,8 @@ impl PressureMethod {
                             value: v.to_string(),
                             expected: format!(
                                 "at most {MAX_TOLERANCE_PCT} %: looser solves stop after one \
-                                 unrelaxed Jacobi iteration, which overshoots (both at 1 %, a \
-                                 2000-particle dam break at dt = 5 ms flew apart)"
+                                 unrelaxed Jacobi iteration, which overshoots and blows the \
+                                 fluid apart"
                             ),
                         });
                     }

@@ -27,11 +27,9 @@
 //! `Δx = −dt² Σ_j m (κ_i + κ_j) ∇W_ij` is DFSPH's with `κ = p/ρ²`), which is what is stored
 //! and what the rigid bodies feel.
 
-use super::dfsph::SolveStats;
-use crate::sph::boundary::WallTerms;
-use crate::sph::forces::{FluidNeighbour, fill, fill_segments, pair_offsets};
-use crate::sph::grid::NeighbourGrid;
+use super::{ImplicitSolver, PbfParams, SolveInput, SolveStats, SolverState};
 use crate::sph::kernel::Kernels;
+use crate::sph::pass::{fill, fill_segments, pair_offsets};
 use crate::sph::rigid::free_body_push;
 use glam::Vec4;
 use glam::{Vec3, Vec3A};
@@ -39,24 +37,52 @@ use glam::{Vec3, Vec3A};
 /// The exponent n of the artificial pressure (Macklin & Müller 2013, eq. 13: "n = 4").
 const TENSILE_EXPONENT: i32 = 4;
 
-/// What the solve reads, fixed for the step.
+/// What PBF's solve reads, fixed for the step: the shared input, the density pass's
+/// densities and the rest lattice's `S`.
+#[derive(Clone, Copy)]
 pub struct PbfInput<'a> {
-    /// The fluid's neighbour grid (lists and positions of this step).
-    pub grid: &'a NeighbourGrid,
-    /// Kernels of the fluid.
-    pub kernels: &'a Kernels,
-    /// Particle mass in kg.
-    pub mass: f32,
-    /// ρ0 in kg/m³.
-    pub rest_density: f32,
-    /// The wall terms of the density pass (box and bodies).
-    pub walls: &'a [WallTerms],
+    /// What every implicit solve reads.
+    pub base: SolveInput<'a>,
     /// The density pass's densities (everything counted), kg/m³.
     pub density: &'a [f32],
     /// `S` of a particle inside the rest lattice, kg²/m⁸ ([`rest_s`]).
     pub s_rest: f32,
-    /// Run on rayon's pool.
-    pub parallel: bool,
+}
+
+impl ImplicitSolver for PbfParams {
+    type State = PbfState;
+
+    fn solve(
+        &self,
+        state: &mut PbfState,
+        input: &SolveInput,
+        density: &[f32],
+        velocity: &mut [Vec3],
+        dt: f32,
+        stats: &mut SolveStats,
+    ) {
+        let input = PbfInput {
+            base: *input,
+            density,
+            s_rest: rest_s(input.kernels, input.mass, input.spacing),
+        };
+        state.solve(&input, velocity, dt, self, stats);
+    }
+
+    /// `Δx = −dt² Σ m (κ_i + κ_j) ∇W_ij` against `Δx = Σ m (λ_i + λ_j) ∇W_ij / ρ0`.
+    fn kappa(&self, state: &PbfState, input: &SolveInput, dt: f32, i: usize) -> f32 {
+        let scale = -1.0 / (input.rest_density * dt * dt);
+        state.lambda_total(i) * scale
+    }
+}
+
+impl SolverState for PbfState {
+    /// Nothing carries over between steps.
+    fn follow(&mut self, _n: usize, _order: Option<&[u32]>) {}
+
+    fn clone_box(&self) -> Box<dyn SolverState> {
+        Box::new(self.clone())
+    }
 }
 
 /// `S = Σ_j |m ∇W_spiky|²` of a particle inside the rest lattice of `spacing` (the
@@ -110,22 +136,26 @@ impl PbfState {
     pub fn solve(
         &mut self,
         input: &PbfInput,
-        others: &[FluidNeighbour],
         velocity: &mut [Vec3],
         dt: f32,
-        knobs: &super::PbfParams,
+        knobs: &PbfParams,
         stats: &mut SolveStats,
     ) {
         let n = velocity.len();
         let PbfInput {
-            grid,
-            kernels,
-            mass,
-            rest_density: rho0,
-            walls,
+            base:
+                SolveInput {
+                    grid,
+                    kernels,
+                    mass,
+                    rest_density: rho0,
+                    walls,
+                    others,
+                    parallel,
+                    ..
+                },
             density,
             s_rest,
-            parallel,
         } = *input;
         for v in [
             &mut self.lambda,

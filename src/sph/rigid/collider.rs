@@ -38,7 +38,7 @@ pub struct RigidBoundary {
     /// use ([`Self::wall_map`]).
     wall_map: OnceLock<Option<Arc<BoundaryMap>>>,
     /// Whether a free body gives the fluid its solid ([`Self::solid_map`]): a curved
-    /// primitive, for a fluid not solved by DFSPH with its default poly6 pair gradient.
+    /// primitive, for a fluid not solved by DFSPH with the poly6 pair gradient.
     solid: bool,
 }
 
@@ -131,12 +131,10 @@ impl RigidBoundary {
     }
 
     /// The body's solid terms on a grid in its frame ([`BoundaryMap::solid`]): what a free
-    /// body gives the fluid in place of its samples' sums. Built on the first call (at the
-    /// play scenes' 3 cm spacing 5 ms for a ball of 5 cm radius, 15 ms for one of 15 cm,
-    /// 16-20 ms for a capsule or cylinder of 5 cm, release, 2 cores) and shared by the
-    /// bodies of the same shape; `None` for boxes and meshes, for DFSPH with
-    /// its default poly6 gradient (see [`super`]) and if it would take more than
-    /// [`super::map::MAX_NODES`] nodes.
+    /// body gives the fluid in place of its samples' sums. Built on the first call (a few to
+    /// a few tens of milliseconds for the play scenes' throwables) and shared by the bodies
+    /// of the same shape; `None` for boxes and meshes, for DFSPH with the poly6 pair gradient
+    /// (see [`super`]) and if it would take more than [`super::map::MAX_NODES`] nodes.
     pub fn solid_map(&self) -> Option<&Arc<BoundaryMap>> {
         if !self.solid {
             return None;
@@ -311,7 +309,7 @@ enum MapKind {
 static MAPS: std::sync::Mutex<Maps> = std::sync::Mutex::new(Vec::new());
 
 /// Whether a free body of `shape` gives a fluid with `params` its solid (see [`super`]): a
-/// curved primitive, for a fluid not solved by DFSPH with its default poly6 pair gradient.
+/// curved primitive, for a fluid not solved by DFSPH with the poly6 pair gradient.
 fn solid_for(shape: &Shape, params: &FluidParams) -> bool {
     matches!(
         shape,

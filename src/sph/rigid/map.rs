@@ -1,9 +1,9 @@
-//! A collider's share of the fluid's sums, tabulated once on a grid in its frame: the
-//! density map of Koschier & Bender 2017 ("Density maps for improved SPH boundary handling",
-//! SCA 2017, section 4), here of the sampled boundary's own sums, so that a mapped collider
-//! and a sampled one give the fluid the same terms. A particle near a fixed mesh glass then
-//! reads eight nodes instead of gathering a hundred samples out of nine hundred candidates
-//! (the glass cost the fluid step 164-299 %, docs/benchmarks.md).
+//! A collider's share of the fluid's sums, tabulated once on a grid in its frame: the density
+//! map of Koschier & Bender 2017 ("Density maps for improved SPH boundary handling", SCA 2017,
+//! section 4), here of the sampled boundary's own sums, so that a mapped collider and a sampled
+//! one give the fluid the same terms. A particle near a fixed mesh glass then reads eight nodes
+//! instead of gathering a hundred samples out of nine hundred candidates (the glass cost the
+//! fluid step 164-299 %, docs/journal/2026-12-13-benchmarks.md).
 //!
 //! Per node: `D = Σ_b V_b W_poly6`, `∇D`, `∇²D` and `Σ_b V_b ∇²W_visc` (the terms of
 //! [`crate::sph::boundary::WallTerms`] that do not depend on the body's velocity, which is zero
@@ -48,10 +48,8 @@ pub const NODES_PER_H: f32 = 8.0;
 pub const FINE_NODES_PER_H: f32 = 12.0;
 
 /// The most nodes a map takes at [`FINE_NODES_PER_H`] or between it and [`NODES_PER_H`]
-/// before it takes [`NODES_PER_H`]: what keeps a thrown body's first step short. At the play
-/// scenes' 3 cm spacing a 10 cm box takes 104 000 nodes at h/12, built in 14 ms (release, 2
-/// cores; 50 ms node by node, before the builds went a row at a time), a ball of 10 cm
-/// radius 200 000 between h/12 and h/8; h/16 took 80 and 140 ms node by node.
+/// before it takes [`NODES_PER_H`]: what keeps a thrown body's first step short (a 10 cm box
+/// at a 3 cm spacing is about 100 000 nodes at h/12).
 pub const FINE_MAX_NODES: usize = 200_000;
 
 /// The fewest nodes per h a map may have (node spacing h/5: `D` within 0.06 % of ρ0, its
@@ -1684,7 +1682,7 @@ mod tests {
         let params = FluidParams::water();
         let kernels = Kernels::new(params.smoothing_radius);
         let h = kernels.h;
-        let shape = crate::bench::colliders::box_mesh(Vec3::new(0.08, 0.05, 0.06));
+        let shape = Shape::box_mesh(Vec3::new(0.08, 0.05, 0.06));
         let rb = RigidBoundary::new(shape, &params).unwrap();
         let map = rb.map().expect("a small map");
         let exact = |p: Vec3| {
@@ -1789,7 +1787,7 @@ mod tests {
         let kernels = Kernels::new(params.smoothing_radius);
         let h = kernels.h;
         let half = Vec3::new(0.08, 0.05, 0.06);
-        let shape = crate::bench::colliders::box_mesh(half);
+        let shape = Shape::box_mesh(half);
         let rb = RigidBoundary::new(shape, &params).unwrap();
         let (wall, samples) = (rb.wall_map().expect("a small map"), rb.map().unwrap());
         let slope_max = kernels.poly6_plane(0.0);
@@ -1922,7 +1920,7 @@ mod tests {
     #[test]
     fn the_far_mask_marks_the_cells_with_every_node_far() {
         let params = FluidParams::water();
-        let shape = crate::bench::colliders::box_mesh(Vec3::new(0.08, 0.05, 0.06));
+        let shape = Shape::box_mesh(Vec3::new(0.08, 0.05, 0.06));
         let rb = RigidBoundary::new(shape, &params).unwrap();
         let map = rb.wall_map().expect("a small map");
         let (mut far, mut near) = (0, 0);

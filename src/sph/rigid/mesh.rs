@@ -653,7 +653,7 @@ mod tests {
     /// builds none and answers from its coarse cells what a search of all triangles does.
     #[test]
     fn a_mesh_too_large_for_fine_cells_answers_from_its_coarse_ones() {
-        let shape = crate::bench::colliders::box_mesh(Vec3::splat(1.5));
+        let shape = crate::sph::rigid::Shape::box_mesh(Vec3::splat(1.5));
         let crate::sph::rigid::Shape::TriMesh {
             vertices,
             triangles,

@@ -34,18 +34,17 @@
 //! capsule, cylinder) gives the fluid `D = ∫_body W_poly6(x − y) dy` and its derivatives
 //! instead of its samples' sums, tabulated once on a grid in its frame
 //! ([`map::BoundaryMap::solid`]), with the walls' pressure factor ½
-//! ([`SOLID_PRESSURE_FACTOR`]). On one sample layer `∇D` has no normal component at the
-//! layer, so the first water layer sits on the safety net and a curved body
-//! loses effective volume under load (balls 5-13 % off Archimedes); the solid's `∇D` keeps
-//! pushing inside the face, as the box walls' does. Flat faces keep their samples' sums, whose
-//! layer is calibrated there (γ, [`BODY_PRESSURE_FACTOR`]): boxes float closer to Archimedes
-//! on samples (0.9-3.7 % at 2.5 spacings) than on the solid, whose rounded `D` at the edges
-//! widens a small box's bottom (7-11 %), and a mesh's map would take every ray through every
-//! triangle (20 s for the study's hull of 5 spacings, against 0.1-1 s for a primitive); so
-//! does every body of a DFSPH fluid with its default poly6 pair gradient (its pairs came out
-//! no closer on the solid, and restless; they take their samples' sums, tabulated below), while with the spiky gradient, as the other three
-//! solvers' pairs, DFSPH's balls and capsules float within 0.5-1.8 % on the solid
-//! (docs/benchmarks.md).
+//! ([`SOLID_PRESSURE_FACTOR`]). On one sample layer `∇D` has no normal component at the layer,
+//! so the first water layer sits on the safety net and a curved body loses effective volume
+//! under load (balls 5-13 % off Archimedes); the solid's `∇D` keeps pushing inside the face, as
+//! the box walls' does. Flat faces keep their samples' sums, whose layer is calibrated there
+//! (γ, [`BODY_PRESSURE_FACTOR`]): boxes float closer to Archimedes on samples than on the
+//! solid, whose rounded `D` at the edges widens a small box's bottom, and a mesh's map would
+//! take every ray through every triangle; so does every body of a DFSPH fluid with the poly6
+//! pair gradient (its pairs come out no closer on the solid, and restless; they take their
+//! samples' sums, tabulated below), while with the spiky gradient, as the other three solvers'
+//! pairs, DFSPH's balls and capsules float close to Archimedes on the solid (docs/physics.md,
+//! "Buoyancy: floating pairs against Archimedes").
 //!
 //! **Tabulated samples** (the same density map, of the samples' own sums): a free body that
 //! does not give its solid (a box, a mesh, every body of a DFSPH fluid with the poly6
@@ -53,13 +52,10 @@
 //! grid in their frame ([`collider::RigidBoundary::map`]) instead of gathering their samples
 //! at each particle: one lookup a particle for the ~27 cells of samples, the same terms
 //! within the map's interpolation (a free box's force within 1 %), and the free body's
-//! reaction gathered per particle as the solid's. Measured (`tidepool bench colliders`):
-//! a free box's density stage 141-180 → 85-98 ns a particle-step of an 8000-particle tank
-//! under Müller's method (the tank alone 66-79), 139-198 → 89-99 under DFSPH, every free
-//! body's whole step within 30 % of the tank alone's. Small bodies'
-//! maps take nodes h/12 apart ([`map::FINE_NODES_PER_H`]); a body's map is built on its
-//! first step (25-90 ms for the play scenes' throwables, release; shared by the bodies of
-//! its shape). [`set::BoundarySet::sampled_free_bodies`] keeps the samples (the reference).
+//! reaction gathered per particle as the solid's (what it costs: `tidepool bench colliders`,
+//! docs/performance.md). Small bodies' maps take nodes h/12 apart
+//! ([`map::FINE_NODES_PER_H`]); a body's map is built on its first step and shared by the
+//! bodies of its shape. [`set::BoundarySet::sampled_free_bodies`] keeps the samples (the reference).
 //!
 //! **Still meshes on the walls' continuum** (a glass, a fixed container or obstacle of
 //! triangles, [`collider::RigidBoundary::wall_map`]): the samples' map plus, at each node,
@@ -100,23 +96,23 @@ pub use shape::{Shape, ShapeError};
 /// The factor `c` of a free body's boundary pressure force `−c m (p_i ρ0/ρ_i²) ∇D_i` on a
 /// particle (and its opposite on the samples), against the walls' ½: in eq. 10's pair average
 /// `(p_i + p_b)/2` a sample's pressure is taken as half the particle's. Measured, not derived
-/// (docs/benchmarks.md, "Buoyancy"): with the walls' ½ the particles that cross into a body
-/// each step carry a quarter to a half of a floating body's weight through the safety net,
-/// whose share does not grow with the draft as ρ0 g A does, and the 0.25/0.75 ρ0 pairs of
-/// the buoyancy study float 11-19 % off Archimedes at 2.5 spacings; at ¾ they are within
-/// 0.4-7.4 % under every solver. 1.0 (the mirrored pressure) overshoots (−13 % for cubes),
-/// and the same factor on the box walls keeps a resting tank restless (rms velocities of a
-/// floating pair 10-100 mm/s), so fixed colliders keep ½.
+/// (docs/journal/2026-12-13-benchmarks.md, "Buoyancy"): with the walls' ½ the particles that
+/// cross into a body each step carry a quarter to a half of a floating body's weight through
+/// the safety net, whose share does not grow with the draft as ρ0 g A does, and the 0.25/0.75
+/// ρ0 pairs of the buoyancy study float 11-19 % off Archimedes at 2.5 spacings; at ¾ they are
+/// within 0.4-7.4 % under every solver. 1.0 (the mirrored pressure) overshoots (−13 % for
+/// cubes), and the same factor on the box walls keeps a resting tank restless (rms velocities
+/// of a floating pair 10-100 mm/s), so fixed colliders keep ½.
 pub const BODY_PRESSURE_FACTOR: f32 = 0.75;
 
 /// The factor `c` of a free body's pressure force where the body gives the fluid its solid
-/// ([`RigidBoundary::solid_map`]): the walls' ½. The solid's `D` is the kernel's integral
-/// over the body, as the box walls' is over the half-space, so it takes the walls' pair
-/// average too; measured (docs/benchmarks.md, "Buoyancy: solid maps"): the ball and capsule
-/// pairs of the buoyancy study under Müller's, Tait's and PBF's methods float within 0.5-3.3 %
-/// of Archimedes at 2.5 and 5 spacings with it (DFSPH's with the spiky gradient 0.5-1.8 %),
-/// and ¾ on the solid made the Δz of DFSPH's ball pairs (poly6 gradient) 5-8 % too small
-/// and 1.0 15 %.
+/// ([`RigidBoundary::solid_map`]): the walls' ½. The solid's `D` is the kernel's integral over
+/// the body, as the box walls' is over the half-space, so it takes the walls' pair average too;
+/// measured (docs/journal/2026-12-13-benchmarks.md, "Buoyancy: solid maps"): the ball and
+/// capsule pairs of the buoyancy study under Müller's, Tait's and PBF's methods float within
+/// 0.5-3.3 % of Archimedes at 2.5 and 5 spacings with it (DFSPH's with the spiky gradient
+/// 0.5-1.8 %), and ¾ on the solid made the Δz of DFSPH's ball pairs (poly6 gradient) 5-8 % too
+/// small and 1.0 15 %.
 pub const SOLID_PRESSURE_FACTOR: f32 = 0.5;
 
 /// What the implicit solvers add to a particle's boundary gradient `B_i` for the push `κ_i P_i`

@@ -84,7 +84,8 @@ pub struct BoundarySet {
     /// Every free body through its samples' sums, none through a map (its solid,
     /// [`RigidBoundary::solid_map`], or its samples' terms tabulated, [`RigidBoundary::map`]):
     /// the boundary model before the solid maps, kept to compare against
-    /// (docs/benchmarks.md, "Buoyancy"), and the slow reference of the tabulated sums.
+    /// (docs/journal/2026-12-13-benchmarks.md, "Buoyancy"), and the slow reference of the
+    /// tabulated sums.
     pub sampled_free_bodies: bool,
     /// The (particle, free mapped body, ∇D, viscosity weight) the density stage found, per
     /// chunk of [`PAIR_CHUNK`] particles, in particle order.
@@ -587,7 +588,7 @@ impl BoundarySet {
             }
             Vec3::from(f * (mass * volume[b]))
         };
-        crate::sph::forces::fill(params.parallel, &mut self.sample_force, per_sample);
+        crate::sph::pass::fill(params.parallel, &mut self.sample_force, per_sample);
         for (slot, out) in self.bodies.iter().zip(self.forces.iter_mut()) {
             let c = slot.motion.center_of_mass;
             let mut total = BodyForce::default();
@@ -943,7 +944,7 @@ mod tests {
             (PressureMethod::Muller2003, box_shape.clone()),
             (
                 PressureMethod::Dfsph(DfsphParams::default()),
-                crate::bench::colliders::box_mesh(Vec3::splat(0.05)),
+                Shape::box_mesh(Vec3::splat(0.05)),
             ),
             (
                 PressureMethod::Dfsph(DfsphParams {

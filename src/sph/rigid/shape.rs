@@ -199,6 +199,36 @@ impl Shape {
         })
     }
 
+    /// A box as a closed triangle mesh (12 triangles, wound outward): what a convex hull or a
+    /// mesh collider of that box is to the fluid.
+    pub fn box_mesh(half: Vec3) -> Self {
+        let vertices = (0..8)
+            .map(|k| {
+                Vec3::new(
+                    if k & 1 == 0 { -half.x } else { half.x },
+                    if k & 2 == 0 { -half.y } else { half.y },
+                    if k & 4 == 0 { -half.z } else { half.z },
+                )
+            })
+            .collect();
+        let quads: [[u32; 4]; 6] = [
+            [0, 4, 6, 2],
+            [1, 3, 7, 5],
+            [0, 1, 5, 4],
+            [2, 6, 7, 3],
+            [0, 2, 3, 1],
+            [4, 5, 7, 6],
+        ];
+        let triangles = quads
+            .iter()
+            .flat_map(|&[a, b, c, d]| [[a, b, c], [a, c, d]])
+            .collect();
+        Self::TriMesh {
+            vertices,
+            triangles,
+        }
+    }
+
     /// A sealed box-shaped tank centred at the origin: a cavity of `inner_half_extents` inside
     /// walls `wall` thick on every side (lid included), as a closed triangle mesh of the walls
     /// (the outer surface facing out, the cavity's facing in).
