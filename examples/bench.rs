@@ -4,11 +4,8 @@
 //! `... -- buoyancy [--size S] [--solver M] [--shape K] [--float S] [--average S]` or
 //! `... -- colliders [--particles N] [--steps K] [--settle S] [--rounds R] [--only TEXT]`.
 
-#[path = "../src/cli/bench_args.rs"]
-mod bench_args;
-
-use bench_args::{BuoyancyArgs, CollidersArgs, ModelsArgs, TradeArgs};
 use clap::Parser;
+use tidepool::bench::args::{BuoyancyArgs, CollidersArgs, ModelsArgs, TradeArgs};
 
 /// The core's benchmark sweeps (the same flags as `tidepool bench trade|models`).
 #[derive(Parser)]

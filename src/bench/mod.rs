@@ -3,6 +3,7 @@
 //! the speed-versus-accuracy sweep of the pressure solvers ([`trade`]) and the price of each
 //! model ([`models`]).
 
+pub mod args;
 pub mod buoyancy;
 pub mod colliders;
 pub mod models;

@@ -1,9 +1,9 @@
 //! The command line's definition (clap derive): every subcommand, flag and `--help` text
 //! comes from here, and so do the shell completions (`tidepool completions bash`).
 
-use super::bench_args::{BuoyancyArgs, CollidersArgs, ModelsArgs, TradeArgs};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
+use tidepool::bench::args::{BuoyancyArgs, CollidersArgs, ModelsArgs, TradeArgs};
 
 /// Each subcommand's `--help` opens with its usage line (`tidepool run [OPTIONS] ...`).
 const HELP: &str = "{usage}\n\n{about-with-newline}\n{all-args}{after-help}";

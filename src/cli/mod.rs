@@ -1,8 +1,8 @@
-//! The binary's own modules: the clap definition ([`args`]), the flags shared with
-//! `examples/bench.rs` ([`bench_args`]) and what each subcommand does ([`commands`]).
+//! The binary's own modules: the clap definition ([`args`]; the bench subcommands' flags are
+//! the library's `tidepool::bench::args`, shared with `examples/bench.rs`) and what each
+//! subcommand does ([`commands`]).
 
 pub mod args;
-pub mod bench_args;
 pub mod commands;
 
 use args::{Cli, Command};

@@ -1,9 +1,9 @@
-//! The flags of `tidepool bench trade` and `tidepool bench models`, shared by the binary and
-//! `examples/bench.rs` (which builds them without Bevy).
+//! The flags of `tidepool bench trade|models|buoyancy|colliders` (clap), shared by the binary
+//! and `examples/bench.rs` (which builds them without Bevy).
 
+use super::trade::TradeOptions;
 use clap::Args;
 use std::path::PathBuf;
-use tidepool::bench::trade::TradeOptions;
 
 /// `tidepool bench trade`.
 #[derive(Args, Debug, Clone)]
@@ -121,12 +121,12 @@ pub enum ShapeArg {
 
 impl BuoyancyArgs {
     /// Runs the study with these flags.
-    pub fn run(&self) -> Result<(), tidepool::bench::BenchError> {
-        use tidepool::bench::buoyancy::{BodyKind, BuoyancyTimes, report};
+    pub fn run(&self) -> Result<(), super::BenchError> {
+        use super::buoyancy::{BodyKind, BuoyancyTimes, report};
         let mut times = BuoyancyTimes::converged();
         // The damped first part and the averaged last part must not overlap.
         if self.average + times.damped > self.float {
-            return Err(tidepool::bench::BenchError::Options(format!(
+            return Err(super::BenchError::Options(format!(
                 "--average {} s and the damped first {} s do not fit in --float {} s",
                 self.average, times.damped, self.float
             )));
