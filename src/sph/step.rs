@@ -678,9 +678,8 @@ pub fn step_coupled(
 /// its (the main thread, a Bevy system's): a pass started from outside the pool hands all its
 /// work to the pool and sleeps until it is done, so every pass costs a wake-up of a pool thread
 /// and one back, and the serial code between passes leaves the pool idle; started on a pool
-/// thread, the pass runs there too and only the other threads need waking. Measured (a resting
-/// tank at the play scenes' setting, 2 threads): the step 7-20 % faster with the same results
-/// (docs/journal/2026-12-13-benchmarks.md).
+/// thread, the pass runs there too and only the other threads need waking (the gain is in
+/// docs/journal/2026-12-13-benchmarks.md).
 fn on_pool<R: Send>(parallel: bool, f: impl FnOnce() -> R + Send) -> R {
     if parallel && rayon::current_thread_index().is_none() {
         rayon::scope(|_| f())
